@@ -1,0 +1,231 @@
+//! The full electrically driven arm, state [q, q̇, I_a], integrated by fixed-step RK4 with the
+//! voltage held over each period σ (zero-order hold).
+//!
+//! Motor side, eq. (1)-(4); arm side, eq. (5). Dividing eq. (4) by r and eliminating τ:
+//! (D(q) + J_m r⁻²) q̈ = K_m r⁻¹ I_a − (B_m r⁻² + C(q, q̇)) q̇ − g(q), the symmetric form of eq. (6).
+
+use crate::arm_dynamics::ArmDynamics;
+use crate::disturbance::Disturbance;
+use crate::kinematics;
+use crate::voltage_limiter::{Limited, VoltageLimiter};
+use crate::{PlantError, PlantParams};
+use nalgebra::{Matrix2, SVector, Vector2};
+
+/// The physical state of the arm at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    /// q, rad.
+    pub q_rad: Vector2<f64>,
+    /// q̇, rad/s.
+    pub qdot_radps: Vector2<f64>,
+    /// I_a, A.
+    pub current_a: Vector2<f64>,
+}
+
+/// Energy integrals over the run, per motor (eq. 37-39), J.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyLedger {
+    /// ∫ v·I_a dt: electrical energy in at the terminals (after the disturbance).
+    pub electrical_in_j: Vector2<f64>,
+    /// ∫ R·I_a² dt: winding losses.
+    pub resistive_loss_j: Vector2<f64>,
+    /// ∫ K_b·θ̇_m·I_a dt: converted to mechanical power.
+    pub mechanical_j: Vector2<f64>,
+}
+
+/// Integration state: q (0..2), q̇ (2..4), I_a (4..6), energy integrals (6..12).
+type X = SVector<f64, 12>;
+
+/// The simulated arm.
+#[derive(Debug, Clone)]
+pub struct ArmPlant {
+    params: PlantParams,
+    arm: ArmDynamics,
+    limiter: VoltageLimiter,
+    disturbance: Disturbance,
+    x: X,
+    /// Number of periods σ integrated so far; t = step·σ.
+    step: u64,
+    electrical_open: bool,
+    last_terminal_v: Vector2<f64>,
+}
+
+impl ArmPlant {
+    /// A plant at its initial state (t = 0).
+    pub fn new(params: PlantParams) -> Result<Self, PlantError> {
+        params.validate()?;
+        let q0 = match (params.initial.positions_rad, params.initial.end_point_m) {
+            (Some(q), _) => Vector2::from(q),
+            (None, Some(p)) => kinematics::inverse(
+                params.link.length_m,
+                &Vector2::from(p),
+                params.initial.elbow,
+            )?,
+            (None, None) => {
+                return Err(PlantError::InvalidParameter {
+                    name: "initial".into(),
+                    reason: "no initial state".into(),
+                })
+            }
+        };
+        let mut x = X::zeros();
+        x.fixed_rows_mut::<2>(0).copy_from(&q0);
+        x.fixed_rows_mut::<2>(2)
+            .copy_from(&Vector2::from(params.initial.velocities_radps));
+        Ok(Self {
+            arm: ArmDynamics {
+                links: params.link,
+                gravity_mps2: params.gravity_mps2,
+            },
+            limiter: VoltageLimiter::new(params.voltage_limit_v),
+            disturbance: Disturbance::new(params.disturbance),
+            params,
+            x,
+            step: 0,
+            electrical_open: false,
+            last_terminal_v: Vector2::zeros(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// The arm's dynamic terms.
+    pub fn arm(&self) -> &ArmDynamics {
+        &self.arm
+    }
+
+    /// Periods integrated so far.
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    /// Current time t = step·σ, s.
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 * self.params.sigma_s
+    }
+
+    /// The state now.
+    pub fn state(&self) -> PlantState {
+        PlantState {
+            q_rad: self.x.fixed_rows::<2>(0).into(),
+            qdot_radps: self.x.fixed_rows::<2>(2).into(),
+            current_a: self.x.fixed_rows::<2>(4).into(),
+        }
+    }
+
+    /// Motor torque at the joints, K_m·I_a/r, N·m.
+    pub fn joint_effort_nm(&self) -> Vector2<f64> {
+        self.params.motor.joint_torque(&self.state().current_a)
+    }
+
+    /// End point P, m (eq. 58).
+    pub fn end_point_m(&self) -> Vector2<f64> {
+        kinematics::forward(self.params.link.length_m, &self.state().q_rad)
+    }
+
+    /// Energy integrals since t = 0.
+    pub fn energy(&self) -> EnergyLedger {
+        EnergyLedger {
+            electrical_in_j: self.x.fixed_rows::<2>(6).into(),
+            resistive_loss_j: self.x.fixed_rows::<2>(8).into(),
+            mechanical_j: self.x.fixed_rows::<2>(10).into(),
+        }
+    }
+
+    /// Kinetic (arm and rotors) plus potential energy, J.
+    pub fn mechanical_energy_j(&self) -> f64 {
+        let s = self.state();
+        let m = self.arm.inertia(&s.q_rad)
+            + Matrix2::from_diagonal(&self.params.motor.reflected_inertia());
+        0.5 * s.qdot_radps.dot(&(m * s.qdot_radps)) + self.arm.potential_energy(&s.q_rad)
+    }
+
+    /// Magnetic energy ½·L·I², per motor, J.
+    pub fn magnetic_energy_j(&self) -> Vector2<f64> {
+        let i = self.state().current_a;
+        Vector2::from_fn(|k, _| 0.5 * self.params.motor.inductance_h[k] * i[k] * i[k])
+    }
+
+    /// Open the armature circuits (I_a ≡ 0): free mechanical motion, for energy checks.
+    pub fn set_electrical_open(&mut self, open: bool) {
+        self.electrical_open = open;
+        if open {
+            self.x.fixed_rows_mut::<2>(4).fill(0.0);
+        }
+    }
+
+    /// Voltage at the motor terminals during the last substep, V − ξ.
+    pub fn last_terminal_voltage_v(&self) -> Vector2<f64> {
+        self.last_terminal_v
+    }
+
+    /// State derivative for a terminal voltage held constant.
+    fn derivative(&self, x: &X, terminal_v: &Vector2<f64>) -> X {
+        let motor = &self.params.motor;
+        let q: Vector2<f64> = x.fixed_rows::<2>(0).into();
+        let qdot: Vector2<f64> = x.fixed_rows::<2>(2).into();
+        let current: Vector2<f64> = x.fixed_rows::<2>(4).into();
+        let current_rate = if self.electrical_open {
+            Vector2::zeros()
+        } else {
+            motor.current_rate(terminal_v, &current, &qdot)
+        };
+        let inertia = self.arm.inertia(&q) + Matrix2::from_diagonal(&motor.reflected_inertia());
+        let drive = motor.joint_torque(&current)
+            - motor.reflected_damping().component_mul(&qdot)
+            - self.arm.coriolis(&q, &qdot) * qdot
+            - self.arm.gravity(&q);
+        let qddot = solve_spd2(&inertia, &drive);
+        let mut dx = X::zeros();
+        dx.fixed_rows_mut::<2>(0).copy_from(&qdot);
+        dx.fixed_rows_mut::<2>(2).copy_from(&qddot);
+        dx.fixed_rows_mut::<2>(4).copy_from(&current_rate);
+        for k in 0..2 {
+            let rotor_speed = qdot[k] / motor.gear_ratio[k];
+            dx[6 + k] = terminal_v[k] * current[k];
+            dx[8 + k] = motor.resistance_ohm[k] * current[k] * current[k];
+            dx[10 + k] = motor.back_emf[k] * rotor_speed * current[k];
+        }
+        dx
+    }
+
+    /// Integrates one period σ with the command held (zero-order hold): the command passes the
+    /// limiter, the disturbance is subtracted at the terminals (eq. 6), RK4 with `substeps` steps.
+    /// Returns what the limiter did.
+    pub fn advance(&mut self, command_v: &Vector2<f64>) -> Result<Limited, PlantError> {
+        let (applied, limited) = self.limiter.apply(command_v);
+        let substeps = self.params.integrator.substeps;
+        let sigma = self.params.sigma_s;
+        let h = sigma / f64::from(substeps);
+        for j in 0..substeps {
+            let t_sub = (self.step as f64 + f64::from(j) / f64::from(substeps)) * sigma;
+            let xi = self.disturbance.at(t_sub);
+            let v = applied - xi;
+            self.last_terminal_v = v;
+            let x = self.x;
+            let k1 = self.derivative(&x, &v);
+            let k2 = self.derivative(&(x + k1 * (0.5 * h)), &v);
+            let k3 = self.derivative(&(x + k2 * (0.5 * h)), &v);
+            let k4 = self.derivative(&(x + k3 * h), &v);
+            self.x = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        self.step += 1;
+        if self.x.iter().all(|v| v.is_finite()) {
+            Ok(limited)
+        } else {
+            Err(PlantError::NonFiniteState { t_s: self.time_s() })
+        }
+    }
+}
+
+/// Solves m·x = b for a symmetric positive definite 2×2 m (closed form).
+fn solve_spd2(m: &Matrix2<f64>, b: &Vector2<f64>) -> Vector2<f64> {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    Vector2::new(
+        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
+        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
+    )
+}

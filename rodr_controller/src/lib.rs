@@ -1,0 +1,23 @@
+//! Robust Optimal Discrete Repetitive (RODR) control of electrically driven robot arms, after the
+//! paper's sections 2-4, as a pure library: no I/O, no clock, no middleware. Every call takes the
+//! sample (its time and joint state) and returns the command.
+//!
+//! - [`nominal_model`]: the discrete LTI model of the motors only, eq. (9)-(18), and V_d of eq. (14).
+//! - [`riccati_gain`]: the time-varying LQ gain, eq. (31)-(32), from p_{-1} = 0.
+//! - [`rodr`]: the time-delay estimate of the lumped uncertainty, eq. (24)-(26), and the law, eq. (34).
+//! - [`trajectory`]: desired trajectories (harmonic, periodic spline) and run-time blends.
+//! - [`offline`] (feature `offline`): the closed loop with the simulated arm in one process.
+
+pub mod error;
+pub mod nominal_model;
+#[cfg(feature = "offline")]
+pub mod offline;
+pub mod params;
+pub mod riccati_gain;
+pub mod rodr;
+pub mod trajectory;
+
+pub use error::ControllerError;
+pub use params::{ControllerParams, LqWeights, UncertaintyFeedback};
+pub use rodr::{Command, RodrController, Sample};
+pub use trajectory::{DesiredState, TrajectorySpec};

@@ -1,0 +1,171 @@
+//! The offline closed loop: the RODR controller and the simulated arm in one process, no DDS.
+//! Sample k: the plant's state at t_k = k·σ goes to the controller, whose V_k the plant holds over
+//! [t_k, t_k + σ). The lockstep node pair does exactly this over DDS and must give the same bits.
+
+use crate::error::ControllerError;
+use crate::params::ControllerParams;
+use crate::rodr::{RodrController, Sample};
+use crate::trajectory::DesiredState;
+use arm_plant_sim::kinematics;
+use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
+use arm_plant_sim::{ArmPlant, PlantParams};
+use nalgebra::Vector2;
+use std::time::Instant;
+
+/// Names of the scenarios of DESIGN.md.
+pub const SCENARIOS: &[&str] = &["paper-sim1", "paper-sim2"];
+
+/// A closed-loop run: the real system, the controller and the duration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub plant: PlantParams,
+    pub controller: ControllerParams,
+    pub duration_s: f64,
+}
+
+/// DESIGN.md's scenarios: `paper-sim1` (P(0) = [1, 1] m at rest) and `paper-sim2` (zero initial
+/// error), both with the disturbance on (seed 0), 40 s, σ = 1 ms.
+pub fn scenario(name: &str) -> Result<Scenario, ControllerError> {
+    let controller = ControllerParams::default();
+    let mut plant = PlantParams::default();
+    match name {
+        "paper-sim1" => {}
+        "paper-sim2" => {
+            let d = crate::trajectory::ReferenceGenerator::new(controller.trajectory.clone())?
+                .sample(0.0);
+            plant.initial.positions_rad = Some([d.q_rad[0], d.q_rad[1]]);
+            plant.initial.end_point_m = None;
+            plant.initial.velocities_radps = [d.qdot_radps[0], d.qdot_radps[1]];
+        }
+        other => return Err(ControllerError::UnknownScenario(other.to_string())),
+    }
+    Ok(Scenario {
+        name: name.to_string(),
+        plant,
+        controller,
+        duration_s: 40.0,
+    })
+}
+
+impl Scenario {
+    /// Sets σ for both the controller and the plant's zero-order hold.
+    pub fn with_sigma(mut self, sigma_s: f64) -> Self {
+        self.controller.sigma_s = sigma_s;
+        self.plant.sigma_s = sigma_s;
+        self
+    }
+
+    /// Sets the disturbance seed.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.plant.disturbance.seed = seed;
+        self
+    }
+
+    /// Turns the disturbance off.
+    pub fn without_disturbance(mut self) -> Self {
+        self.plant.disturbance.amplitude_v = 0.0;
+        self
+    }
+
+    /// Sets the duration, s.
+    pub fn with_duration(mut self, duration_s: f64) -> Self {
+        self.duration_s = duration_s;
+        self
+    }
+
+    /// Number of control samples N = round(duration / σ).
+    pub fn samples(&self) -> u64 {
+        let n = (self.duration_s / self.controller.sigma_s).round();
+        if n.is_finite() && n > 0.0 {
+            n as u64
+        } else {
+            0
+        }
+    }
+
+    /// The fixed fields of the summary.
+    pub fn run_info(&self) -> RunInfo {
+        RunInfo {
+            scenario: self.name.clone(),
+            controller: "rodr".into(),
+            sigma_s: self.controller.sigma_s,
+            seed: self.plant.disturbance.seed,
+            disturbance: self.plant.disturbance.amplitude_v > 0.0,
+            link_length_m: self.plant.link.length_m,
+            voltage_limit_v: self.controller.voltage_limit_v,
+            period_s: self.controller.trajectory.period_s().min(self.duration_s),
+        }
+    }
+}
+
+/// One control sample of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleRecord {
+    pub k: u64,
+    pub t_s: f64,
+    pub q_rad: Vector2<f64>,
+    pub qdot_radps: Vector2<f64>,
+    pub desired: DesiredState,
+    /// V_k as commanded (after the controller's clip), V.
+    pub voltage_v: Vector2<f64>,
+    /// P_d − P, m.
+    pub error_m: Vector2<f64>,
+}
+
+/// Runs the scenario; `on_sample` sees every sample in order. Returns the run summary.
+pub fn run(
+    scenario: &Scenario,
+    mut on_sample: impl FnMut(&SampleRecord),
+) -> Result<RunSummary, ControllerError> {
+    if !(scenario.duration_s.is_finite() && scenario.duration_s > 0.0) {
+        return Err(crate::error::invalid(
+            "duration_s",
+            format!("{} must be finite and > 0", scenario.duration_s),
+        ));
+    }
+    if scenario.plant.sigma_s != scenario.controller.sigma_s {
+        return Err(crate::error::invalid(
+            "sigma_s",
+            "the plant's hold period and the controller's σ differ",
+        ));
+    }
+    let started = Instant::now();
+    let mut plant =
+        ArmPlant::new(scenario.plant).map_err(|e| ControllerError::Plant(e.to_string()))?;
+    let mut controller = RodrController::new(scenario.controller.clone())?;
+    let n = scenario.samples();
+    let sigma = scenario.controller.sigma_s;
+    let lengths = scenario.plant.link.length_m;
+    let mut summary = SummaryBuilder::with_capacity(scenario.run_info(), n as usize);
+    for k in 0..n {
+        let t_s = k as f64 * sigma;
+        let state = plant.state();
+        let command = controller.step(&Sample {
+            t_s,
+            q_rad: state.q_rad,
+            qdot_radps: state.qdot_radps,
+        })?;
+        summary.push(
+            t_s,
+            &state.q_rad,
+            &command.desired.q_rad,
+            &command.voltage_v,
+        );
+        let error_m = kinematics::forward(lengths, &command.desired.q_rad)
+            - kinematics::forward(lengths, &state.q_rad);
+        on_sample(&SampleRecord {
+            k,
+            t_s,
+            q_rad: state.q_rad,
+            qdot_radps: state.qdot_radps,
+            desired: command.desired,
+            voltage_v: command.voltage_v,
+            error_m,
+        });
+        plant
+            .advance(&command.voltage_v)
+            .map_err(|e| ControllerError::Plant(e.to_string()))?;
+    }
+    Ok(summary.finish(started.elapsed().as_secs_f64()))
+}

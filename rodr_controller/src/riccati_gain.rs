@@ -1,0 +1,140 @@
+//! The discrete LQ gain K_k of section 4: eq. (31) and the Riccati recursion (32), started at
+//! p_{-1} = 0 and advanced one step per sample. Once p_k stops changing, the gain stays at the fixed
+//! point and no further work is done.
+
+use crate::error::{invalid, ControllerError};
+use nalgebra::{Complex, Matrix2, Matrix2x4, Matrix4, Matrix4x2};
+
+/// Relative change of p_k below which the recursion counts as converged.
+pub const CONVERGENCE_TOLERANCE: f64 = 1e-14;
+
+/// The time-varying LQ gain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RiccatiGain {
+    a: Matrix4<f64>,
+    b: Matrix4x2<f64>,
+    q: Matrix4<f64>,
+    r: Matrix2<f64>,
+    /// p_{k-1} before the next advance, p_k after it.
+    p: Matrix4<f64>,
+    k: Matrix2x4<f64>,
+    steps: u64,
+    converged: bool,
+}
+
+impl RiccatiGain {
+    /// A recursion at p_{-1} = 0 with weights Q = diag(q_diag), R = diag(r_diag) (eq. 30).
+    pub fn new(
+        a: Matrix4<f64>,
+        b: Matrix4x2<f64>,
+        q_diag: [f64; 4],
+        r_diag: [f64; 2],
+    ) -> Result<Self, ControllerError> {
+        if let Some(v) = q_diag.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(invalid(
+                "lq.q_diag",
+                format!("{v}: Q must be positive definite (every entry finite and > 0)"),
+            ));
+        }
+        if let Some(v) = r_diag.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(invalid(
+                "lq.r_diag",
+                format!("{v}: R must be positive definite (every entry finite and > 0)"),
+            ));
+        }
+        Ok(Self {
+            a,
+            b,
+            q: Matrix4::from_diagonal(&q_diag.into()),
+            r: Matrix2::from_diagonal(&r_diag.into()),
+            p: Matrix4::zeros(),
+            k: Matrix2x4::zeros(),
+            steps: 0,
+            converged: false,
+        })
+    }
+
+    /// K_k for the next sample: advances (32) once from p_{k-1} to p_k, then K_k from (31).
+    pub fn advance(&mut self) -> &Matrix2x4<f64> {
+        if self.converged {
+            return &self.k;
+        }
+        let (a, b, p) = (&self.a, &self.b, &self.p);
+        let pb = p * b;
+        let s = self.r + b.transpose() * pb;
+        let s_inv = inverse2(&s);
+        let pa = p * a;
+        // eq. (32): p_k = Q + AᵀpA − AᵀpB (R + BᵀpB)⁻¹ BᵀpA
+        let mut p_next =
+            self.q + a.transpose() * pa - a.transpose() * pb * s_inv * (b.transpose() * pa);
+        p_next = (p_next + p_next.transpose()) * 0.5;
+        // eq. (31): K_k = (R + Bᵀp_kB)⁻¹ Bᵀp_kA
+        let pnb = p_next * b;
+        let k = inverse2(&(self.r + b.transpose() * pnb)) * (pnb.transpose() * a);
+        let change = (p_next - self.p).amax();
+        let scale = p_next.amax();
+        self.converged = self.steps > 0 && change <= CONVERGENCE_TOLERANCE * scale;
+        self.p = p_next;
+        self.k = k;
+        self.steps += 1;
+        &self.k
+    }
+
+    /// The gain of the last advance.
+    pub fn gain(&self) -> &Matrix2x4<f64> {
+        &self.k
+    }
+
+    /// p_k of the last advance.
+    pub fn p(&self) -> &Matrix4<f64> {
+        &self.p
+    }
+
+    /// Recursion steps done (stops counting at convergence).
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// True once p_k has reached its fixed point.
+    pub fn is_converged(&self) -> bool {
+        self.converged
+    }
+
+    /// Runs the recursion to its fixed point (at most `max_steps`) and returns a copy there.
+    pub fn converged(mut self, max_steps: u64) -> Self {
+        for _ in 0..max_steps {
+            if self.converged {
+                break;
+            }
+            self.advance();
+        }
+        self
+    }
+
+    /// Residual of the discrete algebraic Riccati equation at p, relative to |p|:
+    /// |Q + AᵀpA − AᵀpB(R + BᵀpB)⁻¹BᵀpA − p| / |p|.
+    pub fn dare_relative_residual(&self) -> f64 {
+        let (a, b, p) = (&self.a, &self.b, &self.p);
+        let pb = p * b;
+        let rhs = self.q + a.transpose() * p * a
+            - a.transpose() * pb * inverse2(&(self.r + b.transpose() * pb)) * (pb.transpose() * a);
+        (rhs - p).amax() / p.amax()
+    }
+
+    /// A − BK for the last gain, the closed loop of eq. (35).
+    pub fn closed_loop(&self) -> Matrix4<f64> {
+        self.a - self.b * self.k
+    }
+
+    /// Eigenvalues of A − BK.
+    pub fn closed_loop_eigenvalues(&self) -> [Complex<f64>; 4] {
+        let ev = self.closed_loop().complex_eigenvalues();
+        [ev[0], ev[1], ev[2], ev[3]]
+    }
+}
+
+/// Inverse of a symmetric positive definite 2×2 matrix (R + BᵀpB with R > 0 always is).
+fn inverse2(m: &Matrix2<f64>) -> Matrix2<f64> {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]) / det
+}

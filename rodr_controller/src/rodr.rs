@@ -1,0 +1,240 @@
+//! The RODR control law: eq. (29) LQ term, eq. (24)-(26) time-delay estimate, eq. (34) final law,
+//! V = V_d − U (eq. 17), clipped to ±voltage_limit_v.
+//!
+//! A plain struct with a `step` method: the sample's time comes in with the sample; no clock, no I/O,
+//! no allocation per step.
+
+use crate::error::ControllerError;
+use crate::nominal_model::NominalModel;
+use crate::params::{ControllerParams, UncertaintyFeedback};
+use crate::riccati_gain::RiccatiGain;
+use crate::trajectory::{DesiredState, ReferenceGenerator, TrajectorySpec};
+use nalgebra::{Vector2, Vector4};
+
+/// One sample of the measured joint state, in joint-name order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// t_k, s.
+    pub t_s: f64,
+    pub q_rad: Vector2<f64>,
+    pub qdot_radps: Vector2<f64>,
+}
+
+/// The controller's answer to one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// V_k after the clip: finite and within ±voltage_limit_v, V.
+    pub voltage_v: Vector2<f64>,
+    /// q_d, q̇_d, q̈_d at t_k.
+    pub desired: DesiredState,
+    /// Motors whose voltage was clipped.
+    pub saturated: [bool; 2],
+    /// Estimate of the lumped uncertainty ψ_{k-1} (least-squares solution of eq. 24), V.
+    pub lumped_uncertainty_v: Vector2<f64>,
+    /// True once K_k has converged.
+    pub gain_converged: bool,
+}
+
+/// The RODR controller and all its state.
+#[derive(Debug, Clone)]
+pub struct RodrController {
+    params: ControllerParams,
+    model: NominalModel,
+    riccati: RiccatiGain,
+    reference: ReferenceGenerator,
+    /// E_{k-1}.
+    e_prev: Vector4<f64>,
+    /// U_{k-1} (as fed back, see [`UncertaintyFeedback`]).
+    u_prev: Vector2<f64>,
+    last_t_s: Option<f64>,
+    samples: u64,
+}
+
+impl RodrController {
+    /// A controller at k = 0 (p_{-1} = 0, U_0 = 0).
+    pub fn new(params: ControllerParams) -> Result<Self, ControllerError> {
+        params.validate()?;
+        let model = NominalModel::new(&params.nominal, params.sigma_s)?;
+        let riccati = RiccatiGain::new(model.a, model.b, params.lq.q_diag, params.lq.r_diag)?;
+        let reference = ReferenceGenerator::new(params.trajectory.clone())?;
+        Ok(Self {
+            params,
+            model,
+            riccati,
+            reference,
+            e_prev: Vector4::zeros(),
+            u_prev: Vector2::zeros(),
+            last_t_s: None,
+            samples: 0,
+        })
+    }
+
+    /// The parameters in force.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// The nominal model.
+    pub fn model(&self) -> &NominalModel {
+        &self.model
+    }
+
+    /// The Riccati recursion (its current gain, convergence, closed-loop eigenvalues).
+    pub fn riccati(&self) -> &RiccatiGain {
+        &self.riccati
+    }
+
+    /// Samples answered so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Changes the trajectory at run time, blending over `trajectory.blend_s` from `t_now_s`.
+    pub fn set_trajectory(
+        &mut self,
+        spec: TrajectorySpec,
+        t_now_s: f64,
+    ) -> Result<(), ControllerError> {
+        let blend = self.params.blend_s;
+        self.reference.set(spec.clone(), t_now_s, blend)?;
+        self.params.trajectory = spec;
+        Ok(())
+    }
+
+    /// Changes the blend time used by later trajectory changes.
+    pub fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
+        if !(blend_s.is_finite() && blend_s >= 0.0) {
+            return Err(crate::error::invalid(
+                "trajectory.blend_s",
+                format!("{blend_s} must be finite and >= 0"),
+            ));
+        }
+        self.params.blend_s = blend_s;
+        Ok(())
+    }
+
+    /// The desired state at t without stepping (for references of refused samples, plots).
+    pub fn desired_at(&mut self, t_s: f64) -> DesiredState {
+        self.reference.sample(t_s)
+    }
+
+    /// Like [`step`](Self::step), from slices in joint-name order (checks their length).
+    pub fn step_slices(
+        &mut self,
+        t_s: f64,
+        q_rad: &[f64],
+        qdot_radps: &[f64],
+    ) -> Result<Command, ControllerError> {
+        for (what, v) in [("position", q_rad), ("velocity", qdot_radps)] {
+            if v.len() != 2 {
+                return Err(ControllerError::WrongSize {
+                    what,
+                    got: v.len(),
+                    expected: 2,
+                });
+            }
+        }
+        self.step(&Sample {
+            t_s,
+            q_rad: Vector2::new(q_rad[0], q_rad[1]),
+            qdot_radps: Vector2::new(qdot_radps[0], qdot_radps[1]),
+        })
+    }
+
+    /// Answers sample k with V_k. A refused sample leaves the controller's state untouched.
+    pub fn step(&mut self, sample: &Sample) -> Result<Command, ControllerError> {
+        let t = sample.t_s;
+        if !t.is_finite() {
+            return Err(ControllerError::NonFiniteSample {
+                what: "time",
+                t_s: t,
+            });
+        }
+        if !sample.q_rad.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteSample {
+                what: "position",
+                t_s: t,
+            });
+        }
+        if !sample.qdot_radps.iter().all(|v| v.is_finite()) {
+            return Err(ControllerError::NonFiniteSample {
+                what: "velocity",
+                t_s: t,
+            });
+        }
+        if let Some(previous_s) = self.last_t_s {
+            if t <= previous_s {
+                return Err(ControllerError::TimeWentBackwards { t_s: t, previous_s });
+            }
+        }
+        let desired = self.reference.sample(t);
+        let x_d = Vector4::new(
+            desired.q_rad[0],
+            desired.q_rad[1],
+            desired.qdot_radps[0],
+            desired.qdot_radps[1],
+        );
+        let x = Vector4::new(
+            sample.q_rad[0],
+            sample.q_rad[1],
+            sample.qdot_radps[0],
+            sample.qdot_radps[1],
+        );
+        // eq. (16)
+        let e = x_d - x;
+        // eq. (14)
+        let v_d =
+            self.model
+                .desired_voltage(&desired.q_rad, &desired.qdot_radps, &desired.qddot_radps2);
+        // eq. (31)-(32), one recursion step per sample
+        let k_gain = *self.riccati.advance();
+        let (u, psi) = if self.samples == 0 {
+            // U_0 = 0 (section 4)
+            (Vector2::zeros(), Vector2::zeros())
+        } else {
+            // eq. (24): Bψ_{k-1} = E_k − A E_{k-1} − B U_{k-1}; ψ_{k-1} by least squares.
+            let b_psi = e - self.model.a * self.e_prev - self.model.b * self.u_prev;
+            let psi = self.model.b_pinv * b_psi;
+            // eq. (29) U_1 = −K_k E_k; eq. (25) U_2 = −ψ_{k-1}; together eq. (34) solved for U_k.
+            (-(k_gain * e) - psi, psi)
+        };
+        // eq. (17): V = V_d − U, then the controller's own clip (Assumption 3).
+        let (voltage_v, saturated) = clip(&(v_d - u), self.params.voltage_limit_v);
+        let u_fed_back = match self.params.uncertainty_feedback {
+            UncertaintyFeedback::Applied => v_d - voltage_v,
+            UncertaintyFeedback::Unclipped => u,
+        };
+        self.e_prev = e;
+        self.u_prev = if u_fed_back.iter().all(|v| v.is_finite()) {
+            u_fed_back
+        } else {
+            Vector2::zeros()
+        };
+        self.last_t_s = Some(t);
+        self.samples += 1;
+        Ok(Command {
+            voltage_v,
+            desired,
+            saturated,
+            lumped_uncertainty_v: psi,
+            gain_converged: self.riccati.is_converged(),
+        })
+    }
+}
+
+/// Clips to ±limit; a non-finite entry becomes 0 V (never sent to a motor).
+pub fn clip(v: &Vector2<f64>, limit_v: f64) -> (Vector2<f64>, [bool; 2]) {
+    let mut out = Vector2::zeros();
+    let mut sat = [false; 2];
+    for i in 0..2 {
+        out[i] = if v[i].is_finite() {
+            if v[i].abs() >= limit_v {
+                sat[i] = true;
+            }
+            v[i].clamp(-limit_v, limit_v)
+        } else {
+            0.0
+        };
+    }
+    (out, sat)
+}
