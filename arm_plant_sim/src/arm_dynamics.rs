@@ -83,6 +83,38 @@ impl ArmDynamics {
         (m1 * lc1 + m2 * l1) * g * q[0].sin() + m2 * lc2 * g * (q[0] + q[1]).sin()
     }
 
+    /// D(q), C(q, q̇)·q̇ and g(q) together, with each trigonometric function evaluated once (the
+    /// integrator's hot path; same values as [`inertia`](Self::inertia), [`coriolis`](Self::coriolis),
+    /// [`gravity`](Self::gravity)).
+    #[inline]
+    pub fn terms(
+        &self,
+        q: &Vector2<f64>,
+        qdot: &Vector2<f64>,
+    ) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+        let [m1, m2] = self.links.mass_kg;
+        let [l1, _] = self.links.length_m;
+        let [lc1, lc2] = self.links.com_m;
+        let [i1, i2] = self.links.inertia_kgm2;
+        let g = self.gravity_mps2;
+        let (s2, c2) = q[1].sin_cos();
+        let c1 = q[0].cos();
+        let c12 = (q[0] + q[1]).cos();
+        let d11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2;
+        let d12 = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2;
+        let d22 = m2 * lc2 * lc2 + i2;
+        let h = self.coupling() * s2;
+        let c_qdot = Vector2::new(
+            -h * qdot[1] * qdot[0] - h * (qdot[0] + qdot[1]) * qdot[1],
+            h * qdot[0] * qdot[0],
+        );
+        let grav = Vector2::new(
+            (m1 * lc1 + m2 * l1) * g * c1 + m2 * lc2 * g * c12,
+            m2 * lc2 * g * c12,
+        );
+        (Matrix2::new(d11, d12, d12, d22), c_qdot, grav)
+    }
+
     /// Time derivative of D(q) along q̇ (used to check C against D: Ḋ − 2C is skew-symmetric).
     pub fn inertia_rate(&self, q: &Vector2<f64>, qdot: &Vector2<f64>) -> Matrix2<f64> {
         let h = self.coupling() * q[1].sin();

@@ -48,6 +48,10 @@ pub struct ArmPlant {
     step: u64,
     electrical_open: bool,
     last_terminal_v: Vector2<f64>,
+    /// Precomputed J_m/r², B_m/r², K_m/r.
+    reflected_inertia: Vector2<f64>,
+    reflected_damping: Vector2<f64>,
+    joint_torque_per_amp: Vector2<f64>,
 }
 
 impl ArmPlant {
@@ -84,6 +88,9 @@ impl ArmPlant {
             step: 0,
             electrical_open: false,
             last_terminal_v: Vector2::zeros(),
+            reflected_inertia: params.motor.reflected_inertia(),
+            reflected_damping: params.motor.reflected_damping(),
+            joint_torque_per_amp: params.motor.joint_torque(&Vector2::new(1.0, 1.0)),
         })
     }
 
@@ -173,11 +180,12 @@ impl ArmPlant {
         } else {
             motor.current_rate(terminal_v, &current, &qdot)
         };
-        let inertia = self.arm.inertia(&q) + Matrix2::from_diagonal(&motor.reflected_inertia());
-        let drive = motor.joint_torque(&current)
-            - motor.reflected_damping().component_mul(&qdot)
-            - self.arm.coriolis(&q, &qdot) * qdot
-            - self.arm.gravity(&q);
+        let (d, c_qdot, gravity) = self.arm.terms(&q, &qdot);
+        let inertia = d + Matrix2::from_diagonal(&self.reflected_inertia);
+        let drive = self.joint_torque_per_amp.component_mul(&current)
+            - self.reflected_damping.component_mul(&qdot)
+            - c_qdot
+            - gravity;
         let qddot = solve_spd2(&inertia, &drive);
         let mut dx = X::zeros();
         dx.fixed_rows_mut::<2>(0).copy_from(&qdot);

@@ -59,6 +59,11 @@ pub struct RunSummary {
     pub period_s: f64,
 }
 
+/// x ≥ threshold, with NaN counting as above (a NaN error is not settled).
+fn at_or_above(x: f64, threshold: f64) -> bool {
+    x >= threshold || x.is_nan()
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Row {
     t_s: f64,
@@ -147,13 +152,13 @@ impl SummaryBuilder {
                 max_x = max_x.max(r.e[0].abs());
                 max_y = max_y.max(r.e[1].abs());
             }
-            if !(norm < SETTLE_THRESHOLD_M) {
+            if at_or_above(norm, SETTLE_THRESHOLD_M) {
                 settle = Some(r.t_s);
             }
             let mut sat = false;
-            for i in 0..2 {
-                max_v[i] = max_v[i].max(r.v[i].abs());
-                sat |= !(r.v[i].abs() < info.voltage_limit_v);
+            for (max, v) in max_v.iter_mut().zip(r.v.iter()) {
+                *max = max.max(v.abs());
+                sat |= at_or_above(v.abs(), info.voltage_limit_v);
             }
             if sat {
                 saturated += 1;
@@ -170,7 +175,7 @@ impl SummaryBuilder {
         }
         let final_norm = self.rows.last().map_or(f64::NAN, |r| r.e.norm());
         if let Some(last) = self.rows.last() {
-            if !(last.e.norm() < SETTLE_THRESHOLD_M) {
+            if at_or_above(last.e.norm(), SETTLE_THRESHOLD_M) {
                 settle = None;
             }
         }

@@ -156,7 +156,7 @@ pub const MAX_WAYPOINTS: usize = 100_000;
 impl PeriodicSpline {
     /// Solves the cyclic tridiagonal system M_{j-1} + 4M_j + M_{j+1} = 6(y_{j+1} − 2y_j + y_{j-1})/h².
     pub fn new(waypoints_rad: &[f64], period_s: f64) -> Result<Self, ControllerError> {
-        if waypoints_rad.len() % 2 != 0 {
+        if !waypoints_rad.len().is_multiple_of(2) {
             return Err(invalid(
                 "trajectory.waypoints_rad",
                 format!(

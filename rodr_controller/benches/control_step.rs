@@ -1,0 +1,58 @@
+//! Criterion benchmarks: one controller step, and the full 40 s paper-sim1 offline run.
+//! Run: `cargo bench -p rodr_controller --bench control_step`
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use rodr_controller::offline;
+use rodr_controller::{ControllerParams, RodrController, Sample};
+use std::time::Duration;
+
+fn controller_step(c: &mut Criterion) {
+    let mut ctl = RodrController::new(ControllerParams::default()).expect("default parameters");
+    let mut k = 0u64;
+    // The gain recursion runs for about 12 s of samples before it converges: bench both phases.
+    c.bench_function("controller_step_riccati_running", |b| {
+        b.iter(|| {
+            let t = k as f64 * 1e-3;
+            k += 1;
+            black_box(ctl.step(black_box(&Sample {
+                t_s: t,
+                q_rad: [t.cos(), 1.0].into(),
+                qdot_radps: [0.1, 0.0].into(),
+            })))
+        })
+    });
+    let mut ctl = RodrController::new(ControllerParams::default()).expect("default parameters");
+    let mut k = 0u64;
+    while !ctl.riccati().is_converged() {
+        let _ = ctl.step(&Sample {
+            t_s: k as f64 * 1e-3,
+            q_rad: [1.0, 1.0].into(),
+            qdot_radps: [0.0, 0.0].into(),
+        });
+        k += 1;
+    }
+    c.bench_function("controller_step_gain_converged", |b| {
+        b.iter(|| {
+            let t = k as f64 * 1e-3;
+            k += 1;
+            black_box(ctl.step(black_box(&Sample {
+                t_s: t,
+                q_rad: [t.cos(), 1.0].into(),
+                qdot_radps: [0.1, 0.0].into(),
+            })))
+        })
+    });
+}
+
+fn offline_run(c: &mut Criterion) {
+    let scenario = offline::scenario("paper-sim1").expect("known scenario");
+    let mut g = c.benchmark_group("offline");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    g.bench_function("paper_sim1_40s", |b| {
+        b.iter(|| black_box(offline::run(&scenario, |_| {})))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, controller_step, offline_run);
+criterion_main!(benches);

@@ -1,0 +1,124 @@
+//! The paper's Simulations 1 and 2 in the offline closed loop at σ = 1 ms.
+
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
+use rodr_controller::offline::{self, Scenario};
+use rodr_controller::UncertaintyFeedback;
+
+fn voltages(s: &Scenario) -> (Vec<[f64; 2]>, arm_plant_sim::run_summary::RunSummary) {
+    let mut v = Vec::new();
+    let summary = offline::run(s, |r| {
+        assert!(r.voltage_v.iter().all(|x| x.is_finite() && x.abs() <= 40.0));
+        assert!(r
+            .q_rad
+            .iter()
+            .chain(r.qdot_radps.iter())
+            .all(|x| x.is_finite()));
+        v.push([r.voltage_v[0], r.voltage_v[1]]);
+    })
+    .unwrap();
+    (v, summary)
+}
+
+#[test]
+fn simulation_1_settles_and_tracks_to_a_few_tenths_of_a_millimetre() {
+    let s = offline::scenario("paper-sim1").unwrap();
+    let (_, sum) = voltages(&s);
+    assert_eq!(sum.samples, 40_000);
+    let settle = sum.settle_time_s.expect("settles");
+    assert!(settle > 1.0 && settle < 10.0, "settle {settle} s");
+    assert!(
+        sum.max_error_norm_last_period_m < 5e-4,
+        "{}",
+        sum.max_error_norm_last_period_m
+    );
+    assert!(
+        sum.final_error_norm_m < 2.26e-4,
+        "{}",
+        sum.final_error_norm_m
+    );
+    assert!(sum.max_abs_voltage_v.iter().all(|v| *v <= 40.0 && *v > 1.0));
+    assert_eq!(sum.non_finite_samples, 0);
+
+    let quiet = offline::scenario("paper-sim1")
+        .unwrap()
+        .without_disturbance();
+    let (_, q) = voltages(&quiet);
+    assert!(!q.disturbance);
+    assert!(q.max_error_norm_last_period_m < 0.5 * sum.max_error_norm_last_period_m);
+    assert!(q.rms_voltage_step_v[0] < sum.rms_voltage_step_v[0]);
+}
+
+#[test]
+fn simulation_2_keeps_the_error_small_from_zero_initial_error() {
+    let s = offline::scenario("paper-sim2").unwrap();
+    let (_, sum) = voltages(&s);
+    assert!(
+        sum.max_abs_error_x_after_10s_m < 5e-4,
+        "{}",
+        sum.max_abs_error_x_after_10s_m
+    );
+    assert!(
+        sum.max_abs_error_y_after_10s_m < 5e-4,
+        "{}",
+        sum.max_abs_error_y_after_10s_m
+    );
+    assert!(
+        sum.max_error_norm_m < 1e-3,
+        "never leaves the path: {}",
+        sum.max_error_norm_m
+    );
+    let (_, q) = voltages(
+        &offline::scenario("paper-sim2")
+            .unwrap()
+            .without_disturbance(),
+    );
+    assert!(q.max_abs_error_x_after_10s_m < sum.max_abs_error_x_after_10s_m);
+    assert!(q.max_abs_error_y_after_10s_m < sum.max_abs_error_y_after_10s_m);
+}
+
+#[test]
+fn same_seed_is_bit_identical_and_other_seeds_differ() {
+    let s = offline::scenario("paper-sim1").unwrap().with_duration(10.0);
+    let (a, _) = voltages(&s);
+    let (b, _) = voltages(&s);
+    assert_eq!(a.len(), 10_000);
+    assert!(a
+        .iter()
+        .zip(&b)
+        .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits()));
+    let (c, _) = voltages(&s.clone().with_seed(7));
+    assert_ne!(a, c);
+}
+
+#[test]
+fn the_applied_voltage_is_what_the_time_delay_estimate_feeds_back() {
+    // A large initial error against a 26 V limiter saturates motor 1 at the start (tracking itself
+    // needs about 23.5 V). Feeding back the applied U_{k-1} (V_d − V after the clip) keeps the
+    // estimate of eq. (24) honest. Feeding back the unclipped U_{k-1} books the clipped part as
+    // "uncertainty" and winds the loop up: twice the saturated samples, and motor 2, which never
+    // needed more than about 13 V, is driven to the limit as well.
+    let mut applied = offline::scenario("paper-sim1").unwrap();
+    applied.controller.voltage_limit_v = 26.0;
+    applied.plant.voltage_limit_v = 26.0;
+    applied.plant.initial.positions_rad = Some([-1.0, 2.5]);
+    let mut unclipped = applied.clone();
+    unclipped.controller.uncertainty_feedback = UncertaintyFeedback::Unclipped;
+    let (_, a) = voltages(&applied);
+    let (_, u) = voltages(&unclipped);
+    assert!(a.saturated_samples > 0, "the scenario must saturate");
+    assert!(a.max_abs_voltage_v.iter().all(|v| *v <= 26.0));
+    assert!(
+        a.settle_time_s.is_some_and(|t| t < 10.0),
+        "{:?}",
+        a.settle_time_s
+    );
+    assert!(a.max_error_norm_last_period_m < 5e-4);
+    assert!(
+        u.saturated_samples as f64 > 1.5 * a.saturated_samples as f64,
+        "{} vs {}",
+        u.saturated_samples,
+        a.saturated_samples
+    );
+    assert!(a.max_abs_voltage_v[1] < 20.0 && u.max_abs_voltage_v[1] >= 26.0);
+}
