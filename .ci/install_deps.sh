@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Installs what building and testing rodr needs on a fresh Debian machine with a Rust toolchain:
+# system packages (apt), then the Python venv of independent implementations (.ci/setup_venv.sh).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+pkgs=(python3-venv iproute2 util-linux pkg-config libfontconfig1-dev fonts-dejavu-core)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+  if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
+  echo "installing: ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+"$root/.ci/setup_venv.sh"

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The test command of the README: installs what the tests need, builds (with the network),
+# then runs the whole suite inside a loopback-only network namespace (DDS never leaves the machine).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+.ci/install_deps.sh
+export RODR_PYTHON="$root/.venv/bin/python"
+cargo build --release --workspace --all-targets
+.ci/netns.sh cargo test --release --workspace --offline "$@"
