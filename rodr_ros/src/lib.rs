@@ -1,1 +1,139 @@
-//! placeholder
+//! ROS 2 glue shared by the rodr nodes (`rodr_controller`, `arm_plant_sim`) and `rodr-bag`,
+//! on ros2-client 0.12.1 / RustDDS 0.15.1 (see DESIGN.md and `notes/ros2-client.md`).
+//!
+//! - [`ros_args`]: the `--ros-args` command line (`-p`, `--params-file`, `-r`, `--log-level`,
+//!   `-e`), which ros2-client does not parse.
+//! - [`context`]: the DDS context from `ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
+//!   `ROS_AUTOMATIC_DISCOVERY_RANGE` (loopback only via RustDDS `with_only_networks`).
+//! - [`qos`]: the topic table's QoS profiles (reliable, non-blocking writers) and rosbag2's
+//!   `offered_qos_profiles` text.
+//! - [`shutdown`]: a flag set by SIGINT/SIGTERM.
+//! - [`node`]: a node with declared, validated parameters, its spinner on a thread, and
+//!   parameter changes delivered through a channel.
+//! - [`log`](mod@log): stderr + `/rosout` logging, rate limiting.
+//! - [`raw`]: subscribing and publishing serialized CDR without decoding (recorder, player).
+//!
+//! A node's main, in outline:
+//! ```no_run
+//! use rodr_ros::{qos, ros_args, NodeSpec, ParamValue, RosNode};
+//! # fn main() -> Result<(), rodr_ros::RosError> {
+//! let argv: Vec<String> = std::env::args().skip(1).collect();
+//! let args = ros_args::parse(&argv, "my_node")?;
+//! let spec = NodeSpec::new("my_node")
+//!     .param("sigma_s", ParamValue::Double(0.001))
+//!     .validator(|name, v| match name {
+//!         "sigma_s" if v.as_f64().is_none_or(|s| s <= 0.0) => Err("must be > 0".into()),
+//!         _ => Ok(()),
+//!     });
+//! let stop = rodr_ros::install_shutdown_flag()?;
+//! let ctx = rodr_ros::ros_context()?;
+//! let mut node = RosNode::new(&ctx, spec, &args)?; // refuses bad -p values
+//! let sigma = node.param_f64("sigma_s")?;
+//! let states = node.publisher::<msgs::JointState>("/joint_states", &qos::joint_states_qos())?;
+//! while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+//!     for (name, value) in node.poll_param_updates() { /* apply */ }
+//!     # break;
+//! }
+//! drop(states);
+//! node.shutdown(); // stops the spinner, joins it, drops the node before the context
+//! # let _ = sigma; Ok(()) }
+//! ```
+//!
+//! # The DDS integration test
+//!
+//! `tests/dds_probe.rs` re-runs its own test binary as a child process (a node `probe`
+//! publishing JointStates) and checks from the parent process: typed and raw reception
+//! (byte-exact against `msgs::to_cdr`), a remap, an integer given for a double parameter,
+//! the parameter service (validator refusal with its reason, type-change refusal, an
+//! accepted change reaching the child's loop), a raw-published command reaching the child,
+//! and that bad `-p` values / unknown flags stop the child at startup with exit code 2.
+//! Two processes, because two ros2-client contexts in one process may not hear each other
+//! (Atostek/ros2-client#39). It must run inside a network namespace with only loopback and
+//! passes with a SKIP message elsewhere (it checks `/proc/net/dev`; `/sys/class/net` does not
+//! follow `unshare -n`). Build outside, run inside:
+//! ```text
+//! cargo test --release -p rodr_ros --no-run
+//! unshare -n sh -c 'ip link set lo up; ip link set lo multicast on; \
+//!   ip route add 224.0.0.0/4 dev lo; cargo test --release --offline -p rodr_ros'
+//! ```
+
+pub mod context;
+pub mod log;
+pub mod node;
+pub mod qos;
+pub mod raw;
+pub mod ros_args;
+pub mod shutdown;
+
+pub use context::{context_with, ros_context, DdsConfig, DiscoveryRange};
+pub use log::{RateLimitedLog, RosLogger};
+pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
+pub use raw::{RawMessage, RawPublisher, RawSubscription};
+pub use ros2_client::ros2::LogLevel;
+pub use ros_args::{ParamOrigin, ParamValue, RosArgs, RosArgsError};
+pub use shutdown::install_shutdown_flag;
+
+/// Errors of this crate (argument errors are wrapped from [`RosArgsError`]).
+#[derive(Debug, thiserror::Error)]
+pub enum RosError {
+    /// Bad ROS arguments.
+    #[error(transparent)]
+    Args(#[from] RosArgsError),
+    /// A bad environment variable.
+    #[error("environment variable {var}={value:?}: {reason}")]
+    Env {
+        /// The variable.
+        var: String,
+        /// Its value.
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A parameter value that is refused.
+    #[error("parameter '{name}' (value from {origin}): {reason}")]
+    Parameter {
+        /// The parameter.
+        name: String,
+        /// Where the value came from.
+        origin: String,
+        /// Why it is refused.
+        reason: String,
+    },
+    /// A `-p` for a parameter the node does not have.
+    #[error("'{name}' given with -p is not a parameter of node {node} (its parameters: {known})")]
+    UndeclaredParameter {
+        /// The name given.
+        name: String,
+        /// The node.
+        node: String,
+        /// The declared names.
+        known: String,
+    },
+    /// An invalid node, topic or type name.
+    #[error("invalid name: {0}")]
+    Name(String),
+    /// Creating a DDS entity failed.
+    #[error("DDS: {0}")]
+    Dds(String),
+    /// Creating the node failed.
+    #[error("cannot create the node: {0}")]
+    Node(String),
+    /// Installing a signal handler failed.
+    #[error("cannot install a signal handler: {0}")]
+    Signal(#[source] std::io::Error),
+    /// Starting a thread failed.
+    #[error("cannot start a thread: {0}")]
+    Thread(#[source] std::io::Error),
+    /// Taking a sample failed.
+    #[error("read: {0}")]
+    Read(String),
+    /// Publishing failed.
+    #[error("write: {0}")]
+    Write(String),
+    /// A non-blocking reliable publish found the send window full; the sample was not sent.
+    #[error("write would block: the reliable send window is full (sample dropped)")]
+    WouldBlock,
+    /// A serialized message that cannot be used.
+    #[error("raw message: {0}")]
+    RawEncoding(String),
+}
