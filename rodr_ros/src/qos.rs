@@ -6,7 +6,11 @@
 //! depth) is full. `Fail` makes it return `WriteError::WouldBlock` at once instead, so the
 //! control loop never blocks (DESIGN.md: "the publisher must never block the control loop");
 //! the caller counts such failures. The reliability kind is what matching looks at, so these
-//! profiles also suit the subscriptions of the same topics.
+//! profiles also suit the subscriptions of the same topics. `tests/dds_probe.rs` reproduces
+//! the trap with a reader whose process is stopped: after 8192 unacknowledged samples each
+//! `Fail` publish returns `WouldBlock` in microseconds, while the default waits 100 ms. Before
+//! any reliable reader matches, a volatile writer keeps only its history depth and never
+//! refuses.
 
 use std::time::Duration;
 
