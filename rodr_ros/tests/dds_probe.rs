@@ -432,6 +432,14 @@ fn reliable_publish_does_not_block_when_the_reader_stalls() {
     let waiting = node
         .publisher::<JointState>("/nb_test", &waiting_qos)
         .unwrap();
+    // With no reader at all, a reliable volatile writer never refuses (it keeps its depth).
+    let lonely = node
+        .publisher::<JointState>("/nb_nobody", &joint_states_qos())
+        .unwrap();
+    for i in 0..20_000 {
+        write_result(lonely.publish(JointState::default()))
+            .unwrap_or_else(|e| panic!("publish {i} without readers: {e}"));
+    }
     let end = Instant::now() + Duration::from_secs(30);
     while (publisher.get_subscription_count(node.node()) == 0
         || waiting.get_subscription_count(node.node()) == 0)
