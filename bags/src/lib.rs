@@ -1,0 +1,33 @@
+//! MCAP bags for rodr (DESIGN.md, "Parts and how data flows": `bags`).
+//!
+//! - [`writer::BagWriter`]: writes a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read;
+//! - [`reader::Bag`]: opens a `.mcap` or a rosbag2 directory, lists topics, iterates messages in
+//!   log-time order, decodes them with `msgs`, and reads what survives of a damaged file;
+//! - [`export`]: one CSV per topic; [`plot`]: the paper's figures 2-4; [`info`]: the summary
+//!   `rodr-bag info` prints;
+//! - [`qos`]: the rosbag2 `offered_qos_profiles` YAML.
+
+pub mod error;
+pub mod export;
+pub mod info;
+pub mod plot;
+pub mod qos;
+pub mod reader;
+pub mod run;
+pub mod writer;
+
+pub use error::{BagError, Result};
+pub use reader::{AnyMessage, Bag, BagMessage, ChannelInfo, MetadataRecord};
+pub use writer::{BagWriter, ChannelId, Compression, WriterOptions};
+
+/// Default topic names (DESIGN.md, "Topics").
+pub mod topics {
+    /// Joint states from the plant.
+    pub const JOINT_STATES: &str = "/joint_states";
+    /// Motor voltage commands from the controller.
+    pub const MOTOR_VOLTAGES: &str = "/motor_voltages";
+    /// The controller's q_d, q̇_d per sample.
+    pub const REFERENCE: &str = "/rodr_controller/reference";
+    /// Simulation time (lockstep).
+    pub const CLOCK: &str = "/clock";
+}

@@ -1,0 +1,353 @@
+//! The paper's figures from a bag, as PNG (plotters, bitmap backend):
+//! - fig. 2: end-point path P and desired path P_d in the x-y plane (P from eq. (58));
+//! - fig. 3: the end-point error norm |P_d − P| over time, log scale;
+//! - fig. 4: the two commanded motor voltages over time.
+//!
+//! Text is rendered by plotters' pure-Rust `ab_glyph` path from a TrueType font read at run
+//! time: `$RODR_PLOT_FONT`, else DejaVu Sans (Debian package `fonts-dejavu-core`), else a few
+//! other common sans fonts. No fontconfig or freetype is needed to build or run.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::combinators::IntoLogRange;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::error::{BagError, Result};
+use crate::reader::Bag;
+use crate::run::{load_run, RunData, RunTopics};
+
+/// Font files tried in order after `$RODR_PLOT_FONT`.
+pub const FONT_CANDIDATES: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/liberation/LiberationSans-Regular.ttf",
+    "/usr/share/fonts/truetype/freefont/FreeSans.ttf",
+    "/System/Library/Fonts/Supplemental/Arial.ttf",
+];
+
+static FONT: OnceLock<std::result::Result<PathBuf, String>> = OnceLock::new();
+
+fn register(path: &Path) -> std::result::Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    // plotters keeps registered fonts for the life of the process.
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+        .map_err(|_| format!("{}: not a usable TrueType/OpenType font", path.display()))
+}
+
+/// Loads the figure font once per process; returns the file used.
+pub fn load_font() -> Result<PathBuf> {
+    FONT.get_or_init(|| {
+        if let Some(p) = std::env::var_os("RODR_PLOT_FONT") {
+            let p = PathBuf::from(p);
+            return register(&p)
+                .map(|()| p)
+                .map_err(|e| format!("RODR_PLOT_FONT={e}"));
+        }
+        for c in FONT_CANDIDATES {
+            let p = Path::new(c);
+            if p.is_file() && register(p).is_ok() {
+                return Ok(p.to_owned());
+            }
+        }
+        Err(format!(
+            "none of {} exists; install the Debian package fonts-dejavu-core or set \
+             RODR_PLOT_FONT to a .ttf file",
+            FONT_CANDIDATES[0]
+        ))
+    })
+    .clone()
+    .map_err(BagError::NoFont)
+}
+
+fn plot_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> BagError + '_ {
+    move |e| BagError::Plot {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    }
+}
+
+/// Range covering `v` with a margin; a flat series gets ±1 around its value.
+fn padded(min: f64, max: f64, frac: f64) -> (f64, f64) {
+    if !(min.is_finite() && max.is_finite()) {
+        return (-1.0, 1.0);
+    }
+    let span = max - min;
+    if span <= f64::EPSILON * max.abs().max(1.0) {
+        return (min - 1.0, max + 1.0);
+    }
+    (min - frac * span, max + frac * span)
+}
+
+const BLUE_P: RGBColor = RGBColor(31, 119, 180);
+const RED_D: RGBColor = RGBColor(214, 39, 40);
+const GREEN_2: RGBColor = RGBColor(44, 160, 44);
+
+/// Fig. 2: the end-point path P(q) and the desired path P_d = P(q_d) in the x-y plane.
+pub fn plot_path(run: &RunData, path: &Path) -> Result<()> {
+    load_font()?;
+    if run.states.is_empty() {
+        return Err(BagError::MissingData(
+            "no joint states to draw the path".into(),
+        ));
+    }
+    let l = run.link_lengths;
+    let actual: Vec<(f64, f64)> = run
+        .states
+        .iter()
+        .map(|s| crate::run::end_point(s.q, l))
+        .map(|p| (p[0], p[1]))
+        .collect();
+    let desired: Vec<(f64, f64)> = run
+        .references
+        .iter()
+        .map(|s| crate::run::end_point(s.q, l))
+        .map(|p| (p[0], p[1]))
+        .collect();
+    let all = actual.iter().chain(&desired);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in all {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    // Equal scales on both axes: a square window around the data.
+    let half = ((x1 - x0).max(y1 - y0) * 0.55).max(1e-3);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let e = plot_err(path);
+    let root = BitMapBackend::new(path, (820, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("End-point path (fig. 2)", ("sans-serif", 26))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 20))
+        .draw()
+        .map_err(&e)?;
+    if !desired.is_empty() {
+        chart
+            .draw_series(LineSeries::new(desired, RED_D.stroke_width(3)))
+            .map_err(&e)?
+            .label("desired path P_d")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], RED_D.stroke_width(3)));
+    }
+    let start = actual[0];
+    chart
+        .draw_series(LineSeries::new(actual, BLUE_P.stroke_width(1)))
+        .map_err(&e)?
+        .label("end point P")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLUE_P.stroke_width(2)));
+    chart
+        .draw_series(std::iter::once(Circle::new(start, 6, BLACK.filled())))
+        .map_err(&e)?
+        .label("P(0)")
+        .legend(|(x, y)| Circle::new((x + 12, y), 5, BLACK.filled()));
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 18))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// Fig. 3: |P_d − P| over time, on a log scale (states paired with references by stamp).
+pub fn plot_error(run: &RunData, path: &Path) -> Result<()> {
+    load_font()?;
+    if run.tracking.is_empty() {
+        return Err(BagError::MissingData(
+            "no joint state has a reference of the same stamp: cannot compute |P_d - P|".into(),
+        ));
+    }
+    let positive = run
+        .tracking
+        .iter()
+        .map(|s| s.error_norm)
+        .filter(|v| *v > 0.0 && v.is_finite());
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for v in positive {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        // All errors exactly zero.
+        lo = 1e-12;
+        hi = 1e-11;
+    }
+    let lo = 10f64.powf(lo.log10().floor()).max(1e-16);
+    let hi = 10f64.powf(hi.log10().ceil()).max(lo * 10.0);
+    let t0 = run.tracking.first().map_or(0.0, |s| s.t);
+    let t1 = run.tracking.last().map_or(1.0, |s| s.t).max(t0 + 1e-3);
+    let e = plot_err(path);
+    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("End-point error norm (fig. 3)", ("sans-serif", 26))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(90)
+        .build_cartesian_2d(t0..t1, (lo..hi).log_scale())
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("|P_d - P| [m] (log scale)")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 20))
+        .draw()
+        .map_err(&e)?;
+    chart
+        .draw_series(LineSeries::new(
+            run.tracking.iter().map(|s| (s.t, s.error_norm.max(lo))),
+            BLUE_P.stroke_width(1),
+        ))
+        .map_err(&e)?
+        .label("|P_d - P|")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLUE_P.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 18))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// Fig. 4: the commanded motor voltages over time.
+pub fn plot_voltages(run: &RunData, path: &Path) -> Result<()> {
+    load_font()?;
+    if run.voltages.is_empty() {
+        return Err(BagError::MissingData("no motor voltage commands".into()));
+    }
+    let n = run.voltages.iter().map(|v| v.v.len()).max().unwrap_or(0);
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for v in run.voltages.iter().flat_map(|s| s.v.iter()) {
+        if v.is_finite() {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    let (lo, hi) = padded(lo, hi, 0.08);
+    let t0 = run.voltages.first().map_or(0.0, |s| s.t);
+    let t1 = run.voltages.last().map_or(1.0, |s| s.t).max(t0 + 1e-3);
+    let e = plot_err(path);
+    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Motor voltages (fig. 4)", ("sans-serif", 26))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("voltage [V]")
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 20))
+        .draw()
+        .map_err(&e)?;
+    let colors = [BLUE_P, RED_D, GREEN_2];
+    for k in 0..n {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(
+                run.voltages
+                    .iter()
+                    .filter_map(|s| s.v.get(k).map(|v| (s.t, *v))),
+                c.stroke_width(1),
+            ))
+            .map_err(&e)?
+            .label(format!("v{} (motor {})", k + 1, k + 1))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 18))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// What [`plot_run`] produced.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PlotOutput {
+    /// Figures written.
+    pub written: Vec<PathBuf>,
+    /// Figures left out, with the reason.
+    pub skipped: Vec<(String, String)>,
+}
+
+/// File names of the figures.
+pub const FIG2: &str = "fig2_path.png";
+/// See [`FIG2`].
+pub const FIG3: &str = "fig3_error_norm.png";
+/// See [`FIG2`].
+pub const FIG4: &str = "fig4_voltages.png";
+
+/// Writes figs. 2-4 into `dir` (created if missing). A figure whose data is missing is skipped
+/// and listed; it is an error only if none can be drawn or a drawing fails.
+pub fn plot_run(run: &RunData, dir: &Path) -> Result<PlotOutput> {
+    load_font()?;
+    std::fs::create_dir_all(dir).map_err(|e| BagError::io(dir, e))?;
+    let mut out = PlotOutput::default();
+    type Fig = fn(&RunData, &Path) -> Result<()>;
+    let figs: [(&str, Fig); 3] = [(FIG2, plot_path), (FIG3, plot_error), (FIG4, plot_voltages)];
+    for (name, f) in figs {
+        let p = dir.join(name);
+        match f(run, &p) {
+            Ok(()) => out.written.push(p),
+            Err(BagError::MissingData(why)) => out.skipped.push((name.to_owned(), why)),
+            Err(e) => return Err(e),
+        }
+    }
+    if out.written.is_empty() {
+        let why: Vec<String> = out
+            .skipped
+            .iter()
+            .map(|(n, w)| format!("{n}: {w}"))
+            .collect();
+        return Err(BagError::MissingData(format!(
+            "no figure could be drawn ({})",
+            why.join("; ")
+        )));
+    }
+    Ok(out)
+}
+
+/// [`load_run`] then [`plot_run`].
+pub fn plot_bag(
+    bag: &Bag,
+    dir: &Path,
+    topics: &RunTopics,
+    link_lengths: Option<[f64; 2]>,
+) -> Result<PlotOutput> {
+    let run = load_run(bag, topics, link_lengths)?;
+    plot_run(&run, dir)
+}
