@@ -205,10 +205,22 @@ impl ArmPlant {
     /// Returns what the limiter did.
     pub fn advance(&mut self, command_v: &Vector2<f64>) -> Result<Limited, PlantError> {
         let (applied, limited) = self.limiter.apply(command_v);
+        self.advance_substeps(|_| applied)?;
+        Ok(limited)
+    }
+
+    /// Integrates one period σ with the voltage of each substep j (0..substeps) given by
+    /// `command_v(j)`, each passed through the limiter: for a driver-like plant that applies a
+    /// command from the moment it arrives (to the substep, σ/substeps).
+    pub fn advance_substeps(
+        &mut self,
+        mut command_v: impl FnMut(u32) -> Vector2<f64>,
+    ) -> Result<(), PlantError> {
         let substeps = self.params.integrator.substeps;
         let sigma = self.params.sigma_s;
         let h = sigma / f64::from(substeps);
         for j in 0..substeps {
+            let (applied, _) = self.limiter.apply(&command_v(j));
             let t_sub = (self.step as f64 + f64::from(j) / f64::from(substeps)) * sigma;
             let xi = self.disturbance.at(t_sub);
             let v = applied - xi;
@@ -222,7 +234,7 @@ impl ArmPlant {
         }
         self.step += 1;
         if self.x.iter().all(|v| v.is_finite()) {
-            Ok(limited)
+            Ok(())
         } else {
             Err(PlantError::NonFiniteState { t_s: self.time_s() })
         }

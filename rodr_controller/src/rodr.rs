@@ -48,6 +48,8 @@ pub struct RodrController {
     u_prev: Vector2<f64>,
     last_t_s: Option<f64>,
     samples: u64,
+    /// False until a sample was answered (and after [`RodrController::reset_memory`]).
+    memory_valid: bool,
 }
 
 impl RodrController {
@@ -66,6 +68,7 @@ impl RodrController {
             u_prev: Vector2::zeros(),
             last_t_s: None,
             samples: 0,
+            memory_valid: false,
         })
     }
 
@@ -111,6 +114,25 @@ impl RodrController {
         }
         self.params.blend_s = blend_s;
         Ok(())
+    }
+
+    /// Changes the controller's clip, V (finite and > 0).
+    pub fn set_voltage_limit_v(&mut self, limit_v: f64) -> Result<(), ControllerError> {
+        if !(limit_v.is_finite() && limit_v > 0.0) {
+            return Err(crate::error::invalid(
+                "voltage_limit_v",
+                format!("{limit_v} must be finite and > 0"),
+            ));
+        }
+        self.params.voltage_limit_v = limit_v;
+        Ok(())
+    }
+
+    /// Forgets E_{k-1} and U_{k-1}: the next sample is answered as sample 0 is (U = 0), while the
+    /// gain recursion and the trajectory go on. For a restart after a gap in the measurements,
+    /// where eq. (24) would otherwise read the whole gap as uncertainty.
+    pub fn reset_memory(&mut self) {
+        self.memory_valid = false;
     }
 
     /// The desired state at t without stepping (for references of refused samples, plots).
@@ -188,7 +210,7 @@ impl RodrController {
                 .desired_voltage(&desired.q_rad, &desired.qdot_radps, &desired.qddot_radps2);
         // eq. (31)-(32), one recursion step per sample
         let k_gain = *self.riccati.advance();
-        let (u, psi) = if self.samples == 0 {
+        let (u, psi) = if !self.memory_valid {
             // U_0 = 0 (section 4)
             (Vector2::zeros(), Vector2::zeros())
         } else {
@@ -212,6 +234,7 @@ impl RodrController {
         };
         self.last_t_s = Some(t);
         self.samples += 1;
+        self.memory_valid = true;
         Ok(Command {
             voltage_v,
             desired,

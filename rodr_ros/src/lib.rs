@@ -64,6 +64,7 @@ pub mod qos;
 pub mod raw;
 pub mod ros_args;
 pub mod shutdown;
+pub mod stats;
 
 pub use context::{context_with, ros_context, DdsConfig, DiscoveryRange};
 pub use log::{RateLimitedLog, RosLogger};
@@ -72,6 +73,7 @@ pub use raw::{RawMessage, RawPublisher, RawSubscription};
 pub use ros2_client::ros2::LogLevel;
 pub use ros_args::{ParamOrigin, ParamValue, RosArgs, RosArgsError};
 pub use shutdown::install_shutdown_flag;
+pub use stats::MicrosHistogram;
 
 /// Errors of this crate (argument errors are wrapped from [`RosArgsError`]).
 #[derive(Debug, thiserror::Error)]

@@ -1,0 +1,196 @@
+//! Lockstep (DESIGN.md "Time: two modes"): the plant owns time.
+//!
+//! Start: wait until the joint-state writer and the command reader are both matched, plus
+//! `lockstep_grace_s` (a match seen here is not yet a match there), then discard any command
+//! received before sample 0. Sample k: publish `/clock` = t_k and `/joint_states` stamped
+//! t_k = k·σ (exact integer nanoseconds), wait for the command answering k (the first command
+//! after the state: the command carries no stamp), hold it over [t_k, t_k + σ), integrate. If none
+//! comes within `lockstep_timeout_s`, publish state k again and warn; the controller's second
+//! answer then comes too, and one later command byte-identical to the one applied for k is dropped.
+//! No sample is skipped or applied twice. A command that cannot be used (wrong size, NaN) is still
+//! the answer to k: the limiter makes it 0 V, and the refusal is logged.
+
+use super::params::NodeSettings;
+use super::{command_voltages, joint_state, Io};
+use arm_plant_sim::ArmPlant;
+use futures::{FutureExt, StreamExt};
+use msgs::{Clock, Time};
+use nalgebra::Vector2;
+use rodr_ros::MicrosHistogram;
+use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+pub fn run(
+    node: &mut RosNode,
+    io: &Io,
+    mut plant: ArmPlant,
+    settings: &NodeSettings,
+    stop: &AtomicBool,
+) -> Result<(), String> {
+    let logger = node.logger().clone();
+    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
+    let mut log = match settings.command_log_path.as_str() {
+        "" => None,
+        path => Some(std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| format!("cannot create command_log_path {path}: {e}"))?,
+        )),
+    };
+    // Wait for the controller.
+    let waiting_since = Instant::now();
+    let mut last_note = Instant::now();
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        let readers = io.states.get_subscription_count(node.node());
+        let writers = io.commands.get_publisher_count(node.node());
+        if readers >= 1 && writers >= 1 {
+            break;
+        }
+        if last_note.elapsed() > Duration::from_secs(5) {
+            logger.info(&format!(
+                "waiting for the controller: /joint_states has {readers} reader(s), /motor_voltages {writers} writer(s) ({:.0} s)",
+                waiting_since.elapsed().as_secs_f64()
+            ));
+            last_note = Instant::now();
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_secs_f64(settings.lockstep_grace_s));
+    let mut discarded = 0u64;
+    while let Ok(Some(_)) = io.commands.take() {
+        discarded += 1;
+    }
+    logger.info(&format!(
+        "controller matched after {:.2} s; starting at sample 0{}",
+        waiting_since.elapsed().as_secs_f64(),
+        if discarded > 0 {
+            format!(" ({discarded} early commands discarded)")
+        } else {
+            String::new()
+        }
+    ));
+
+    let sigma_s = plant.params().sigma_s;
+    let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
+    let samples: u64 = if settings.duration_s > 0.0 {
+        (settings.duration_s / sigma_s).round() as u64
+    } else {
+        u64::MAX
+    };
+    let mut lockstep_timeout = Duration::from_secs_f64(settings.lockstep_timeout_s);
+    let mut round_trip = MicrosHistogram::new(1_000_000);
+    let (mut resends, mut dropped_duplicates, mut refused, mut publish_failures) =
+        (0u64, 0u64, 0u64, 0u64);
+    // (remaining duplicates to drop, the command applied for the sample they answer)
+    let mut duplicates: (u64, Vec<f64>) = (0, Vec::new());
+    let started = Instant::now();
+    let mut last_params = Instant::now();
+    let mut done = 0u64;
+    let mut stream = std::pin::pin!(io.commands.async_stream());
+    let result: Result<(), String> = smol::block_on(async {
+        for k in 0..samples {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let stamp = Time::from_nanos(k as i64 * sigma_ns);
+            let state = joint_state(&plant, stamp, &settings.joint_names);
+            let mut publish_state = |state: &msgs::JointState| {
+                if rodr_ros::write_result(io.clock.publish(Clock { clock: stamp })).is_err() {
+                    publish_failures += 1;
+                }
+                if rodr_ros::write_result(io.states.publish(state.clone())).is_err() {
+                    publish_failures += 1;
+                }
+            };
+            publish_state(&state);
+            let sent = Instant::now();
+            let mut resends_k = 0u64;
+            let data = loop {
+                let mut timeout = FutureExt::fuse(smol::Timer::after(lockstep_timeout));
+                futures::select! {
+                    r = stream.select_next_some() => match r {
+                        Ok((msg, _)) => {
+                            if duplicates.0 > 0 && bits_equal(&msg.data, &duplicates.1) {
+                                duplicates.0 -= 1;
+                                dropped_duplicates += 1;
+                                continue;
+                            }
+                            break Some(msg);
+                        }
+                        Err(e) => limiter.log(&logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
+                    },
+                    _ = timeout => {
+                        if stop.load(Ordering::Relaxed) {
+                            break None;
+                        }
+                        resends += 1;
+                        resends_k += 1;
+                        logger.warn(&format!("no command for sample {k} within {} s: publishing it again", lockstep_timeout.as_secs_f64()));
+                        publish_state(&state);
+                    }
+                }
+            };
+            let Some(msg) = data else { break };
+            round_trip.record(sent.elapsed().as_micros() as u64);
+            let v = match command_voltages(&msg) {
+                Ok(v) => v,
+                Err(reason) => {
+                    refused += 1;
+                    limiter.log(
+                        &logger,
+                        LogLevel::Warn,
+                        "bad-command",
+                        &format!("unusable command for sample {k}: {reason}; applying 0 V"),
+                    );
+                    [0.0, 0.0]
+                }
+            };
+            if let Some(w) = log.as_mut() {
+                writeln!(w, "{k},{},{}", v[0], v[1])
+                    .map_err(|e| format!("writing the command log failed: {e}"))?;
+            }
+            if resends_k > 0 {
+                duplicates = (resends_k, msg.data.clone());
+            }
+            plant
+                .advance(&Vector2::new(v[0], v[1]))
+                .map_err(|e| e.to_string())?;
+            done = k + 1;
+            if last_params.elapsed() > Duration::from_millis(50) {
+                last_params = Instant::now();
+                for (name, value) in node.poll_param_updates() {
+                    if name == "lockstep_timeout_s" {
+                        if let Some(s) = value.as_f64() {
+                            lockstep_timeout = Duration::from_secs_f64(s);
+                        }
+                    }
+                    logger.info(&format!("{name} = {value:?}"));
+                }
+            }
+        }
+        Ok(())
+    });
+    if let Some(mut w) = log {
+        w.flush()
+            .map_err(|e| format!("writing the command log failed: {e}"))?;
+    }
+    result?;
+    let wall = started.elapsed().as_secs_f64();
+    let summary = format!(
+        "{{\"node\": \"arm_plant_sim\", \"mode\": \"lockstep\", \"samples\": {done}, \"simulated_s\": {}, \"wall_time_s\": {wall:.3}, \"samples_per_s\": {:.0}, \"round_trip\": {}, \"resends\": {resends}, \"dropped_duplicates\": {dropped_duplicates}, \"refused_commands\": {refused}, \"publish_failures\": {publish_failures}}}",
+        done as f64 * sigma_s,
+        done as f64 / wall.max(1e-9),
+        round_trip.json()
+    );
+    logger.info(&format!("run finished: {summary}"));
+    println!("{summary}");
+    Ok(())
+}
+
+fn bits_equal(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}

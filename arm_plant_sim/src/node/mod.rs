@@ -1,0 +1,172 @@
+//! The `arm_plant_sim` node: a thin shell around [`ArmPlant`]. It plays the part a hardware driver
+//! plays (ros2_control's hardware side): publishes `/joint_states`, takes `/motor_voltages`.
+//! Lockstep (`use_sim_time:=true`): the plant owns time and publishes `/clock`. Real time: paced by
+//! the wall clock, every command applied from the moment it arrives, 0 V after
+//! `command_timeout_s` without one (the watchdog a driver has).
+
+mod lockstep;
+pub mod params;
+mod realtime;
+
+use arm_plant_sim::ArmPlant;
+use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
+use rodr_ros::{qos, NodeSpec, ParamValue, RosNode};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+const NODE_NAME: &str = "arm_plant_sim";
+
+pub const HELP: &str = "\
+arm_plant_sim: the electrically driven two-link elbow arm of the RODR paper (PM DC motors with
+inductance, voltage limiter, random disturbance at the motor terminals, RK4), as a ROS 2 node that
+stands where a hardware driver would.
+
+USAGE
+  arm_plant_sim [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]
+
+TOPICS
+  publishes   /joint_states    sensor_msgs/msg/JointState  name, position rad, velocity rad/s,
+                               effort = motor torque at the joint K_m·I_a/r N·m; stamp = sample time
+              /clock           rosgraph_msgs/msg/Clock     lockstep only: simulation time
+  subscribes  /motor_voltages  std_msgs/msg/Float64MultiArray  [v1, v2] V in joint_names order
+
+TIME
+  use_sim_time:=true   lockstep: waits for the controller, then per sample k publishes /clock and
+                       /joint_states at t_k = k·σ and waits for the one command answering it
+                       (resends after lockstep_timeout_s); duration_s > 0 ends the run with status 0
+  use_sim_time:=false  real time: integrates paced by the wall clock, publishes every σ, applies each
+                       command from its arrival, 0 V after command_timeout_s without a command
+
+PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_s)
+  sigma_s 0.001 · link.mass_kg [15, 6] · link.length_m [1, 1] · link.com_m [0.5, 0.5]
+  link.inertia_kgm2 [5, 2] · gravity_mps2 9.81 · motor.back_emf [0.26, 0.26]
+  motor.rotor_inertia [2e-4, 2e-4] · motor.rotor_damping [8.17e-4, 1.38e-3]
+  motor.gear_ratio [1/107.82, 1/53.7063] · motor.resistance_ohm [1.6, 1.6]
+  motor.inductance_h [1e-3, 1e-3] · motor.torque_constant [0.26, 0.26] · voltage_limit_v 40
+  disturbance.amplitude_v 4 · disturbance.hold_s 2 · disturbance.seed 0
+  initial.end_point_m [1, 1] · initial.positions_rad [] (takes precedence when set)
+  initial.velocities_radps [0, 0] · initial.elbow q2_positive|q2_negative · integrator.substeps 10
+  joint_names [joint1, joint2] · command_timeout_s 0.1 · lockstep_timeout_s 1.0
+  lockstep_grace_s 0.5 · duration_s 0 (forever) · command_log_path \"\" · use_sim_time false
+
+ENVIRONMENT
+  ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.
+";
+
+/// The node's endpoints.
+pub struct Io {
+    pub states: ros2_client::Publisher<JointState>,
+    pub clock: ros2_client::Publisher<Clock>,
+    pub commands: ros2_client::Subscription<Float64MultiArray>,
+}
+
+/// The joint state message of the plant now.
+pub fn joint_state(plant: &ArmPlant, stamp: Time, names: &[String]) -> JointState {
+    let s = plant.state();
+    let effort = plant.joint_effort_nm();
+    JointState {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        name: names.to_vec(),
+        position: vec![s.q_rad[0], s.q_rad[1]],
+        velocity: vec![s.qdot_radps[0], s.qdot_radps[1]],
+        effort: vec![effort[0], effort[1]],
+    }
+}
+
+/// The two voltages of a command, or why they cannot be used.
+pub fn command_voltages(msg: &Float64MultiArray) -> Result<[f64; 2], String> {
+    match msg.data.as_slice() {
+        [a, b] if a.is_finite() && b.is_finite() => Ok([*a, *b]),
+        [_, _] => Err(format!("non-finite voltage in {:?}", msg.data)),
+        other => Err(format!(
+            "{} voltages, expected 2 (joint_names order)",
+            other.len()
+        )),
+    }
+}
+
+pub fn main(argv: &[String]) -> i32 {
+    if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
+        print!("{HELP}");
+        return 0;
+    }
+    match run(argv) {
+        Ok(()) => 0,
+        Err((code, msg)) => {
+            eprintln!("[ERROR] [{NODE_NAME}]: {msg}");
+            code
+        }
+    }
+}
+
+fn run(argv: &[String]) -> Result<(), (i32, String)> {
+    let args = rodr_ros::ros_args::parse(argv, NODE_NAME).map_err(|e| (2, e.to_string()))?;
+    let accepted: Arc<Mutex<BTreeMap<String, ParamValue>>> = Arc::new(Mutex::new(BTreeMap::new()));
+    let started = Arc::new(AtomicBool::new(false));
+    let mut spec = NodeSpec::new(NODE_NAME);
+    for (name, value) in params::declared() {
+        spec = spec.param(&name, value);
+    }
+    let (acc, st) = (accepted.clone(), started.clone());
+    let spec = spec.validator(move |name, value| {
+        if !st.load(Ordering::Acquire) {
+            return Ok(());
+        }
+        let mut acc = acc
+            .lock()
+            .map_err(|_| "internal: parameter lock poisoned".to_string())?;
+        let candidate = params::check_change(&acc, name, value)?;
+        *acc = candidate;
+        Ok(())
+    });
+    let resolved = rodr_ros::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
+    let start_map: BTreeMap<String, ParamValue> = resolved.values.into_iter().collect();
+    let (plant_params, settings) =
+        params::plant_params(&start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
+    let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
+
+    let stop = rodr_ros::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
+    let ctx = rodr_ros::ros_context().map_err(|e| (2, e.to_string()))?;
+    let mut node = RosNode::new(&ctx, spec, &args).map_err(|e| (2, e.to_string()))?;
+    if let Ok(mut acc) = accepted.lock() {
+        *acc = node.params().clone();
+    }
+    started.store(true, Ordering::Release);
+    for (name, origin) in node.ignored_params() {
+        node.logger().warn(&format!(
+            "ignoring `{name}` from {origin}: not a parameter of this node"
+        ));
+    }
+    let io = Io {
+        states: node
+            .publisher::<JointState>("/joint_states", &qos::joint_states_qos())
+            .map_err(|e| (1, e.to_string()))?,
+        clock: node
+            .publisher::<Clock>("/clock", &qos::clock_qos())
+            .map_err(|e| (1, e.to_string()))?,
+        commands: node
+            .subscription::<Float64MultiArray>("/motor_voltages", &qos::motor_voltages_qos())
+            .map_err(|e| (1, e.to_string()))?,
+    };
+    node.logger().info(&format!(
+        "simulated arm up: σ = {} s, {} substeps, {} mode, disturbance ±{} V (seed {}), limit ±{} V, duration {}",
+        plant_params.sigma_s,
+        plant_params.integrator.substeps,
+        if settings.use_sim_time { "lockstep" } else { "real-time" },
+        plant_params.disturbance.amplitude_v,
+        plant_params.disturbance.seed,
+        plant_params.voltage_limit_v,
+        if settings.duration_s > 0.0 { format!("{} s", settings.duration_s) } else { "forever".into() },
+    ));
+    let result = if settings.use_sim_time {
+        lockstep::run(&mut node, &io, plant, &settings, &stop)
+    } else {
+        realtime::run(&mut node, io, plant, &settings, stop.clone())
+    };
+    node.logger().info("shutting down");
+    result.map_err(|e| (1, e))
+}

@@ -1,0 +1,283 @@
+//! The plant node's ROS parameters (DESIGN.md, node `arm_plant_sim`) and their mapping onto
+//! [`PlantParams`].
+
+use arm_plant_sim::kinematics::ElbowBranch;
+use arm_plant_sim::PlantParams;
+use rodr_ros::ParamValue;
+use std::collections::BTreeMap;
+
+/// Parameters that may change while the node runs; every other one is fixed after start.
+pub const CHANGEABLE: &[&str] = &["command_timeout_s", "lockstep_timeout_s"];
+
+/// Node-level settings beside the physics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSettings {
+    pub joint_names: Vec<String>,
+    pub command_timeout_s: f64,
+    pub lockstep_timeout_s: f64,
+    /// 0 = forever.
+    pub duration_s: f64,
+    /// Lockstep: wait this long after both endpoints matched before sample 0, s.
+    pub lockstep_grace_s: f64,
+    /// If set, every applied command is written here as `k,v1,v2` (lockstep) or `t_s,v1,v2`.
+    pub command_log_path: String,
+    pub use_sim_time: bool,
+}
+
+fn d2(v: [f64; 2]) -> ParamValue {
+    ParamValue::DoubleArray(v.to_vec())
+}
+
+/// Declared parameters and defaults.
+pub fn declared() -> Vec<(String, ParamValue)> {
+    let p = PlantParams::default();
+    vec![
+        ("sigma_s".into(), ParamValue::Double(p.sigma_s)),
+        ("link.mass_kg".into(), d2(p.link.mass_kg)),
+        ("link.length_m".into(), d2(p.link.length_m)),
+        ("link.com_m".into(), d2(p.link.com_m)),
+        ("link.inertia_kgm2".into(), d2(p.link.inertia_kgm2)),
+        ("gravity_mps2".into(), ParamValue::Double(p.gravity_mps2)),
+        ("motor.back_emf".into(), d2(p.motor.back_emf)),
+        ("motor.rotor_inertia".into(), d2(p.motor.rotor_inertia)),
+        ("motor.rotor_damping".into(), d2(p.motor.rotor_damping)),
+        ("motor.gear_ratio".into(), d2(p.motor.gear_ratio)),
+        ("motor.resistance_ohm".into(), d2(p.motor.resistance_ohm)),
+        ("motor.inductance_h".into(), d2(p.motor.inductance_h)),
+        ("motor.torque_constant".into(), d2(p.motor.torque_constant)),
+        (
+            "voltage_limit_v".into(),
+            ParamValue::Double(p.voltage_limit_v),
+        ),
+        (
+            "disturbance.amplitude_v".into(),
+            ParamValue::Double(p.disturbance.amplitude_v),
+        ),
+        (
+            "disturbance.hold_s".into(),
+            ParamValue::Double(p.disturbance.hold_s),
+        ),
+        (
+            "disturbance.seed".into(),
+            ParamValue::Integer(p.disturbance.seed as i64),
+        ),
+        (
+            "initial.end_point_m".into(),
+            ParamValue::DoubleArray(vec![1.0, 1.0]),
+        ),
+        (
+            "initial.positions_rad".into(),
+            ParamValue::DoubleArray(vec![]),
+        ),
+        (
+            "initial.velocities_radps".into(),
+            d2(p.initial.velocities_radps),
+        ),
+        (
+            "initial.elbow".into(),
+            ParamValue::String("q2_positive".into()),
+        ),
+        (
+            "integrator.substeps".into(),
+            ParamValue::Integer(i64::from(p.integrator.substeps)),
+        ),
+        (
+            "joint_names".into(),
+            ParamValue::StringArray(vec!["joint1".into(), "joint2".into()]),
+        ),
+        ("command_timeout_s".into(), ParamValue::Double(0.1)),
+        ("lockstep_timeout_s".into(), ParamValue::Double(1.0)),
+        ("lockstep_grace_s".into(), ParamValue::Double(0.5)),
+        ("duration_s".into(), ParamValue::Double(0.0)),
+        ("command_log_path".into(), ParamValue::String(String::new())),
+    ]
+}
+
+fn get<'a>(m: &'a BTreeMap<String, ParamValue>, name: &str) -> Result<&'a ParamValue, String> {
+    m.get(name)
+        .ok_or_else(|| format!("parameter `{name}` missing"))
+}
+
+fn f64_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
+    get(m, name)?
+        .as_f64()
+        .ok_or_else(|| format!("`{name}` must be a double"))
+}
+
+fn vec_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<Vec<f64>, String> {
+    get(m, name)?
+        .as_f64_array()
+        .ok_or_else(|| format!("`{name}` must be a double array"))
+}
+
+fn array2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<[f64; 2], String> {
+    let v = vec_of(m, name)?;
+    <[f64; 2]>::try_from(v.as_slice())
+        .map_err(|_| format!("`{name}` must have 2 values, got {}", v.len()))
+}
+
+fn optional2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<Option<[f64; 2]>, String> {
+    let v = vec_of(m, name)?;
+    match v.len() {
+        0 => Ok(None),
+        2 => Ok(Some([v[0], v[1]])),
+        n => Err(format!("`{name}` must have 2 values (or none), got {n}")),
+    }
+}
+
+fn positive(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
+    let v = f64_of(m, name)?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("`{name}` = {v} must be finite and > 0"))
+    }
+}
+
+/// The physics and the node settings from the node's parameters, fully validated.
+pub fn plant_params(
+    m: &BTreeMap<String, ParamValue>,
+) -> Result<(PlantParams, NodeSettings), String> {
+    let mut p = PlantParams::default();
+    p.sigma_s = f64_of(m, "sigma_s")?;
+    p.link.mass_kg = array2(m, "link.mass_kg")?;
+    p.link.length_m = array2(m, "link.length_m")?;
+    p.link.com_m = array2(m, "link.com_m")?;
+    p.link.inertia_kgm2 = array2(m, "link.inertia_kgm2")?;
+    p.gravity_mps2 = f64_of(m, "gravity_mps2")?;
+    p.motor.back_emf = array2(m, "motor.back_emf")?;
+    p.motor.rotor_inertia = array2(m, "motor.rotor_inertia")?;
+    p.motor.rotor_damping = array2(m, "motor.rotor_damping")?;
+    p.motor.gear_ratio = array2(m, "motor.gear_ratio")?;
+    p.motor.resistance_ohm = array2(m, "motor.resistance_ohm")?;
+    p.motor.inductance_h = array2(m, "motor.inductance_h")?;
+    p.motor.torque_constant = array2(m, "motor.torque_constant")?;
+    p.voltage_limit_v = f64_of(m, "voltage_limit_v")?;
+    p.disturbance.amplitude_v = f64_of(m, "disturbance.amplitude_v")?;
+    p.disturbance.hold_s = f64_of(m, "disturbance.hold_s")?;
+    let seed = get(m, "disturbance.seed")?
+        .as_i64()
+        .ok_or("`disturbance.seed` must be an integer")?;
+    p.disturbance.seed =
+        u64::try_from(seed).map_err(|_| format!("`disturbance.seed` = {seed} must be >= 0"))?;
+    p.initial.positions_rad = optional2(m, "initial.positions_rad")?;
+    p.initial.end_point_m = optional2(m, "initial.end_point_m")?;
+    p.initial.velocities_radps = array2(m, "initial.velocities_radps")?;
+    p.initial.elbow = match get(m, "initial.elbow")?.as_str() {
+        Some("q2_positive") => ElbowBranch::Q2Positive,
+        Some("q2_negative") => ElbowBranch::Q2Negative,
+        _ => return Err("`initial.elbow` must be \"q2_positive\" or \"q2_negative\"".into()),
+    };
+    let substeps = get(m, "integrator.substeps")?
+        .as_i64()
+        .ok_or("`integrator.substeps` must be an integer")?;
+    p.integrator.substeps = u32::try_from(substeps)
+        .ok()
+        .filter(|s| (1..=10_000).contains(s))
+        .ok_or_else(|| format!("`integrator.substeps` = {substeps} must be in 1..=10000"))?;
+    p.validate().map_err(|e| e.to_string())?;
+    arm_plant_sim::ArmPlant::new(p).map_err(|e| e.to_string())?;
+    let joint_names = get(m, "joint_names")?
+        .as_string_array()
+        .ok_or("`joint_names` must be a string array")?
+        .to_vec();
+    if joint_names.len() != 2 || joint_names[0].is_empty() || joint_names[0] == joint_names[1] {
+        return Err(format!(
+            "`joint_names` must be 2 distinct non-empty names, got {joint_names:?}"
+        ));
+    }
+    let duration_s = f64_of(m, "duration_s")?;
+    if !(duration_s.is_finite() && duration_s >= 0.0) {
+        return Err(format!(
+            "`duration_s` = {duration_s} must be finite and >= 0 (0 = forever)"
+        ));
+    }
+    let grace = f64_of(m, "lockstep_grace_s")?;
+    if !(grace.is_finite() && grace >= 0.0) {
+        return Err(format!(
+            "`lockstep_grace_s` = {grace} must be finite and >= 0"
+        ));
+    }
+    let settings = NodeSettings {
+        joint_names,
+        command_timeout_s: positive(m, "command_timeout_s")?,
+        lockstep_timeout_s: positive(m, "lockstep_timeout_s")?,
+        duration_s,
+        lockstep_grace_s: grace,
+        command_log_path: get(m, "command_log_path")?
+            .as_str()
+            .unwrap_or_default()
+            .to_string(),
+        use_sim_time: get(m, "use_sim_time")
+            .ok()
+            .and_then(ParamValue::as_bool)
+            .unwrap_or(false),
+    };
+    Ok((p, settings))
+}
+
+/// The rule for a change while running.
+pub fn check_change(
+    accepted: &BTreeMap<String, ParamValue>,
+    name: &str,
+    value: &ParamValue,
+) -> Result<BTreeMap<String, ParamValue>, String> {
+    if !CHANGEABLE.contains(&name) {
+        return Err(format!(
+            "`{name}` is fixed after start (the simulated arm is built from it); restart the node to change it"
+        ));
+    }
+    let mut candidate = accepted.clone();
+    candidate.insert(name.to_string(), value.clone());
+    plant_params(&candidate)?;
+    Ok(candidate)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn defaults() -> BTreeMap<String, ParamValue> {
+        let mut m: BTreeMap<String, ParamValue> = declared().into_iter().collect();
+        m.insert("use_sim_time".into(), ParamValue::Bool(false));
+        m
+    }
+
+    #[test]
+    fn defaults_are_the_library_defaults() {
+        let (p, s) = plant_params(&defaults()).unwrap();
+        assert_eq!(p, PlantParams::default());
+        assert_eq!(s.duration_s, 0.0);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_a_reason() {
+        let mut m = defaults();
+        m.insert(
+            "motor.resistance_ohm".into(),
+            ParamValue::DoubleArray(vec![-1.0, 1.6]),
+        );
+        assert!(plant_params(&m)
+            .unwrap_err()
+            .contains("motor.resistance_ohm"));
+        let mut m = defaults();
+        m.insert(
+            "initial.end_point_m".into(),
+            ParamValue::DoubleArray(vec![5.0, 0.0]),
+        );
+        assert!(plant_params(&m).unwrap_err().contains("out of reach"));
+        let mut m = defaults();
+        m.insert("disturbance.seed".into(), ParamValue::Integer(-3));
+        assert!(plant_params(&m).is_err());
+        let e = check_change(
+            &defaults(),
+            "link.mass_kg",
+            &ParamValue::DoubleArray(vec![1.0, 1.0]),
+        )
+        .unwrap_err();
+        assert!(e.contains("fixed after start"));
+        assert!(check_change(&defaults(), "command_timeout_s", &ParamValue::Double(0.2)).is_ok());
+        assert!(check_change(&defaults(), "command_timeout_s", &ParamValue::Double(0.0)).is_err());
+    }
+}

@@ -1,0 +1,144 @@
+//! Lockstep (`use_sim_time:=true`): the plant owns time. Every joint state is answered with exactly
+//! one command: a new stamp is computed at t_k = k·σ with k = round(stamp/σ) (the offline
+//! runner's k·σ, so both are bit-identical); a stamp already answered gets the byte-identical
+//! command again without recomputing. Unusable messages are refused with a logged reason and get
+//! no answer (the plant never sends them; a third party's message must not be answered with a
+//! command the plant would take for its own).
+
+use super::{apply_change, changes_from_updates, reference_message, voltage_message, Io, JointMap};
+use futures::StreamExt;
+use msgs::{Float64MultiArray, JointState};
+use rodr_controller::{RodrController, Sample};
+use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Sample index of a stamp: round(stamp / σ), in integer nanoseconds.
+pub fn sample_index(stamp_ns: i64, sigma_ns: i64) -> i64 {
+    (stamp_ns + sigma_ns / 2).div_euclid(sigma_ns)
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    answered: u64,
+    resent: u64,
+    refused: u64,
+    publish_failures: u64,
+}
+
+pub fn run(
+    node: &mut RosNode,
+    io: &Io,
+    mut ctl: RodrController,
+    stop: &AtomicBool,
+) -> Result<(), String> {
+    let sigma_s = ctl.params().sigma_s;
+    let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
+    let map = JointMap::new(&ctl.params().joint_names);
+    let mut last: Option<(i64, Float64MultiArray, JointState)> = None;
+    let mut counters = Counters::default();
+    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
+    let mut state_timeout_s = ctl.params().state_timeout_s;
+    let logger = node.logger().clone();
+    let mut stream = std::pin::pin!(io.states.async_stream());
+    smol::block_on(async {
+        let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            futures::select! {
+                r = stream.select_next_some() => {
+                    let msg = match r {
+                        Ok((msg, _info)) => msg,
+                        Err(e) => {
+                            limiter.log(&logger, LogLevel::Error, "read", &format!("reading /joint_states failed: {e}"));
+                            continue;
+                        }
+                    };
+                    let s = match map.extract(&msg) {
+                        Ok(s) => s,
+                        Err(reason) => {
+                            counters.refused += 1;
+                            limiter.log(&logger, LogLevel::Warn, "refused", &format!("refused a joint state: {reason}"));
+                            continue;
+                        }
+                    };
+                    let k = sample_index(s.stamp_ns, sigma_ns);
+                    let (volts, reference) = match &last {
+                        Some((last_k, v, r)) if *last_k == k => {
+                            counters.resent += 1;
+                            (v.clone(), r.clone())
+                        }
+                        Some((last_k, _, _)) if k < *last_k => {
+                            counters.refused += 1;
+                            limiter.log(&logger, LogLevel::Warn, "backwards",
+                                &format!("refused a joint state: stamp {} ns (sample {k}) is before sample {last_k}", s.stamp_ns));
+                            continue;
+                        }
+                        _ => {
+                            let sample = Sample {
+                                t_s: k as f64 * sigma_s,
+                                q_rad: s.q_rad.into(),
+                                qdot_radps: s.qdot_radps.into(),
+                            };
+                            match ctl.step(&sample) {
+                                Ok(cmd) => {
+                                    let v = voltage_message(&cmd);
+                                    let r = reference_message(&cmd, msg.header.stamp, map.names());
+                                    counters.answered += 1;
+                                    last = Some((k, v.clone(), r.clone()));
+                                    (v, r)
+                                }
+                                Err(e) => {
+                                    counters.refused += 1;
+                                    limiter.log(&logger, LogLevel::Warn, "step", &format!("refused a joint state: {e}"));
+                                    continue;
+                                }
+                            }
+                        }
+                    };
+                    if rodr_ros::write_result(io.voltages.publish(volts)).is_err() {
+                        counters.publish_failures += 1;
+                        limiter.log(&logger, LogLevel::Warn, "publish", "publishing /motor_voltages failed (send window full)");
+                    }
+                    if rodr_ros::write_result(io.reference.publish(reference)).is_err() {
+                        counters.publish_failures += 1;
+                    }
+                }
+                _ = tick.next() => {
+                    let updates = node.poll_param_updates();
+                    if !updates.is_empty() {
+                        let t_now = last.as_ref().map_or(0.0, |(k, _, _)| *k as f64 * sigma_s);
+                        for change in changes_from_updates(node.params(), &updates) {
+                            let line = apply_change(&mut ctl, &change, t_now, &mut state_timeout_s);
+                            logger.info(&line);
+                        }
+                    }
+                }
+            }
+        }
+    });
+    let summary = format!(
+        "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"refused\": {}, \"publish_failures\": {}}}",
+        counters.answered, counters.resent, counters.refused, counters.publish_failures
+    );
+    logger.info(&format!("loop statistics: {summary}"));
+    println!("{summary}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sample_index;
+
+    #[test]
+    fn stamps_round_to_the_nearest_sample() {
+        assert_eq!(sample_index(0, 1_000_000), 0);
+        assert_eq!(sample_index(1_000_000, 1_000_000), 1);
+        assert_eq!(sample_index(1_499_999, 1_000_000), 1);
+        assert_eq!(sample_index(1_500_000, 1_000_000), 2);
+        assert_eq!(sample_index(39_999_000_001, 1_000_000), 39_999);
+        assert_eq!(sample_index(-1_000_000, 1_000_000), -1);
+    }
+}

@@ -1,0 +1,359 @@
+//! The `rodr_controller` node: a thin shell around [`RodrController`].
+//!
+//! Subscribes `/joint_states`, publishes `/motor_voltages` and `/rodr_controller/reference`
+//! (DESIGN.md). Lockstep (`use_sim_time:=true`): every joint state is answered with exactly one
+//! command; a repeated stamp gets the byte-identical command again. Real time: a control thread on
+//! absolute deadlines every σ uses the newest joint state, and commands 0 V while it is stale.
+
+mod lockstep;
+pub mod params;
+mod realtime;
+
+use msgs::{Float64MultiArray, Header, JointState, Time};
+use rodr_controller::{Command, ControllerParams, RodrController, TrajectorySpec};
+use rodr_ros::{qos, NodeSpec, ParamValue, RosNode};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+const NODE_NAME: &str = "rodr_controller";
+
+pub const HELP: &str = "\
+rodr_controller: the Robust Optimal Discrete Repetitive (RODR) controller node for a two-joint
+electrically driven arm (voltage control: the command is motor voltages).
+
+USAGE
+  rodr_controller [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]
+  rodr_controller offline --scenario paper-sim1|paper-sim2 [...]   (the closed loop in one process)
+
+TOPICS (remap with -r /joint_states:=/my_arm/joint_states)
+  subscribes  /joint_states               sensor_msgs/msg/JointState   reliable, keep last 10
+              joints are matched by name (parameter joint_names); position rad, velocity rad/s
+  publishes   /motor_voltages             std_msgs/msg/Float64MultiArray  [v1, v2] V, joint-name order
+              /rodr_controller/reference  sensor_msgs/msg/JointState   q_d, q̇_d, stamped like the state
+
+TIME
+  use_sim_time:=true   lockstep with a simulator: one command per joint state, t_k = round(stamp/σ)·σ
+  use_sim_time:=false  real time (hardware): a command every σ on the monotonic clock from the newest
+                       joint state; 0 V while the newest state is older than state_timeout_s
+
+PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names)
+  sigma_s                   double    0.001   sampling period σ, s
+  lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
+  voltage_limit_v           double    40      the command is clipped to ±this
+  joint_names               string[]  [joint1, joint2]
+  nominal.resistance_ohm, nominal.torque_constant, nominal.back_emf, nominal.rotor_inertia,
+  nominal.rotor_damping, nominal.gear_ratio   double[2]   nominal motor model (eq. 9), 0.95 × real
+  trajectory.kind           string    harmonic  harmonic | waypoints (changes blend in smoothly)
+  trajectory.offset_rad, trajectory.amplitude_rad, trajectory.frequency_hz, trajectory.phase_rad
+                            double[2] harmonic: q = offset + amplitude·cos(2π f t + phase)
+  trajectory.waypoints_rad  double[]  pairs [q1, q2, ...], at least 3 points, periodic C2 curve
+  trajectory.period_s       double    20      period of the waypoint curve, s
+  trajectory.blend_s        double    2       a change of trajectory blends over this time, s
+  state_timeout_s           double    0.05    real time: older joint states command 0 V
+  uncertainty_feedback      string    applied   which U_{k-1} the time-delay estimate uses
+  use_sim_time              bool      false
+
+ENVIRONMENT
+  ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.
+";
+
+/// Maps joint states onto the controller's joint order by name.
+#[derive(Debug, Clone)]
+pub struct JointMap {
+    names: Vec<String>,
+}
+
+/// A joint state the controller can use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredState {
+    pub q_rad: [f64; 2],
+    pub qdot_radps: [f64; 2],
+    pub stamp_ns: i64,
+}
+
+impl JointMap {
+    pub fn new(names: &[String]) -> Self {
+        Self {
+            names: names.to_vec(),
+        }
+    }
+
+    /// Picks the controller's joints out of `msg`, or says why the message cannot be used.
+    pub fn extract(&self, msg: &JointState) -> Result<MeasuredState, String> {
+        let n = msg.name.len();
+        if msg.position.len() != n || msg.velocity.len() != n {
+            return Err(format!(
+                "{} names but {} positions and {} velocities",
+                n,
+                msg.position.len(),
+                msg.velocity.len()
+            ));
+        }
+        let mut q = [0.0; 2];
+        let mut qd = [0.0; 2];
+        for (j, want) in self.names.iter().enumerate() {
+            let mut found = msg.name.iter().enumerate().filter(|(_, m)| *m == want);
+            let i = match (found.next(), found.next()) {
+                (Some((i, _)), None) => i,
+                (Some(_), Some(_)) => return Err(format!("joint `{want}` appears twice")),
+                (None, _) => {
+                    return Err(format!(
+                        "joint `{want}` missing (message has {:?}; see parameter joint_names)",
+                        msg.name
+                    ))
+                }
+            };
+            q[j] = msg.position[i];
+            qd[j] = msg.velocity[i];
+            if !(q[j].is_finite() && qd[j].is_finite()) {
+                return Err(format!("non-finite position or velocity of `{want}`"));
+            }
+        }
+        Ok(MeasuredState {
+            q_rad: q,
+            qdot_radps: qd,
+            stamp_ns: msg.header.stamp.as_nanos(),
+        })
+    }
+
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+}
+
+/// A change of the running controller, from an accepted parameter update.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Change {
+    Trajectory(TrajectorySpec),
+    BlendS(f64),
+    VoltageLimitV(f64),
+    StateTimeoutS(f64),
+}
+
+/// The changes that accepted parameter updates (already in `params`) make.
+pub fn changes_from_updates(
+    params: &BTreeMap<String, ParamValue>,
+    updates: &[(String, ParamValue)],
+) -> Vec<Change> {
+    let mut out = Vec::new();
+    let mut trajectory = false;
+    for (name, value) in updates {
+        match name.as_str() {
+            "trajectory.blend_s" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::BlendS(v))
+                }
+            }
+            n if n.starts_with("trajectory.") => trajectory = true,
+            "voltage_limit_v" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::VoltageLimitV(v))
+                }
+            }
+            "state_timeout_s" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::StateTimeoutS(v))
+                }
+            }
+            _ => {}
+        }
+    }
+    if trajectory {
+        if let Ok(spec) = params::trajectory_spec(params) {
+            out.push(Change::Trajectory(spec));
+        }
+    }
+    out
+}
+
+/// Applies a change at controller time `t_now_s`; returns a line for the log.
+pub fn apply_change(
+    ctl: &mut RodrController,
+    change: &Change,
+    t_now_s: f64,
+    state_timeout_s: &mut f64,
+) -> String {
+    let r = match change {
+        Change::Trajectory(spec) => ctl.set_trajectory(spec.clone(), t_now_s).map(|_| {
+            format!(
+                "new trajectory from t = {t_now_s:.3} s, blending over {} s",
+                ctl.params().blend_s
+            )
+        }),
+        Change::BlendS(b) => ctl
+            .set_blend_s(*b)
+            .map(|_| format!("trajectory.blend_s = {b}")),
+        Change::VoltageLimitV(v) => ctl
+            .set_voltage_limit_v(*v)
+            .map(|_| format!("voltage_limit_v = {v}")),
+        Change::StateTimeoutS(s) => {
+            *state_timeout_s = *s;
+            Ok(format!("state_timeout_s = {s}"))
+        }
+    };
+    r.unwrap_or_else(|e| format!("change not applied: {e}"))
+}
+
+/// The messages of one answer.
+pub fn voltage_message(cmd: &Command) -> Float64MultiArray {
+    Float64MultiArray::motor_voltages(&[cmd.voltage_v[0], cmd.voltage_v[1]])
+}
+
+pub fn reference_message(cmd: &Command, stamp: Time, names: &[String]) -> JointState {
+    JointState {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        name: names.to_vec(),
+        position: vec![cmd.desired.q_rad[0], cmd.desired.q_rad[1]],
+        velocity: vec![cmd.desired.qdot_radps[0], cmd.desired.qdot_radps[1]],
+        effort: vec![],
+    }
+}
+
+/// What the node's loops share.
+pub struct Io {
+    pub states: ros2_client::Subscription<JointState>,
+    pub voltages: ros2_client::Publisher<Float64MultiArray>,
+    pub reference: ros2_client::Publisher<JointState>,
+}
+
+/// The node's entry point; `argv` without the program name. Returns the exit status.
+pub fn main(argv: &[String]) -> i32 {
+    if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
+        print!("{HELP}");
+        return 0;
+    }
+    match run(argv) {
+        Ok(()) => 0,
+        Err((code, msg)) => {
+            eprintln!("[ERROR] [{NODE_NAME}]: {msg}");
+            code
+        }
+    }
+}
+
+fn run(argv: &[String]) -> Result<(), (i32, String)> {
+    let args = rodr_ros::ros_args::parse(argv, NODE_NAME).map_err(|e| (2, e.to_string()))?;
+    let accepted: Arc<Mutex<BTreeMap<String, ParamValue>>> = Arc::new(Mutex::new(BTreeMap::new()));
+    let started = Arc::new(AtomicBool::new(false));
+    let mut spec = NodeSpec::new(NODE_NAME);
+    for (name, value) in params::declared() {
+        spec = spec.param(&name, value);
+    }
+    let (acc, st) = (accepted.clone(), started.clone());
+    let spec = spec.validator(move |name, value| {
+        if !st.load(Ordering::Acquire) {
+            return Ok(()); // start-up values: the whole set is checked below
+        }
+        let mut acc = acc
+            .lock()
+            .map_err(|_| "internal: parameter lock poisoned".to_string())?;
+        let candidate = params::check_change(&acc, name, value)?;
+        *acc = candidate;
+        Ok(())
+    });
+    // Check the whole starting set before any DDS entity exists.
+    let resolved = rodr_ros::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
+    let start_map: BTreeMap<String, ParamValue> = resolved.values.into_iter().collect();
+    let controller_params: ControllerParams = params::controller_params(&start_map)
+        .map_err(|e| (2, format!("invalid parameters: {e}")))?;
+    let use_sim_time = start_map
+        .get("use_sim_time")
+        .and_then(ParamValue::as_bool)
+        .unwrap_or(false);
+
+    let stop = rodr_ros::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
+    let ctx = rodr_ros::ros_context().map_err(|e| (2, e.to_string()))?;
+    let mut node = RosNode::new(&ctx, spec, &args).map_err(|e| (2, e.to_string()))?;
+    if let Ok(mut acc) = accepted.lock() {
+        *acc = node.params().clone();
+    }
+    started.store(true, Ordering::Release);
+    for (name, origin) in node.ignored_params() {
+        node.logger().warn(&format!(
+            "ignoring `{name}` from {origin}: not a parameter of this node"
+        ));
+    }
+    let io = Io {
+        states: node
+            .subscription::<JointState>("/joint_states", &qos::joint_states_qos())
+            .map_err(|e| (1, e.to_string()))?,
+        voltages: node
+            .publisher::<Float64MultiArray>("/motor_voltages", &qos::motor_voltages_qos())
+            .map_err(|e| (1, e.to_string()))?,
+        reference: node
+            .publisher::<JointState>("/rodr_controller/reference", &qos::reference_qos())
+            .map_err(|e| (1, e.to_string()))?,
+    };
+    let controller =
+        RodrController::new(controller_params.clone()).map_err(|e| (2, e.to_string()))?;
+    node.logger().info(&format!(
+        "RODR controller up: σ = {} s, {} mode, joints {:?}, limit ±{} V; subscribing {}, publishing {}",
+        controller_params.sigma_s,
+        if use_sim_time { "lockstep (use_sim_time)" } else { "real-time" },
+        controller_params.joint_names,
+        controller_params.voltage_limit_v,
+        node.resolve_topic("/joint_states"),
+        node.resolve_topic("/motor_voltages"),
+    ));
+    let result = if use_sim_time {
+        lockstep::run(&mut node, &io, controller, &stop)
+    } else {
+        realtime::run(&mut node, io, controller, stop.clone())
+    };
+    node.logger().info("shutting down");
+    result.map_err(|e| (1, e))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn js(names: &[&str], q: &[f64], v: &[f64]) -> JointState {
+        JointState {
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 5 },
+                frame_id: String::new(),
+            },
+            name: names.iter().map(|s| s.to_string()).collect(),
+            position: q.to_vec(),
+            velocity: v.to_vec(),
+            effort: vec![],
+        }
+    }
+
+    #[test]
+    fn joints_are_mapped_by_name() {
+        let m = JointMap::new(&["joint1".into(), "joint2".into()]);
+        let s = m
+            .extract(&js(
+                &["joint2", "gripper", "joint1"],
+                &[2.0, 9.0, 1.0],
+                &[20.0, 90.0, 10.0],
+            ))
+            .unwrap();
+        assert_eq!(s.q_rad, [1.0, 2.0]);
+        assert_eq!(s.qdot_radps, [10.0, 20.0]);
+        assert_eq!(s.stamp_ns, 1_000_000_005);
+        assert!(m
+            .extract(&js(&["joint1"], &[1.0], &[1.0]))
+            .unwrap_err()
+            .contains("joint2"));
+        assert!(m
+            .extract(&js(&["joint1", "joint2"], &[1.0], &[1.0, 2.0]))
+            .unwrap_err()
+            .contains("positions"));
+        assert!(m
+            .extract(&js(&["joint1", "joint2"], &[1.0, f64::NAN], &[1.0, 2.0]))
+            .unwrap_err()
+            .contains("non-finite"));
+        assert!(m
+            .extract(&js(&["joint1", "joint1", "joint2"], &[1.0; 3], &[1.0; 3]))
+            .unwrap_err()
+            .contains("twice"));
+    }
+}

@@ -1,0 +1,292 @@
+//! The node's ROS parameters (DESIGN.md, node `rodr_controller`) and their mapping onto the
+//! library's [`ControllerParams`]. Every check the library makes is the one the parameter
+//! service answers with.
+
+use rodr_controller::nominal_model::NominalMotorParams;
+use rodr_controller::{ControllerParams, TrajectorySpec, UncertaintyFeedback};
+use rodr_ros::ParamValue;
+use std::collections::BTreeMap;
+
+/// Parameters that are fixed once the node runs: σ, the gains and the model.
+pub const FIXED_AFTER_START: &[&str] = &[
+    "sigma_s",
+    "lq.q_diag",
+    "lq.r_diag",
+    "joint_names",
+    "nominal.resistance_ohm",
+    "nominal.torque_constant",
+    "nominal.back_emf",
+    "nominal.rotor_inertia",
+    "nominal.rotor_damping",
+    "nominal.gear_ratio",
+    "uncertainty_feedback",
+    "use_sim_time",
+];
+
+fn d2(v: [f64; 2]) -> ParamValue {
+    ParamValue::DoubleArray(v.to_vec())
+}
+
+/// Declared parameters with their defaults, in the order `ros2 param list` shows them.
+pub fn declared() -> Vec<(String, ParamValue)> {
+    let p = ControllerParams::default();
+    let n = NominalMotorParams::default();
+    let TrajectorySpec::Harmonic {
+        offset_rad,
+        amplitude_rad,
+        frequency_hz,
+        phase_rad,
+    } = TrajectorySpec::default()
+    else {
+        unreachable!("the default trajectory is harmonic")
+    };
+    vec![
+        ("sigma_s".into(), ParamValue::Double(p.sigma_s)),
+        (
+            "lq.q_diag".into(),
+            ParamValue::DoubleArray(p.lq.q_diag.to_vec()),
+        ),
+        ("lq.r_diag".into(), d2(p.lq.r_diag)),
+        (
+            "voltage_limit_v".into(),
+            ParamValue::Double(p.voltage_limit_v),
+        ),
+        (
+            "joint_names".into(),
+            ParamValue::StringArray(p.joint_names.clone()),
+        ),
+        ("nominal.resistance_ohm".into(), d2(n.resistance_ohm)),
+        ("nominal.torque_constant".into(), d2(n.torque_constant)),
+        ("nominal.back_emf".into(), d2(n.back_emf)),
+        ("nominal.rotor_inertia".into(), d2(n.rotor_inertia)),
+        ("nominal.rotor_damping".into(), d2(n.rotor_damping)),
+        ("nominal.gear_ratio".into(), d2(n.gear_ratio)),
+        (
+            "trajectory.kind".into(),
+            ParamValue::String("harmonic".into()),
+        ),
+        ("trajectory.offset_rad".into(), d2(offset_rad)),
+        ("trajectory.amplitude_rad".into(), d2(amplitude_rad)),
+        ("trajectory.frequency_hz".into(), d2(frequency_hz)),
+        ("trajectory.phase_rad".into(), d2(phase_rad)),
+        (
+            "trajectory.waypoints_rad".into(),
+            ParamValue::DoubleArray(vec![]),
+        ),
+        ("trajectory.period_s".into(), ParamValue::Double(20.0)),
+        ("trajectory.blend_s".into(), ParamValue::Double(p.blend_s)),
+        (
+            "state_timeout_s".into(),
+            ParamValue::Double(p.state_timeout_s),
+        ),
+        (
+            "uncertainty_feedback".into(),
+            ParamValue::String("applied".into()),
+        ),
+    ]
+}
+
+fn get<'a>(m: &'a BTreeMap<String, ParamValue>, name: &str) -> Result<&'a ParamValue, String> {
+    m.get(name)
+        .ok_or_else(|| format!("parameter `{name}` missing"))
+}
+
+fn f64_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
+    get(m, name)?
+        .as_f64()
+        .ok_or_else(|| format!("`{name}` must be a double"))
+}
+
+fn array<const N: usize>(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<[f64; N], String> {
+    let v = get(m, name)?
+        .as_f64_array()
+        .ok_or_else(|| format!("`{name}` must be a double array"))?;
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| format!("`{name}` must have {N} values, got {}", v.len()))
+}
+
+/// The trajectory the `trajectory.*` parameters describe.
+pub fn trajectory_spec(m: &BTreeMap<String, ParamValue>) -> Result<TrajectorySpec, String> {
+    let kind = get(m, "trajectory.kind")?
+        .as_str()
+        .ok_or("`trajectory.kind` must be a string")?;
+    match kind {
+        "harmonic" => Ok(TrajectorySpec::Harmonic {
+            offset_rad: array(m, "trajectory.offset_rad")?,
+            amplitude_rad: array(m, "trajectory.amplitude_rad")?,
+            frequency_hz: array(m, "trajectory.frequency_hz")?,
+            phase_rad: array(m, "trajectory.phase_rad")?,
+        }),
+        "waypoints" => Ok(TrajectorySpec::Waypoints {
+            waypoints_rad: get(m, "trajectory.waypoints_rad")?
+                .as_f64_array()
+                .ok_or("`trajectory.waypoints_rad` must be a double array")?,
+            period_s: f64_of(m, "trajectory.period_s")?,
+        }),
+        other => Err(format!(
+            "`trajectory.kind` is \"{other}\": use \"harmonic\" or \"waypoints\""
+        )),
+    }
+}
+
+/// The library's parameters from the node's, fully validated.
+pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerParams, String> {
+    let joint_names = get(m, "joint_names")?
+        .as_string_array()
+        .ok_or("`joint_names` must be a string array")?
+        .to_vec();
+    let feedback = match get(m, "uncertainty_feedback")?.as_str() {
+        Some("applied") => UncertaintyFeedback::Applied,
+        Some("unclipped") => UncertaintyFeedback::Unclipped,
+        _ => return Err("`uncertainty_feedback` must be \"applied\" or \"unclipped\"".into()),
+    };
+    let p = ControllerParams {
+        sigma_s: f64_of(m, "sigma_s")?,
+        lq: rodr_controller::LqWeights {
+            q_diag: array(m, "lq.q_diag")?,
+            r_diag: array(m, "lq.r_diag")?,
+        },
+        voltage_limit_v: f64_of(m, "voltage_limit_v")?,
+        joint_names,
+        nominal: NominalMotorParams {
+            resistance_ohm: array(m, "nominal.resistance_ohm")?,
+            torque_constant: array(m, "nominal.torque_constant")?,
+            back_emf: array(m, "nominal.back_emf")?,
+            rotor_inertia: array(m, "nominal.rotor_inertia")?,
+            rotor_damping: array(m, "nominal.rotor_damping")?,
+            gear_ratio: array(m, "nominal.gear_ratio")?,
+        },
+        trajectory: trajectory_spec(m)?,
+        blend_s: f64_of(m, "trajectory.blend_s")?,
+        state_timeout_s: f64_of(m, "state_timeout_s")?,
+        uncertainty_feedback: feedback,
+    };
+    p.validate().map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+/// The parameter service's rule for a change while running: fixed names are refused; any other
+/// change must leave the whole set valid (checked on a copy of the accepted values).
+pub fn check_change(
+    accepted: &BTreeMap<String, ParamValue>,
+    name: &str,
+    value: &ParamValue,
+) -> Result<BTreeMap<String, ParamValue>, String> {
+    if FIXED_AFTER_START.contains(&name) {
+        return Err(format!(
+            "`{name}` is fixed after start (σ, the gains and the nominal model define the running \
+             controller); restart the node to change it"
+        ));
+    }
+    let mut candidate = accepted.clone();
+    candidate.insert(name.to_string(), value.clone());
+    if name == "trajectory.kind" && value.as_str() == Some("waypoints") {
+        trajectory_spec(&candidate)
+            .and_then(|s| s.build().map(|_| ()).map_err(|e| e.to_string()))
+            .map_err(|e| {
+                format!(
+                    "{e} (set trajectory.waypoints_rad before trajectory.kind, or both at once)"
+                )
+            })?;
+    }
+    // A waypoint list for a kind not in use is stored, not checked against the kind in use.
+    if name.starts_with("trajectory.waypoints") || name == "trajectory.period_s" {
+        if let Some("harmonic") = candidate
+            .get("trajectory.kind")
+            .and_then(ParamValue::as_str)
+        {
+            let mut probe = candidate.clone();
+            probe.insert(
+                "trajectory.kind".into(),
+                ParamValue::String("waypoints".into()),
+            );
+            if !value.is_empty_array() {
+                trajectory_spec(&probe)?
+                    .build()
+                    .map_err(|e| e.to_string())?;
+            }
+            let mut check = candidate.clone();
+            check.insert(
+                "trajectory.kind".into(),
+                ParamValue::String("harmonic".into()),
+            );
+            controller_params(&check)?;
+            return Ok(candidate);
+        }
+    }
+    controller_params(&candidate)?;
+    Ok(candidate)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn defaults() -> BTreeMap<String, ParamValue> {
+        declared().into_iter().collect()
+    }
+
+    #[test]
+    fn defaults_are_the_library_defaults() {
+        assert_eq!(
+            controller_params(&defaults()).unwrap(),
+            ControllerParams::default()
+        );
+    }
+
+    #[test]
+    fn changes_are_checked_on_the_whole_set() {
+        let m = defaults();
+        assert!(check_change(
+            &m,
+            "trajectory.amplitude_rad",
+            &ParamValue::DoubleArray(vec![0.5, 0.5])
+        )
+        .is_ok());
+        let e = check_change(
+            &m,
+            "trajectory.amplitude_rad",
+            &ParamValue::DoubleArray(vec![0.5]),
+        )
+        .unwrap_err();
+        assert!(e.contains("2 values"), "{e}");
+        let e = check_change(&m, "sigma_s", &ParamValue::Double(0.002)).unwrap_err();
+        assert!(e.contains("fixed after start"), "{e}");
+        let e = check_change(&m, "voltage_limit_v", &ParamValue::Double(-1.0)).unwrap_err();
+        assert!(e.contains("voltage_limit_v"), "{e}");
+        let e = check_change(
+            &m,
+            "trajectory.kind",
+            &ParamValue::String("waypoints".into()),
+        )
+        .unwrap_err();
+        assert!(e.contains("waypoints"), "{e}");
+        let e = check_change(
+            &m,
+            "trajectory.waypoints_rad",
+            &ParamValue::DoubleArray(vec![0.0, 1.0, 2.0, 3.0]),
+        )
+        .unwrap_err();
+        assert!(e.contains("2 waypoints"), "{e}");
+        let m2 = check_change(
+            &m,
+            "trajectory.waypoints_rad",
+            &ParamValue::DoubleArray(vec![0.0, 1.0, 0.5, 0.5, 1.0, 0.0]),
+        )
+        .unwrap();
+        let m3 = check_change(
+            &m2,
+            "trajectory.kind",
+            &ParamValue::String("waypoints".into()),
+        )
+        .unwrap();
+        assert!(matches!(
+            trajectory_spec(&m3).unwrap(),
+            TrajectorySpec::Waypoints { .. }
+        ));
+        let e =
+            check_change(&m, "trajectory.kind", &ParamValue::String("spiral".into())).unwrap_err();
+        assert!(e.contains("harmonic"), "{e}");
+    }
+}
