@@ -1,0 +1,106 @@
+//! The node pair as separate processes in lockstep: the voltages the plant received are
+//! bit-identical to the offline runner's for the same scenario and seed.
+
+mod support;
+
+use rodr_controller::offline;
+use std::time::Duration;
+use support::*;
+
+fn parse_log(text: &str) -> Vec<(u64, f64, f64)> {
+    text.lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
+    if !dds_allowed("lockstep_pair_matches_the_offline_run_bit_for_bit") {
+        return;
+    }
+    let dir = scratch("lockstep");
+    let log = dir.join("commands.csv");
+    let domain = 61;
+    let mut ctl = Proc::spawn(
+        "controller",
+        &bin("rodr_controller"),
+        &["--ros-args", "-p", "use_sim_time:=true"],
+        domain,
+        &dir,
+    );
+    let log_arg = format!("command_log_path:={}", log.display());
+    let mut plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &[
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "duration_s:=12.0",
+            "-p",
+            &log_arg,
+        ],
+        domain,
+        &dir,
+    );
+    let status = plant.wait(Duration::from_secs(300));
+    assert!(status.success(), "plant failed: {}", plant.stderr());
+    let stats = plant.last_json();
+    assert_eq!(stats["samples"], 12_000);
+    assert!(
+        ctl.interrupt(Duration::from_secs(30)).success(),
+        "controller: {}",
+        ctl.stderr()
+    );
+    let ctl_stats = ctl.last_json();
+    assert_eq!(ctl_stats["refused"], 0);
+
+    let received = parse_log(&std::fs::read_to_string(&log).unwrap());
+    let mut expected = Vec::new();
+    offline::run(
+        &offline::scenario("paper-sim1").unwrap().with_duration(12.0),
+        |r| {
+            expected.push((r.k, r.voltage_v[0], r.voltage_v[1]));
+        },
+    )
+    .unwrap();
+    assert_eq!(received.len(), expected.len(), "one command per sample");
+    for (got, want) in received.iter().zip(&expected) {
+        assert_eq!(got.0, want.0, "sample order");
+        assert!(
+            got.1.to_bits() == want.1.to_bits() && got.2.to_bits() == want.2.to_bits(),
+            "sample {}: node pair {:?} vs offline {:?}",
+            got.0,
+            (got.1, got.2),
+            (want.1, want.2)
+        );
+    }
+    // No sample skipped or applied twice, whatever the resends.
+    assert_eq!(ctl_stats["answered"].as_u64().unwrap(), 12_000);
+}
+
+#[test]
+fn a_plant_run_stops_cleanly_when_interrupted_while_waiting_for_a_controller() {
+    if !dds_allowed("a_plant_run_stops_cleanly_when_interrupted_while_waiting_for_a_controller") {
+        return;
+    }
+    let dir = scratch("lonely-plant");
+    let mut plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &["--ros-args", "-p", "use_sim_time:=true"],
+        62,
+        &dir,
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let s = plant.interrupt(Duration::from_secs(20));
+    assert!(s.success(), "exit {s:?}: {}", plant.stderr());
+}
