@@ -47,12 +47,13 @@ pub fn run(
         }
         let readers = io.states.get_subscription_count(node.node());
         let writers = io.commands.get_publisher_count(node.node());
-        if readers >= 1 && writers >= 1 {
+        if readers >= settings.wait_for_readers as usize && writers >= 1 {
             break;
         }
         if last_note.elapsed() > Duration::from_secs(5) {
             logger.info(&format!(
-                "waiting for the controller: /joint_states has {readers} reader(s), /motor_voltages {writers} writer(s) ({:.0} s)",
+                "waiting for the controller: /joint_states has {readers} of {} reader(s), /motor_voltages {writers} writer(s) ({:.0} s)",
+                settings.wait_for_readers,
                 waiting_since.elapsed().as_secs_f64()
             ));
             last_note = Instant::now();

@@ -48,7 +48,8 @@ PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_
   initial.end_point_m [1, 1] · initial.positions_rad [] (takes precedence when set)
   initial.velocities_radps [0, 0] · initial.elbow q2_positive|q2_negative · integrator.substeps 10
   joint_names [joint1, joint2] · command_timeout_s 0.1 · lockstep_timeout_s 1.0
-  lockstep_grace_s 0.5 · duration_s 0 (forever) · command_log_path \"\" · use_sim_time false
+  lockstep_grace_s 0.5 · wait_for_readers 1 (lockstep: /joint_states readers before sample 0)
+  duration_s 0 (forever) · command_log_path \"\" · use_sim_time false
 
 ENVIRONMENT
   ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.

@@ -19,6 +19,8 @@ pub struct NodeSettings {
     pub duration_s: f64,
     /// Lockstep: wait this long after both endpoints matched before sample 0, s.
     pub lockstep_grace_s: f64,
+    /// Lockstep: readers of /joint_states to wait for before sample 0 (2 with a recorder).
+    pub wait_for_readers: u32,
     /// If set, every applied command is written here as `k,v1,v2` (lockstep) or `t_s,v1,v2`.
     pub command_log_path: String,
     pub use_sim_time: bool,
@@ -88,6 +90,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         ("command_timeout_s".into(), ParamValue::Double(0.1)),
         ("lockstep_timeout_s".into(), ParamValue::Double(1.0)),
         ("lockstep_grace_s".into(), ParamValue::Double(0.5)),
+        ("wait_for_readers".into(), ParamValue::Integer(1)),
         ("duration_s".into(), ParamValue::Double(0.0)),
         ("command_log_path".into(), ParamValue::String(String::new())),
     ]
@@ -198,12 +201,20 @@ pub fn plant_params(
             "`lockstep_grace_s` = {grace} must be finite and >= 0"
         ));
     }
+    let readers = get(m, "wait_for_readers")?
+        .as_i64()
+        .ok_or("`wait_for_readers` must be an integer")?;
+    let wait_for_readers = u32::try_from(readers)
+        .ok()
+        .filter(|r| (1..=100).contains(r))
+        .ok_or_else(|| format!("`wait_for_readers` = {readers} must be in 1..=100"))?;
     let settings = NodeSettings {
         joint_names,
         command_timeout_s: positive(m, "command_timeout_s")?,
         lockstep_timeout_s: positive(m, "lockstep_timeout_s")?,
         duration_s,
         lockstep_grace_s: grace,
+        wait_for_readers,
         command_log_path: get(m, "command_log_path")?
             .as_str()
             .unwrap_or_default()
