@@ -1,11 +1,3 @@
 #!/usr/bin/env bash
-# Runs a command in a private network namespace that has only loopback, so no DDS packet can leave
-# this machine. Usage: .ci/netns.sh COMMAND [ARGS...]   (needs root, or unprivileged user namespaces)
-set -euo pipefail
-if [ "${RODR_IN_NETNS:-}" = 1 ]; then exec "$@"; fi
-if [ "$(id -u)" -eq 0 ]; then UNSHARE=(unshare -n); else UNSHARE=(unshare -rn); fi
-exec "${UNSHARE[@]}" env RODR_IN_NETNS=1 bash -c '
-  ip link set lo up
-  ip link set lo multicast on
-  ip route add 224.0.0.0/4 dev lo 2>/dev/null || true
-  exec "$@"' netns "$@"
+# Kept for the tests and notes that name it: see launch_scripts/netns.sh.
+exec "$(dirname "$0")/../launch_scripts/netns.sh" "$@"

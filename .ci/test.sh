@@ -7,4 +7,4 @@ cd "$root"
 .ci/install_deps.sh
 export RODR_PYTHON="$root/.venv/bin/python"
 cargo build --release --workspace --all-targets
-RODR_DDS_TESTS=required .ci/netns.sh cargo test --release --workspace --offline "$@"
+RODR_DDS_TESTS=required launch_scripts/netns.sh cargo test --release --workspace --offline "$@"

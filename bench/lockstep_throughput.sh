@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Lockstep throughput of the node pair over DDS, measured in the same run as Cyclone DDS's own
+# ddsperf ping/pong (the anchor), inside a loopback-only network namespace.
+#   bench/lockstep_throughput.sh [SIMULATED_SECONDS=20]
+# Prints one JSON line: ddsperf round trips/s and median, our samples/s and round trip p50/p99, ratio.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+if [ "${RODR_IN_NETNS:-}" != 1 ]; then exec "$root/launch_scripts/netns.sh" "$0" "$@"; fi
+sim_s="${1:-20}"
+bin="$root/target/release"
+tmp="$(mktemp -d)"
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
+command -v ddsperf >/dev/null || { echo "ddsperf missing: apt-get install cyclonedds-tools" >&2; exit 2; }
+export CYCLONEDDS_URI='<General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General>'
+ddsperf -D 12 pong >"$tmp/pong" 2>&1 &
+ddsperf -D 10 ping >"$tmp/ping" 2>&1
+wait
+# ddsperf prints one line per second: "... 50% 45.6us ... cnt N"; skip the first (discovery) second.
+dds=$(grep -E ' cnt [0-9]+' "$tmp/ping" | tail -n +2 | sed -E 's/.* 50% ([0-9.]+)us.* cnt ([0-9]+).*/\1 \2/' |
+  awk '{m+=$1; c+=$2; n++} END {if (n) printf "%.0f %.1f", c/n, m/n; else print "0 0"}')
+dds_rate=${dds% *}; dds_median=${dds#* }
+export ROS_DOMAIN_ID=77 ROS_LOCALHOST_ONLY=1
+"$bin/rodr_controller" --ros-args -p use_sim_time:=true >"$tmp/ctl.out" 2>"$tmp/ctl.err" &
+ctl=$!
+"$bin/arm_plant_sim" --ros-args -p use_sim_time:=true -p "duration_s:=$sim_s" >"$tmp/plant.out" 2>"$tmp/plant.err"
+kill -INT $ctl; wait $ctl || true
+ours=$(tail -n 1 "$tmp/plant.out")
+python3 - "$dds_rate" "$dds_median" "$ours" <<'PY'
+import json, sys
+dds_rate, dds_median, ours = float(sys.argv[1]), float(sys.argv[2]), json.loads(sys.argv[3])
+print(json.dumps({
+    "ddsperf_roundtrips_per_s": dds_rate, "ddsperf_median_us": dds_median,
+    "lockstep_samples_per_s": ours["samples_per_s"], "lockstep_round_trip_p50_us": ours["round_trip"]["p50_us"],
+    "lockstep_round_trip_p99_us": ours["round_trip"]["p99_us"], "samples": ours["samples"],
+    "ratio_to_ddsperf": round(ours["samples_per_s"] / dds_rate, 3) if dds_rate else None}))
+PY

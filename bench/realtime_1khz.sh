@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The node pair in real time at 1 kHz for DURATION seconds (default 60), inside a loopback-only
+# network namespace: the controller's period lateness (p50/p99/max), overruns, state age at use,
+# and CPU % and peak RSS of each node (from /proc).
+#   bench/realtime_1khz.sh [DURATION_S=60]
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+if [ "${RODR_IN_NETNS:-}" != 1 ]; then exec "$root/launch_scripts/netns.sh" "$0" "$@"; fi
+dur="${1:-60}"
+bin="$root/target/release"
+tmp="$(mktemp -d)"
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
+export ROS_DOMAIN_ID=78 ROS_LOCALHOST_ONLY=1
+"$bin/rodr_controller" >"$tmp/ctl.out" 2>"$tmp/ctl.err" &
+ctl=$!
+"$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" >"$tmp/plant.out" 2>"$tmp/plant.err" &
+plant=$!
+hz=$(getconf CLK_TCK)
+cpu() { awk '{print $14 + $15}' "/proc/$1/stat" 2>/dev/null || echo 0; }
+rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status" 2>/dev/null || echo 0; }
+sleep 2 # let both start; the CPU window below covers the steady state
+c0=$(cpu $ctl); p0=$(cpu $plant); t0=$(date +%s.%N)
+max_c=0; max_p=0
+while kill -0 $plant 2>/dev/null; do
+  c=$(rss $ctl); p=$(rss $plant)
+  [ "${c:-0}" -gt "$max_c" ] && max_c=$c
+  [ "${p:-0}" -gt "$max_p" ] && max_p=$p
+  c1=$(cpu $ctl); p1=$(cpu $plant); t1=$(date +%s.%N)
+  sleep 1
+done
+kill -INT $ctl; wait $ctl || true
+wait $plant || true
+python3 - "$hz" "$c0" "$c1" "$p0" "$p1" "$t0" "$t1" "$max_c" "$max_p" "$(tail -n 1 "$tmp/ctl.out")" "$(tail -n 1 "$tmp/plant.out")" <<'PY'
+import json, sys
+hz, c0, c1, p0, p1, t0, t1 = map(float, sys.argv[1:8])
+max_c, max_p = int(sys.argv[8]), int(sys.argv[9])
+ctl, plant = json.loads(sys.argv[10]), json.loads(sys.argv[11])
+wall = t1 - t0
+print(json.dumps({
+    "duration_s": plant.get("wall_time_s"), "controller_ticks": ctl["ticks"], "commanded": ctl["commanded"],
+    "lateness": ctl["lateness"], "state_age": ctl["state_age"], "overruns": ctl["overruns"],
+    "missed_periods": ctl["missed_periods"], "stale_ticks": ctl["stale_ticks"],
+    "controller_cpu_percent": round(100 * (c1 - c0) / hz / wall, 1),
+    "plant_cpu_percent": round(100 * (p1 - p0) / hz / wall, 1),
+    "controller_rss_mb": round(max_c / 1024, 1), "plant_rss_mb": round(max_p / 1024, 1),
+    "plant_commands_received": plant["commands_received"], "plant_watchdog_substeps": plant["watchdog_substeps"]}))
+PY
