@@ -14,4 +14,7 @@ if [ "${#missing[@]}" -gt 0 ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
-"$root/.ci/setup_venv.sh"
+# --system-only: just the system packages (the main job needs no Python).
+if [ "${1:-}" != "--system-only" ]; then
+  "$root/.ci/setup_venv.sh"
+fi

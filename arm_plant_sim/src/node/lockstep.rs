@@ -83,7 +83,7 @@ pub fn run(
         u64::MAX
     };
     let mut lockstep_timeout = Duration::from_secs_f64(settings.lockstep_timeout_s);
-    let mut round_trip = MicrosHistogram::new(1_000_000);
+    let mut round_trip = MicrosHistogram::new(100_000);
     let (mut resends, mut dropped_duplicates, mut refused, mut publish_failures) =
         (0u64, 0u64, 0u64, 0u64);
     // (remaining duplicates to drop, the command applied for the sample they answer)

@@ -124,7 +124,7 @@ fn control_loop(
     let names = ctl.params().joint_names.clone();
     let mut state_timeout_s = ctl.params().state_timeout_s;
     let mut lateness = MicrosHistogram::new(100_000);
-    let mut state_age = MicrosHistogram::new(1_000_000);
+    let mut state_age = MicrosHistogram::new(100_000);
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let (mut ticks, mut overruns, mut missed, mut publish_failures, mut stale_ticks, mut commanded) =
         (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);

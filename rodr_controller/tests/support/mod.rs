@@ -47,11 +47,11 @@ pub fn dds_allowed(test: &str) -> bool {
     }
     if std::env::var("RODR_DDS_TESTS").as_deref() == Ok("required") {
         panic!(
-            "{test}: DDS tests must run inside a loopback-only network namespace (.ci/netns.sh)"
+            "{test}: DDS tests must run inside a loopback-only network namespace (launch_scripts/netns.sh)"
         );
     }
     eprintln!(
-        "SKIP {test}: not inside a loopback-only network namespace; run it with .ci/netns.sh"
+        "SKIP {test}: not inside a loopback-only network namespace; run it with launch_scripts/netns.sh"
     );
     false
 }
@@ -208,4 +208,151 @@ pub fn scratch(test: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+// ----------------------------------------------------------------------------- interop helpers
+
+/// Serialises the DDS tests of one test binary: several 1 kHz node pairs and Python peers at
+/// once would overload this 2-core machine and turn timing noise into failures.
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A script of the Cyclone DDS interop peer (`interop/`).
+pub fn interop(script: &str) -> PathBuf {
+    root().join("interop").join(script)
+}
+
+/// Starts an interop script (`echo.py`, `fake_driver.py`, ...) with the venv's Python.
+pub fn spawn_py(
+    name: &str,
+    script: &str,
+    args: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+) -> Proc {
+    let script = interop(script);
+    let mut all: Vec<&str> = vec![script.to_str().unwrap()];
+    all.extend_from_slice(args);
+    Proc::spawn(name, &python(), &all, domain, dir)
+}
+
+/// Runs an interop script to its end (at most `timeout`) and returns it, exited.
+pub fn run_py(
+    name: &str,
+    script: &str,
+    args: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+    timeout: Duration,
+) -> (ExitStatus, Proc) {
+    let mut p = spawn_py(name, script, args, domain, dir);
+    let s = p.wait(timeout);
+    (s, p)
+}
+
+/// One `param_client.py` call (one at a time per node: see interop/README.md); panics unless it
+/// completed (exit 0), and returns its JSON answer.
+pub fn param_call(
+    name: &str,
+    node: &str,
+    args: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+) -> serde_json::Value {
+    let mut all = vec!["--node", node, "--timeout", "30"];
+    all.extend_from_slice(args);
+    let (s, p) = run_py(
+        name,
+        "param_client.py",
+        &all,
+        domain,
+        dir,
+        Duration::from_secs(90),
+    );
+    assert!(s.success(), "param_client {args:?}: {s:?}\n{}", p.stderr());
+    p.last_json()
+}
+
+/// The JSON objects of a JSON-lines text; a line that does not parse (the last one of a file
+/// still being written) is skipped.
+pub fn json_lines(text: &str) -> Vec<serde_json::Value> {
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(serde_json::Value::is_object)
+        .collect()
+}
+
+/// The system clock (ROS time) in Unix nanoseconds: the clock of message stamps and of the
+/// writers' source timestamps.
+pub fn unix_now_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64
+}
+
+/// A `[f64]` of a JSON array; panics on a non-number (echo.py spells NaN and ±inf as strings).
+pub fn f64s(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| {
+            x.as_f64()
+                .unwrap_or_else(|| panic!("not a finite number: {x}"))
+        })
+        .collect()
+}
+
+/// `header.stamp` of an echoed JointState, Unix ns.
+pub fn stamp_ns(msg: &serde_json::Value) -> i64 {
+    let s = &msg["header"]["stamp"];
+    s["sec"].as_i64().unwrap() * 1_000_000_000 + s["nanosec"].as_i64().unwrap()
+}
+
+/// Messages per second between the first and the last of `msgs`, by echo.py's `_recv_time`.
+pub fn recv_rate_hz(msgs: &[serde_json::Value]) -> f64 {
+    let t = |m: &serde_json::Value| m["_recv_time"].as_f64().unwrap();
+    let (Some(a), Some(b)) = (msgs.first(), msgs.last()) else {
+        return 0.0;
+    };
+    (msgs.len() as f64 - 1.0) / (t(b) - t(a)).max(1e-9)
+}
+
+/// Messages per second between the first and the last of `msgs`, by the writer's source time.
+pub fn source_rate_hz(msgs: &[serde_json::Value]) -> f64 {
+    let t = |m: &serde_json::Value| m["_source_time_ns"].as_i64().unwrap();
+    let (Some(a), Some(b)) = (msgs.first(), msgs.last()) else {
+        return 0.0;
+    };
+    (msgs.len() as f64 - 1.0) / ((t(b) - t(a)) as f64 * 1e-9).max(1e-9)
+}
+
+/// The Unix time (ns) in the first stderr line of a node's log (`[LEVEL] [sec.nsec] [node]: msg`)
+/// that contains `needle`, searching from byte `from`.
+pub fn log_time_ns(log: &str, from: usize, needle: &str) -> Option<i64> {
+    let line = log.get(from..)?.lines().find(|l| l.contains(needle))?;
+    let ts = line.split('[').nth(2)?.split(']').next()?;
+    let (s, ns) = ts.split_once('.')?;
+    Some(s.parse::<i64>().ok()? * 1_000_000_000 + ns.parse::<i64>().ok()?)
+}
+
+/// The real-time node pair (`use_sim_time` false, the default): plant and controller.
+pub fn realtime_pair(domain: u32, dir: &std::path::Path) -> (Proc, Proc) {
+    let plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &[],
+        domain,
+        dir,
+    );
+    let ctl = Proc::spawn(
+        "controller",
+        &bin("rodr_controller"),
+        &[],
+        domain,
+        dir,
+    );
+    (plant, ctl)
 }
