@@ -1,6 +1,8 @@
 //! The nodes' command lines: `--help`, and bad `--ros-args` giving a clear error and a non-zero
 //! exit before any DDS participant exists.
 
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
 mod support;
 
 use std::process::Command;

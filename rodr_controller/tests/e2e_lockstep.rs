@@ -1,6 +1,8 @@
 //! The node pair as separate processes in lockstep: the voltages the plant received are
 //! bit-identical to the offline runner's for the same scenario and seed.
 
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
 mod support;
 
 use rodr_controller::offline;

@@ -60,6 +60,7 @@
 pub mod context;
 pub mod log;
 pub mod node;
+pub mod param_map;
 pub mod qos;
 pub mod raw;
 pub mod ros_args;
@@ -69,6 +70,7 @@ pub mod stats;
 pub use context::{context_with, ros_context, DdsConfig, DiscoveryRange};
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
+pub use param_map::{AcceptedParams, ParamMap};
 pub use raw::{RawMessage, RawPublisher, RawSubscription};
 pub use ros2_client::ros2::LogLevel;
 pub use ros_args::{ParamOrigin, ParamValue, RosArgs, RosArgsError};

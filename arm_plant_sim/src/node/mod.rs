@@ -12,8 +12,6 @@ use arm_plant_sim::ArmPlant;
 use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
 use rodr_ros::{qos, NodeSpec, ParamValue, RosNode};
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 
 const NODE_NAME: &str = "arm_plant_sim";
 
@@ -106,24 +104,11 @@ pub fn main(argv: &[String]) -> i32 {
 
 fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let args = rodr_ros::ros_args::parse(argv, NODE_NAME).map_err(|e| (2, e.to_string()))?;
-    let accepted: Arc<Mutex<BTreeMap<String, ParamValue>>> = Arc::new(Mutex::new(BTreeMap::new()));
-    let started = Arc::new(AtomicBool::new(false));
-    let mut spec = NodeSpec::new(NODE_NAME);
-    for (name, value) in params::declared() {
-        spec = spec.param(&name, value);
-    }
-    let (acc, st) = (accepted.clone(), started.clone());
-    let spec = spec.validator(move |name, value| {
-        if !st.load(Ordering::Acquire) {
-            return Ok(());
-        }
-        let mut acc = acc
-            .lock()
-            .map_err(|_| "internal: parameter lock poisoned".to_string())?;
-        let candidate = params::check_change(&acc, name, value)?;
-        *acc = candidate;
-        Ok(())
-    });
+    let (spec, accepted) = rodr_ros::AcceptedParams::install(
+        NodeSpec::new(NODE_NAME),
+        params::declared(),
+        params::check_change,
+    );
     let resolved = rodr_ros::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
     let start_map: BTreeMap<String, ParamValue> = resolved.values.into_iter().collect();
     let (plant_params, settings) =
@@ -133,10 +118,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let stop = rodr_ros::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
     let ctx = rodr_ros::ros_context().map_err(|e| (2, e.to_string()))?;
     let mut node = RosNode::new(&ctx, spec, &args).map_err(|e| (2, e.to_string()))?;
-    if let Ok(mut acc) = accepted.lock() {
-        *acc = node.params().clone();
-    }
-    started.store(true, Ordering::Release);
+    accepted.start(node.params());
     for (name, origin) in node.ignored_params() {
         node.logger().warn(&format!(
             "ignoring `{name}` from {origin}: not a parameter of this node"

@@ -96,27 +96,10 @@ pub fn declared() -> Vec<(String, ParamValue)> {
     ]
 }
 
-fn get<'a>(m: &'a BTreeMap<String, ParamValue>, name: &str) -> Result<&'a ParamValue, String> {
-    m.get(name)
-        .ok_or_else(|| format!("parameter `{name}` missing"))
-}
-
-fn f64_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
-    get(m, name)?
-        .as_f64()
-        .ok_or_else(|| format!("`{name}` must be a double"))
-}
-
-fn vec_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<Vec<f64>, String> {
-    get(m, name)?
-        .as_f64_array()
-        .ok_or_else(|| format!("`{name}` must be a double array"))
-}
+use rodr_ros::param_map::{f64_array, f64_of, f64_vec as vec_of, get};
 
 fn array2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<[f64; 2], String> {
-    let v = vec_of(m, name)?;
-    <[f64; 2]>::try_from(v.as_slice())
-        .map_err(|_| format!("`{name}` must have 2 values, got {}", v.len()))
+    f64_array::<2>(m, name)
 }
 
 fn optional2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<Option<[f64; 2]>, String> {
@@ -141,43 +124,62 @@ fn positive(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String>
 pub fn plant_params(
     m: &BTreeMap<String, ParamValue>,
 ) -> Result<(PlantParams, NodeSettings), String> {
-    let mut p = PlantParams::default();
-    p.sigma_s = f64_of(m, "sigma_s")?;
-    p.link.mass_kg = array2(m, "link.mass_kg")?;
-    p.link.length_m = array2(m, "link.length_m")?;
-    p.link.com_m = array2(m, "link.com_m")?;
-    p.link.inertia_kgm2 = array2(m, "link.inertia_kgm2")?;
-    p.gravity_mps2 = f64_of(m, "gravity_mps2")?;
-    p.motor.back_emf = array2(m, "motor.back_emf")?;
-    p.motor.rotor_inertia = array2(m, "motor.rotor_inertia")?;
-    p.motor.rotor_damping = array2(m, "motor.rotor_damping")?;
-    p.motor.gear_ratio = array2(m, "motor.gear_ratio")?;
-    p.motor.resistance_ohm = array2(m, "motor.resistance_ohm")?;
-    p.motor.inductance_h = array2(m, "motor.inductance_h")?;
-    p.motor.torque_constant = array2(m, "motor.torque_constant")?;
-    p.voltage_limit_v = f64_of(m, "voltage_limit_v")?;
-    p.disturbance.amplitude_v = f64_of(m, "disturbance.amplitude_v")?;
-    p.disturbance.hold_s = f64_of(m, "disturbance.hold_s")?;
+    use arm_plant_sim::arm_dynamics::LinkParams;
+    use arm_plant_sim::dc_motor::MotorParams;
+    use arm_plant_sim::disturbance::DisturbanceParams;
+    use arm_plant_sim::params::{InitialParams, IntegratorParams};
     let seed = get(m, "disturbance.seed")?
         .as_i64()
         .ok_or("`disturbance.seed` must be an integer")?;
-    p.disturbance.seed =
-        u64::try_from(seed).map_err(|_| format!("`disturbance.seed` = {seed} must be >= 0"))?;
-    p.initial.positions_rad = optional2(m, "initial.positions_rad")?;
-    p.initial.end_point_m = optional2(m, "initial.end_point_m")?;
-    p.initial.velocities_radps = array2(m, "initial.velocities_radps")?;
-    p.initial.elbow = match get(m, "initial.elbow")?.as_str() {
-        Some("q2_positive") => ElbowBranch::Q2Positive,
-        Some("q2_negative") => ElbowBranch::Q2Negative,
-        _ => return Err("`initial.elbow` must be \"q2_positive\" or \"q2_negative\"".into()),
-    };
     let substeps = get(m, "integrator.substeps")?
         .as_i64()
         .ok_or("`integrator.substeps` must be an integer")?;
-    p.integrator.substeps = u32::try_from(substeps)
-        .ok()
-        .filter(|s| (1..=10_000).contains(s))
-        .ok_or_else(|| format!("`integrator.substeps` = {substeps} must be in 1..=10000"))?;
+    let p = PlantParams {
+        sigma_s: f64_of(m, "sigma_s")?,
+        link: LinkParams {
+            mass_kg: array2(m, "link.mass_kg")?,
+            length_m: array2(m, "link.length_m")?,
+            com_m: array2(m, "link.com_m")?,
+            inertia_kgm2: array2(m, "link.inertia_kgm2")?,
+        },
+        gravity_mps2: f64_of(m, "gravity_mps2")?,
+        motor: MotorParams {
+            back_emf: array2(m, "motor.back_emf")?,
+            rotor_inertia: array2(m, "motor.rotor_inertia")?,
+            rotor_damping: array2(m, "motor.rotor_damping")?,
+            gear_ratio: array2(m, "motor.gear_ratio")?,
+            resistance_ohm: array2(m, "motor.resistance_ohm")?,
+            inductance_h: array2(m, "motor.inductance_h")?,
+            torque_constant: array2(m, "motor.torque_constant")?,
+        },
+        voltage_limit_v: f64_of(m, "voltage_limit_v")?,
+        disturbance: DisturbanceParams {
+            amplitude_v: f64_of(m, "disturbance.amplitude_v")?,
+            hold_s: f64_of(m, "disturbance.hold_s")?,
+            seed: u64::try_from(seed)
+                .map_err(|_| format!("`disturbance.seed` = {seed} must be >= 0"))?,
+        },
+        initial: InitialParams {
+            positions_rad: optional2(m, "initial.positions_rad")?,
+            end_point_m: optional2(m, "initial.end_point_m")?,
+            velocities_radps: array2(m, "initial.velocities_radps")?,
+            elbow: match get(m, "initial.elbow")?.as_str() {
+                Some("q2_positive") => ElbowBranch::Q2Positive,
+                Some("q2_negative") => ElbowBranch::Q2Negative,
+                _ => {
+                    return Err("`initial.elbow` must be \"q2_positive\" or \"q2_negative\"".into())
+                }
+            },
+        },
+        integrator: IntegratorParams {
+            substeps: u32::try_from(substeps)
+                .ok()
+                .filter(|s| (1..=10_000).contains(s))
+                .ok_or_else(|| {
+                    format!("`integrator.substeps` = {substeps} must be in 1..=10000")
+                })?,
+        },
+    };
     p.validate().map_err(|e| e.to_string())?;
     arm_plant_sim::ArmPlant::new(p).map_err(|e| e.to_string())?;
     let joint_names = get(m, "joint_names")?

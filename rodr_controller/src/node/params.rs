@@ -86,24 +86,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
     ]
 }
 
-fn get<'a>(m: &'a BTreeMap<String, ParamValue>, name: &str) -> Result<&'a ParamValue, String> {
-    m.get(name)
-        .ok_or_else(|| format!("parameter `{name}` missing"))
-}
-
-fn f64_of(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
-    get(m, name)?
-        .as_f64()
-        .ok_or_else(|| format!("`{name}` must be a double"))
-}
-
-fn array<const N: usize>(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<[f64; N], String> {
-    let v = get(m, name)?
-        .as_f64_array()
-        .ok_or_else(|| format!("`{name}` must be a double array"))?;
-    <[f64; N]>::try_from(v.as_slice())
-        .map_err(|_| format!("`{name}` must have {N} values, got {}", v.len()))
-}
+use rodr_ros::param_map::{f64_array as array, f64_of, get};
 
 /// The trajectory the `trajectory.*` parameters describe.
 pub fn trajectory_spec(m: &BTreeMap<String, ParamValue>) -> Result<TrajectorySpec, String> {

@@ -1,0 +1,84 @@
+//! Reading typed values out of a node's parameter map, and the validator pattern both nodes use:
+//! start-up values are checked as a whole set by the node, later changes one by one against a copy
+//! of the accepted set.
+
+use crate::{NodeSpec, ParamValue};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// A node's parameters by name.
+pub type ParamMap = BTreeMap<String, ParamValue>;
+
+/// The value of `name`, or an error naming it.
+pub fn get<'a>(m: &'a ParamMap, name: &str) -> Result<&'a ParamValue, String> {
+    m.get(name)
+        .ok_or_else(|| format!("parameter `{name}` missing"))
+}
+
+/// A double (integers accepted).
+pub fn f64_of(m: &ParamMap, name: &str) -> Result<f64, String> {
+    get(m, name)?
+        .as_f64()
+        .ok_or_else(|| format!("`{name}` must be a double"))
+}
+
+/// A double array of any length.
+pub fn f64_vec(m: &ParamMap, name: &str) -> Result<Vec<f64>, String> {
+    get(m, name)?
+        .as_f64_array()
+        .ok_or_else(|| format!("`{name}` must be a double array"))
+}
+
+/// A double array of exactly `N` values.
+pub fn f64_array<const N: usize>(m: &ParamMap, name: &str) -> Result<[f64; N], String> {
+    let v = f64_vec(m, name)?;
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| format!("`{name}` must have {N} values, got {}", v.len()))
+}
+
+/// The accepted parameter set, shared between a node's validator and its start-up code.
+#[derive(Debug, Clone, Default)]
+pub struct AcceptedParams {
+    values: Arc<Mutex<ParamMap>>,
+    started: Arc<AtomicBool>,
+}
+
+impl AcceptedParams {
+    /// Declares `declared` on `spec` and installs a validator that, once [`Self::start`] was
+    /// called, checks each change with `check(accepted, name, value)` (which returns the new
+    /// accepted set or the reason for a refusal). Before that every value passes: the node checks
+    /// its whole starting set itself.
+    pub fn install(
+        mut spec: NodeSpec,
+        declared: Vec<(String, ParamValue)>,
+        check: impl Fn(&ParamMap, &str, &ParamValue) -> Result<ParamMap, String> + Send + Sync + 'static,
+    ) -> (NodeSpec, AcceptedParams) {
+        for (name, value) in declared {
+            spec = spec.param(&name, value);
+        }
+        let accepted = AcceptedParams::default();
+        let a = accepted.clone();
+        let spec = spec.validator(move |name, value| {
+            if !a.started.load(Ordering::Acquire) {
+                return Ok(());
+            }
+            let mut values = a
+                .values
+                .lock()
+                .map_err(|_| "internal: parameter lock poisoned".to_string())?;
+            let candidate = check(&values, name, value)?;
+            *values = candidate;
+            Ok(())
+        });
+        (spec, accepted)
+    }
+
+    /// From now on changes are checked against `values`.
+    pub fn start(&self, values: &ParamMap) {
+        if let Ok(mut v) = self.values.lock() {
+            *v = values.clone();
+        }
+        self.started.store(true, Ordering::Release);
+    }
+}
