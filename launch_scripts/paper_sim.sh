@@ -78,6 +78,10 @@ sim_time=true; [ "$realtime" = 1 ] && sim_time=false
 common=(--ros-args --params-file "$scenario_params")
 [ -n "$params_file" ] && common+=(--params-file "$params_file")
 common+=(-p "use_sim_time:=$sim_time")
+ctl_args=("${common[@]}")
+# Real time over DDS: about 0.3-0.8 ms pass from a sample to its command acting (bench/realtime_1khz.sh);
+# tell the time-delay estimate (0 in lockstep: the paper's law, bit-identical to the offline run).
+[ "$realtime" = 1 ] && ctl_args+=(-p "actuation_delay_s:=${RODR_ACTUATION_DELAY_S:-0.0008}")
 plant_args=("${common[@]}" -p wait_for_readers:=2)
 [ -n "$duration" ] && plant_args+=(-p "duration_s:=$duration")
 [ -n "$seed" ] && plant_args+=(-p "disturbance.seed:=$seed")
@@ -112,7 +116,7 @@ died() { # index: report the process that ended and stop everything
 
 echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep))"
 start recorder "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario"
-start controller "$bin/rodr_controller" "${common[@]}"
+start controller "$bin/rodr_controller" "${ctl_args[@]}"
 start plant "$bin/arm_plant_sim" "${plant_args[@]}"
 plant_index=2
 

@@ -22,6 +22,9 @@ pub struct Scenario {
     pub plant: PlantParams,
     pub controller: ControllerParams,
     pub duration_s: f64,
+    /// Delay d from sample k to the moment V_k acts on the plant, s (0 = the lockstep ideal):
+    /// the plant holds V_{k-1} over [t_k, t_k + d), as a real-time loop does.
+    pub actuation_delay_s: f64,
 }
 
 /// DESIGN.md's scenarios: `paper-sim1` (P(0) = [1, 1] m at rest) and `paper-sim2` (zero initial
@@ -45,6 +48,7 @@ pub fn scenario(name: &str) -> Result<Scenario, ControllerError> {
         plant,
         controller,
         duration_s: 40.0,
+        actuation_delay_s: 0.0,
     })
 }
 
@@ -71,6 +75,12 @@ impl Scenario {
     /// Sets the duration, s.
     pub fn with_duration(mut self, duration_s: f64) -> Self {
         self.duration_s = duration_s;
+        self
+    }
+
+    /// Sets the plant-side actuation delay, s (rounded to the integrator's substeps).
+    pub fn with_actuation_delay(mut self, delay_s: f64) -> Self {
+        self.actuation_delay_s = delay_s;
         self
     }
 
@@ -138,6 +148,16 @@ pub fn run(
     let sigma = scenario.controller.sigma_s;
     let lengths = scenario.plant.link.length_m;
     let mut summary = SummaryBuilder::with_capacity(scenario.run_info(), n as usize);
+    let substeps = scenario.plant.integrator.substeps;
+    let delay = scenario.actuation_delay_s;
+    if !(delay.is_finite() && (0.0..=sigma).contains(&delay)) {
+        return Err(crate::error::invalid(
+            "actuation_delay_s",
+            format!("{delay} must lie in [0, σ]"),
+        ));
+    }
+    let delay_substeps = (delay / sigma * f64::from(substeps)).round() as u32;
+    let mut previous_v = nalgebra::Vector2::zeros();
     for k in 0..n {
         let t_s = k as f64 * sigma;
         let state = plant.state();
@@ -163,9 +183,14 @@ pub fn run(
             voltage_v: command.voltage_v,
             error_m,
         });
-        plant
-            .advance(&command.voltage_v)
-            .map_err(|e| ControllerError::Plant(e.to_string()))?;
+        if delay_substeps == 0 {
+            plant.advance(&command.voltage_v).map(|_| ())
+        } else {
+            let (now, before) = (command.voltage_v, previous_v);
+            plant.advance_substeps(|j| if j < delay_substeps { before } else { now })
+        }
+        .map_err(|e| ControllerError::Plant(e.to_string()))?;
+        previous_v = command.voltage_v;
     }
     Ok(summary.finish(started.elapsed().as_secs_f64()))
 }

@@ -21,6 +21,13 @@ struct Args {
     /// Duration, s.
     #[arg(long)]
     duration: Option<f64>,
+    /// Delay from each sample to the moment its command acts on the plant, s (0 ≤ d ≤ σ).
+    #[arg(long, default_value_t = 0.0)]
+    actuation_delay: f64,
+    /// Tell the controller about the delay (its time-delay estimate then books the last period's
+    /// input as the two commands that acted in it).
+    #[arg(long)]
+    compensate_delay: bool,
     /// Turn the disturbance off.
     #[arg(long)]
     no_disturbance: bool,
@@ -60,6 +67,10 @@ fn run(args: &Args) -> Result<(), String> {
     }
     if let Some(d) = args.duration {
         scenario = scenario.with_duration(d);
+    }
+    scenario = scenario.with_actuation_delay(args.actuation_delay);
+    if args.compensate_delay {
+        scenario.controller.actuation_delay_s = args.actuation_delay;
     }
     if args.no_disturbance {
         scenario = scenario.without_disturbance();

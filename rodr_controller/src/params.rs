@@ -55,6 +55,10 @@ pub struct ControllerParams {
     /// Real-time mode: a joint state older than this commands 0 V, s.
     pub state_timeout_s: f64,
     pub uncertainty_feedback: UncertaintyFeedback,
+    /// Known delay d from the sample to the moment its command acts, s (0 ≤ d ≤ σ). The time-delay
+    /// estimate then books the last period's input as V_{k-2} over d and V_{k-1} over σ − d
+    /// instead of V_{k-1} over the whole period (the paper's d = 0). For real-time loops.
+    pub actuation_delay_s: f64,
 }
 
 impl Default for ControllerParams {
@@ -69,6 +73,7 @@ impl Default for ControllerParams {
             blend_s: 2.0,
             state_timeout_s: 0.05,
             uncertainty_feedback: UncertaintyFeedback::Applied,
+            actuation_delay_s: 0.0,
         }
     }
 }
@@ -139,6 +144,18 @@ impl ControllerParams {
             return Err(invalid(
                 "state_timeout_s",
                 format!("{} must be finite and > 0", self.state_timeout_s),
+            ));
+        }
+        if !(self.actuation_delay_s.is_finite()
+            && self.actuation_delay_s >= 0.0
+            && self.actuation_delay_s <= self.sigma_s)
+        {
+            return Err(invalid(
+                "actuation_delay_s",
+                format!(
+                    "{} must lie in [0, sigma_s = {}]",
+                    self.actuation_delay_s, self.sigma_s
+                ),
             ));
         }
         Ok(())

@@ -46,6 +46,10 @@ pub struct RodrController {
     e_prev: Vector4<f64>,
     /// U_{k-1} (as fed back, see [`UncertaintyFeedback`]).
     u_prev: Vector2<f64>,
+    /// U_{k-2} re-expressed against V_d,k-1 (for a known actuation delay): V_d,k-1 − V_{k-2}.
+    u_prev2: Vector2<f64>,
+    /// The voltage fed back for k-1 (to form `u_prev2` at the next sample).
+    v_prev: Vector2<f64>,
     last_t_s: Option<f64>,
     samples: u64,
     /// False until a sample was answered (and after [`RodrController::reset_memory`]).
@@ -66,6 +70,8 @@ impl RodrController {
             reference,
             e_prev: Vector4::zeros(),
             u_prev: Vector2::zeros(),
+            u_prev2: Vector2::zeros(),
+            v_prev: Vector2::zeros(),
             last_t_s: None,
             samples: 0,
             memory_valid: false,
@@ -215,7 +221,10 @@ impl RodrController {
             (Vector2::zeros(), Vector2::zeros())
         } else {
             // eq. (24): Bψ_{k-1} = E_k − A E_{k-1} − B U_{k-1}; ψ_{k-1} by least squares.
-            let b_psi = e - self.model.a * self.e_prev - self.model.b * self.u_prev;
+            // With an actuation delay d, the last period saw V_{k-2} over d and V_{k-1} after it.
+            let alpha = self.params.actuation_delay_s / self.params.sigma_s;
+            let u_last = self.u_prev * (1.0 - alpha) + self.u_prev2 * alpha;
+            let b_psi = e - self.model.a * self.e_prev - self.model.b * u_last;
             let psi = self.model.b_pinv * b_psi;
             // eq. (29) U_1 = −K_k E_k; eq. (25) U_2 = −ψ_{k-1}; together eq. (34) solved for U_k.
             (-(k_gain * e) - psi, psi)
@@ -226,6 +235,13 @@ impl RodrController {
             UncertaintyFeedback::Applied => v_d - voltage_v,
             UncertaintyFeedback::Unclipped => u,
         };
+        // For the next sample: V_d,k − V_{k-1} (the part of the period under the older command).
+        self.u_prev2 = if self.memory_valid {
+            v_d - self.v_prev
+        } else {
+            u_fed_back
+        };
+        self.v_prev = v_d - u_fed_back;
         self.e_prev = e;
         self.u_prev = if u_fed_back.iter().all(|v| v.is_finite()) {
             u_fed_back

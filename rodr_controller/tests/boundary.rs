@@ -103,6 +103,14 @@ fn invalid_parameters_are_refused_with_their_ros_name() {
         ),
         ("trajectory.blend_s", Box::new(|p| p.blend_s = -1.0)),
         ("state_timeout_s", Box::new(|p| p.state_timeout_s = 0.0)),
+        (
+            "actuation_delay_s",
+            Box::new(|p| p.actuation_delay_s = 0.002),
+        ),
+        (
+            "actuation_delay_s",
+            Box::new(|p| p.actuation_delay_s = -1e-4),
+        ),
     ];
     for (name, mutate) in cases {
         let mut p = ControllerParams::default();

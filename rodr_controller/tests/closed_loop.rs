@@ -122,3 +122,40 @@ fn the_applied_voltage_is_what_the_time_delay_estimate_feeds_back() {
     );
     assert!(a.max_abs_voltage_v[1] < 20.0 && u.max_abs_voltage_v[1] >= 26.0);
 }
+
+#[test]
+fn a_known_actuation_delay_is_compensated_in_the_time_delay_estimate() {
+    // DESIGN.md: the paper's law loses stability between 150 and 200 µs of sample-to-actuation
+    // delay (a limit cycle of centimetres at 430 µs), because eq. (24) assumes U_{k-1} acted over
+    // the whole last period. Booking the period as V_{k-2} over d and V_{k-1} over σ − d restores
+    // the lockstep figures.
+    let delayed = offline::scenario("paper-sim1")
+        .unwrap()
+        .with_actuation_delay(0.00043);
+    let (_, plain) = voltages(&delayed);
+    assert!(
+        plain.max_error_norm_last_period_m > 1e-2,
+        "{}",
+        plain.max_error_norm_last_period_m
+    );
+    let mut compensated = delayed.clone();
+    compensated.controller.actuation_delay_s = 0.00043;
+    let (_, comp) = voltages(&compensated);
+    assert!(
+        comp.settle_time_s.is_some_and(|t| t < 10.0),
+        "{:?}",
+        comp.settle_time_s
+    );
+    assert!(
+        comp.max_error_norm_last_period_m < 5e-4,
+        "{}",
+        comp.max_error_norm_last_period_m
+    );
+    assert_eq!(comp.saturated_samples, 0);
+    // With no delay the parameter is the paper's law, bit for bit.
+    let (a, _) = voltages(&offline::scenario("paper-sim1").unwrap().with_duration(5.0));
+    let mut zero = offline::scenario("paper-sim1").unwrap().with_duration(5.0);
+    zero.controller.actuation_delay_s = 0.0;
+    let (b, _) = voltages(&zero);
+    assert_eq!(a, b);
+}

@@ -50,6 +50,8 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
   trajectory.blend_s        double    2       a change of trajectory blends over this time, s
   state_timeout_s           double    0.05    real time: older joint states command 0 V
   uncertainty_feedback      string    applied   which U_{k-1} the time-delay estimate uses
+  actuation_delay_s         double    0       known sample-to-actuation delay d (0 ≤ d ≤ σ) that the
+                                              time-delay estimate accounts for (real time)
   use_sim_time              bool      false
 
 ENVIRONMENT

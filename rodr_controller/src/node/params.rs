@@ -4,6 +4,7 @@
 
 use rodr_controller::nominal_model::NominalMotorParams;
 use rodr_controller::{ControllerParams, TrajectorySpec, UncertaintyFeedback};
+use rodr_ros::param_map::{f64_array as array, f64_of, get};
 use rodr_ros::ParamValue;
 use std::collections::BTreeMap;
 
@@ -20,6 +21,7 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "nominal.rotor_damping",
     "nominal.gear_ratio",
     "uncertainty_feedback",
+    "actuation_delay_s",
     "use_sim_time",
 ];
 
@@ -83,10 +85,12 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             "uncertainty_feedback".into(),
             ParamValue::String("applied".into()),
         ),
+        (
+            "actuation_delay_s".into(),
+            ParamValue::Double(p.actuation_delay_s),
+        ),
     ]
 }
-
-use rodr_ros::param_map::{f64_array as array, f64_of, get};
 
 /// The trajectory the `trajectory.*` parameters describe.
 pub fn trajectory_spec(m: &BTreeMap<String, ParamValue>) -> Result<TrajectorySpec, String> {
@@ -143,6 +147,7 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         blend_s: f64_of(m, "trajectory.blend_s")?,
         state_timeout_s: f64_of(m, "state_timeout_s")?,
         uncertainty_feedback: feedback,
+        actuation_delay_s: f64_of(m, "actuation_delay_s")?,
     };
     p.validate().map_err(|e| e.to_string())?;
     Ok(p)
