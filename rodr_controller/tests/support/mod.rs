@@ -148,6 +148,33 @@ impl Proc {
         }
     }
 
+    /// True once the process has ended (or was never started): it is gone or a zombie.
+    /// Takes `&self`, so a wait can watch processes whose logs its condition reads.
+    pub fn exited(&self) -> bool {
+        let Some(c) = &self.child else {
+            return true;
+        };
+        match std::fs::read_to_string(format!("/proc/{}/stat", c.id())) {
+            // state is the first field after "(comm)"
+            Ok(stat) => stat
+                .rsplit(')')
+                .next()
+                .is_none_or(|rest| rest.trim_start().starts_with('Z')),
+            Err(_) => true,
+        }
+    }
+
+    /// Like [`Proc::wait`], but panics at once when one of `watch` ends first (a node that
+    /// died makes the peer wait for nothing).
+    pub fn wait_watching(&mut self, timeout: Duration, watch: &[&Proc]) -> ExitStatus {
+        let start = Instant::now();
+        while !self.exited() && start.elapsed() < timeout {
+            assert_running(watch, &self.name);
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.wait(Duration::from_secs(5))
+    }
+
     pub fn stdout(&self) -> String {
         read(&self.stdout_path)
     }
@@ -202,6 +229,43 @@ pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     cond()
 }
 
+/// Panics (with its log) if one of `procs` has ended, naming what was being waited for.
+pub fn assert_running(procs: &[&Proc], waiting_for: &str) {
+    for p in procs {
+        if p.exited() {
+            panic!(
+                "{} ended while waiting for {waiting_for}; stdout:\n{}\nstderr:\n{}",
+                p.name,
+                p.stdout(),
+                p.stderr()
+            );
+        }
+    }
+}
+
+/// Waits until `cond` holds (panics after `timeout` with `what`), and panics at once when one of
+/// `watch` ends first.
+pub fn wait_for(timeout: Duration, watch: &[&Proc], what: &str, mut cond: impl FnMut() -> bool) {
+    let start = Instant::now();
+    loop {
+        if cond() {
+            return;
+        }
+        assert_running(watch, what);
+        if start.elapsed() > timeout {
+            let logs: Vec<String> = watch
+                .iter()
+                .map(|p| format!("--- {} stderr:\n{}", p.name, p.stderr()))
+                .collect();
+            panic!(
+                "timeout ({timeout:?}) waiting for {what}\n{}",
+                logs.join("\n")
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// A scratch directory for one test.
 pub fn scratch(test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rodr-e2e-{test}-{}", std::process::id()));
@@ -247,8 +311,21 @@ pub fn run_py(
     dir: &std::path::Path,
     timeout: Duration,
 ) -> (ExitStatus, Proc) {
+    run_py_watching(name, script, args, domain, dir, timeout, &[])
+}
+
+/// [`run_py`], failing at once when one of `watch` (the nodes it talks to) ends first.
+pub fn run_py_watching(
+    name: &str,
+    script: &str,
+    args: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+    timeout: Duration,
+    watch: &[&Proc],
+) -> (ExitStatus, Proc) {
     let mut p = spawn_py(name, script, args, domain, dir);
-    let s = p.wait(timeout);
+    let s = p.wait_watching(timeout, watch);
     (s, p)
 }
 
@@ -260,16 +337,18 @@ pub fn param_call(
     args: &[&str],
     domain: u32,
     dir: &std::path::Path,
+    watch: &[&Proc],
 ) -> serde_json::Value {
     let mut all = vec!["--node", node, "--timeout", "30"];
     all.extend_from_slice(args);
-    let (s, p) = run_py(
+    let (s, p) = run_py_watching(
         name,
         "param_client.py",
         &all,
         domain,
         dir,
         Duration::from_secs(90),
+        watch,
     );
     assert!(s.success(), "param_client {args:?}: {s:?}\n{}", p.stderr());
     p.last_json()
@@ -340,19 +419,7 @@ pub fn log_time_ns(log: &str, from: usize, needle: &str) -> Option<i64> {
 
 /// The real-time node pair (`use_sim_time` false, the default): plant and controller.
 pub fn realtime_pair(domain: u32, dir: &std::path::Path) -> (Proc, Proc) {
-    let plant = Proc::spawn(
-        "plant",
-        &bin("arm_plant_sim"),
-        &[],
-        domain,
-        dir,
-    );
-    let ctl = Proc::spawn(
-        "controller",
-        &bin("rodr_controller"),
-        &[],
-        domain,
-        dir,
-    );
+    let plant = Proc::spawn("plant", &bin("arm_plant_sim"), &[], domain, dir);
+    let ctl = Proc::spawn("controller", &bin("rodr_controller"), &[], domain, dir);
     (plant, ctl)
 }
