@@ -227,6 +227,20 @@ pub enum BagError {
     /// No font to label figures with.
     #[error("no font for figure text: {0}")]
     NoFont(String),
+    /// The DDS side (context, node, endpoints, parameter services) failed.
+    #[error("DDS: {0}")]
+    Ros(#[from] rodr_ros::RosError),
+    /// Recorded node parameters that cannot be used (missing, unparsable, refused).
+    #[error("recorded parameters `{record}`: {reason}")]
+    Params {
+        /// The metadata record (e.g. `rodr_controller.parameters`).
+        record: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A bad command-line value.
+    #[error("{0}")]
+    Usage(String),
 }
 
 impl BagError {

@@ -5,14 +5,27 @@
 //!   log-time order, decodes them with `msgs`, and reads what survives of a damaged file;
 //! - [`export`]: one CSV per topic; [`plot`]: the paper's figures 2-4; [`info`]: the summary
 //!   `rodr-bag info` prints;
-//! - [`qos`]: the rosbag2 `offered_qos_profiles` YAML.
+//! - [`qos`]: the rosbag2 `offered_qos_profiles` YAML;
+//! - [`record`] and [`play`]: the DDS half of `rodr-bag` (record topics as received, play them
+//!   back with their recorded timing); [`dds`]: the topic table and a raw writer;
+//! - [`params`]: the nodes' parameters stored in the bag, and the nodes' parameter mappings;
+//! - [`report`]: the run summary of DESIGN.md from a recorded run; [`replay`]: the recorded
+//!   joint states through a fresh controller, compared bit for bit with the recorded commands;
+//!   [`recorded`]: what both read from a bag.
 
+pub mod dds;
 pub mod error;
 pub mod export;
 pub mod info;
+pub mod params;
+pub mod play;
 pub mod plot;
 pub mod qos;
 pub mod reader;
+pub mod record;
+pub mod recorded;
+pub mod replay;
+pub mod report;
 pub mod run;
 pub mod writer;
 

@@ -279,7 +279,7 @@ fn rodr_bag() -> Command {
 }
 
 #[test]
-fn cli_info_export_plot_and_stubs() {
+fn cli_info_export_plot_and_refusals() {
     let d = tempfile::tempdir().unwrap();
     let (p, _) = write_default(d.path());
     let o = rodr_bag().arg("info").arg(&p).output().unwrap();
@@ -329,11 +329,29 @@ fn cli_info_export_plot_and_stubs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(fig.join(bags::plot::FIG3).is_file());
 
-    for sub in ["report", "record", "play", "replay"] {
+    // Bad arguments: exit 2 from the parser; a bad value: exit 1 with the reason (before any
+    // DDS participant is created).
+    for sub in ["report", "play", "replay"] {
         let o = rodr_bag().arg(sub).arg(&p).arg("--x").output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{sub}");
-        assert!(String::from_utf8_lossy(&o.stderr).contains("not yet implemented"));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--x"), "{sub}");
     }
+    let o = rodr_bag().arg("record").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--output"));
+    let o = rodr_bag()
+        .args(["-q", "play"])
+        .arg(&p)
+        .args(["--rate", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--rate 0"));
+    // The synthetic bag has no recorded parameters: report says so and still reports.
+    let o = rodr_bag().args(["-q", "report"]).arg(&p).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("default parameters"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("synthetic-harmonic"));
     let o = rodr_bag()
         .arg("info")
         .arg(d.path().join("absent.mcap"))

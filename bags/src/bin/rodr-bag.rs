@@ -1,16 +1,20 @@
 //! `rodr-bag`: inspect, export and plot rodr bags (DESIGN.md, `bags`).
 //!
-//! Offline subcommands: `info`, `export --csv`, `plot`. `report`, `record`, `play` and `replay`
-//! are not implemented yet (exit status 2).
+//! Offline subcommands: `info`, `export --csv`, `plot`, `report`, `replay`; over DDS:
+//! `record`, `play`. Exit status: 0 done, 1 an error (or a replay mismatch), 2 bad arguments.
 
-use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use bags::info::BagInfo;
+use bags::play::PlayOptions;
+use bags::record::{RecordOptions, Recorder};
+use bags::replay::ReplayOptions;
+use bags::report::ReportOptions;
 use bags::run::RunTopics;
-use bags::{Bag, BagError};
+use bags::{Bag, BagError, Compression};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -18,7 +22,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 #[command(
     name = "rodr-bag",
     version,
-    about = "Inspect, export and plot rodr MCAP bags"
+    about = "Record, play, inspect, export, plot, report and replay rodr MCAP bags"
 )]
 struct Cli {
     /// No progress bars.
@@ -66,25 +70,97 @@ enum Command {
         #[arg(long, default_value = bags::topics::MOTOR_VOLTAGES)]
         motor_voltages: String,
     },
-    /// Run summary of a bag (not yet implemented).
+    /// The run summary of DESIGN.md from a recorded run (the offline runner's code).
     Report {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<OsString>,
+        /// A .mcap file or a rosbag2 directory.
+        bag: PathBuf,
+        /// One JSON line instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Scenario name (default: the recording's, else "recorded").
+        #[arg(long)]
+        scenario: Option<String>,
+        /// The controller node whose recorded parameters to use.
+        #[arg(long, default_value = bags::params::CONTROLLER_NODE)]
+        controller_node: String,
+        /// The plant node whose recorded parameters to use.
+        #[arg(long, default_value = bags::params::PLANT_NODE)]
+        plant_node: String,
     },
-    /// Record topics over DDS (not yet implemented).
+    /// Record topics over DDS into an MCAP bag (SIGINT/SIGTERM finish the file).
+    ///
+    /// Default topics: /joint_states, /motor_voltages, /clock, /rodr_controller/reference,
+    /// /parameter_events, /rosout. The parameters of /rodr_controller and /arm_plant_sim are
+    /// stored as metadata when the nodes answer. Lockstep: start the recorder before the plant
+    /// and give the plant `-p wait_for_readers:=2` (the controller's and the recorder's
+    /// /joint_states readers), so no sample is missed. At the end one JSON line with the counts
+    /// per topic goes to stdout.
     Record {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<OsString>,
+        /// The bag file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Topics to record instead of the defaults.
+        #[arg(long, num_args = 1..)]
+        topics: Vec<String>,
+        /// Also record every other topic that appears and whose type rodr's msgs knows.
+        #[arg(long)]
+        all: bool,
+        /// Nodes whose parameters to store (default: /rodr_controller /arm_plant_sim).
+        #[arg(long, num_args = 1.., value_name = "NODE")]
+        parameters_of: Vec<String>,
+        /// Scenario name stored in the `recording` metadata (report shows it).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// Chunk compression.
+        #[arg(long, default_value = "zstd", value_parser = ["zstd", "lz4", "none"])]
+        compression: String,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "S")]
+        max_duration: Option<f64>,
     },
-    /// Play a bag over DDS (not yet implemented).
+    /// Play a bag over DDS with its recorded timing.
     Play {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<OsString>,
+        /// A .mcap file or a rosbag2 directory.
+        bag: PathBuf,
+        /// Playback rate (2 = twice as fast).
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Start again at the end, until interrupted.
+        #[arg(long = "loop")]
+        repeat: bool,
+        /// Topics to play (default: all).
+        #[arg(long, num_args = 1..)]
+        topics: Vec<String>,
+        /// Skip the first S seconds of the bag.
+        #[arg(long, default_value_t = 0.0, value_name = "S")]
+        start_offset: f64,
+        /// Publish /clock from the bag time at HZ (default 40 when given without a value).
+        #[arg(long, num_args = 0..=1, default_missing_value = "40", value_name = "HZ")]
+        clock: Option<f64>,
+        /// Remap a topic: -r old:=new (repeatable).
+        #[arg(short = 'r', long = "remap", value_name = "OLD:=NEW")]
+        remap: Vec<String>,
+        /// Before the first message, wait until every topic has N matched readers.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        wait_for_readers: usize,
+        /// How long to wait for them.
+        #[arg(long, default_value_t = 30.0, value_name = "S")]
+        wait_timeout: f64,
+        /// Sleep this long before the first message.
+        #[arg(long, default_value_t = 0.0, value_name = "S")]
+        delay: f64,
     },
-    /// Feed recorded inputs to the controller and compare outputs (not yet implemented).
+    /// Feed a lockstep recording's joint states to a fresh controller and compare its commands
+    /// with the recorded ones bit for bit (exit 1 on a mismatch).
     Replay {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<OsString>,
+        /// A .mcap file or a rosbag2 directory.
+        bag: PathBuf,
+        /// One JSON line instead of text.
+        #[arg(long)]
+        json: bool,
+        /// The controller node whose recorded parameters and parameter events to use.
+        #[arg(long, default_value = bags::params::CONTROLLER_NODE)]
+        controller_node: String,
     },
 }
 
@@ -184,15 +260,145 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
                 println!("{}", f.display());
             }
         }
-        Command::Report { .. }
-        | Command::Record { .. }
-        | Command::Play { .. }
-        | Command::Replay { .. } => {
-            eprintln!("rodr-bag: not yet implemented");
-            return Ok(ExitCode::from(2));
+        Command::Report {
+            bag,
+            json,
+            scenario,
+            controller_node,
+            plant_node,
+        } => {
+            let b = open(&bag, quiet)?;
+            let opts = ReportOptions {
+                controller_node,
+                plant_node,
+                scenario,
+                ..ReportOptions::default()
+            };
+            let pb = progress_bar(quiet, b.message_count(), "reading", false);
+            let r = bags::report::report(&b, &opts, &mut |done, total| {
+                pb.set_length(total);
+                pb.set_position(done);
+            })?;
+            pb.finish_and_clear();
+            for w in &r.warnings {
+                eprintln!("warning: {w}");
+            }
+            if json {
+                println!("{}", to_json(&r.summary)?);
+            } else {
+                println!("{}", r.summary);
+            }
+        }
+        Command::Record {
+            output,
+            topics,
+            all,
+            parameters_of,
+            scenario,
+            compression,
+            max_duration,
+        } => {
+            let mut opts = RecordOptions::new(output);
+            opts.topics = topics;
+            opts.all = all;
+            if !parameters_of.is_empty() {
+                opts.parameter_nodes = parameters_of;
+            }
+            opts.scenario = scenario;
+            opts.compression = match compression.as_str() {
+                "lz4" => Compression::Lz4,
+                "none" => Compression::None,
+                _ => Compression::Zstd,
+            };
+            let max = match max_duration {
+                Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
+                Some(s) => {
+                    return Err(BagError::Usage(format!(
+                        "--max-duration {s} must be finite and > 0"
+                    )))
+                }
+                None => None,
+            };
+            let stop = rodr_ros::install_shutdown_flag()?;
+            let rec = Recorder::start(&opts)?;
+            eprintln!(
+                "recording {} to {} (stop with Ctrl-C)",
+                rec.topics().join(", "),
+                rec.path().display()
+            );
+            let summary = rec.run(&stop, max, &mut |line| eprintln!("{line}"))?;
+            println!("{}", to_json(&summary)?);
+        }
+        Command::Play {
+            bag,
+            rate,
+            repeat,
+            topics,
+            start_offset,
+            clock,
+            remap,
+            wait_for_readers,
+            wait_timeout,
+            delay,
+        } => {
+            let stop = rodr_ros::install_shutdown_flag()?;
+            let b = open(&bag, quiet)?;
+            let opts = PlayOptions {
+                rate,
+                repeat,
+                topics,
+                start_offset_s: start_offset,
+                clock_hz: clock,
+                remaps: remap,
+                wait_for_readers,
+                wait_timeout_s: wait_timeout,
+                delay_s: delay,
+            };
+            let pb = progress_bar(quiet, b.message_count(), "playing", false);
+            let summary = bags::play::play(
+                &b,
+                &opts,
+                &stop,
+                &mut |done, total| {
+                    pb.set_length(total);
+                    pb.set_position(done);
+                },
+                &mut |line| pb.suspend(|| eprintln!("{line}")),
+            )?;
+            pb.finish_and_clear();
+            println!("{}", to_json(&summary)?);
+        }
+        Command::Replay {
+            bag,
+            json,
+            controller_node,
+        } => {
+            let b = open(&bag, quiet)?;
+            let opts = ReplayOptions {
+                controller_node,
+                ..ReplayOptions::default()
+            };
+            let pb = progress_bar(quiet, b.message_count(), "replaying", false);
+            let out = bags::replay::replay(&b, &opts, &mut |done, total| {
+                pb.set_length(total);
+                pb.set_position(done);
+            })?;
+            pb.finish_and_clear();
+            if json {
+                println!("{}", to_json(&out)?);
+            } else {
+                println!("{out}");
+            }
+            if !out.exact() {
+                return Ok(ExitCode::FAILURE);
+            }
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> Result<String, BagError> {
+    serde_json::to_string(v).map_err(|e| BagError::MissingData(format!("JSON: {e}")))
 }
 
 fn main() -> ExitCode {

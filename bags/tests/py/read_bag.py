@@ -11,6 +11,8 @@ Checks:
 3. rosbags.highlevel.AnyReader: decodes every message with the embedded definitions;
 4. get_typestore(Stores.ROS2_JAZZY).deserialize_cdr on the raw bytes of JointState and
    Float64MultiArray (the canonical Jazzy types, not the embedded definitions).
+Types compared field by field: JointState, Float64MultiArray, Clock, and (some fields) Log and
+ParameterEvent. A topic's expected "durability" is "volatile" unless given.
 Exits 1 with a message at the first mismatch.
 """
 
@@ -49,6 +51,20 @@ def as_plain(msg, ros_type):
         }
     if ros_type == "rosgraph_msgs/msg/Clock":
         return {"sec": int(msg.clock.sec), "nanosec": int(msg.clock.nanosec)}
+    if ros_type == "rcl_interfaces/msg/Log":
+        return {
+            "sec": int(msg.stamp.sec),
+            "nanosec": int(msg.stamp.nanosec),
+            "level": int(msg.level),
+            "name": str(msg.name),
+            "msg": str(msg.msg),
+        }
+    if ros_type == "rcl_interfaces/msg/ParameterEvent":
+        return {
+            "node": str(msg.node),
+            "changed": [str(p.name) for p in msg.changed_parameters],
+            "new": [str(p.name) for p in msg.new_parameters],
+        }
     fail(f"unexpected type {ros_type}")
 
 
@@ -82,7 +98,7 @@ def main():
             schema = summary.schemas[ch.schema_id]
             check(schema.name == t["type"], f"{topic}: schema {schema.name}")
             check(schema.encoding == "ros2msg", f"{topic}: schema encoding {schema.encoding}")
-            check(stats.channel_message_counts[ch.id] == t["count"], f"{topic}: count")
+            check(stats.channel_message_counts.get(ch.id, 0) == t["count"], f"{topic}: count")
             check(ch.metadata.get("topic_type_hash", "").startswith("RIHS01_"),
                   f"{topic}: no topic_type_hash")
             check("offered_qos_profiles" in ch.metadata, f"{topic}: no offered_qos_profiles")
@@ -123,7 +139,11 @@ def main():
             check(q.history == QosHistory.KEEP_LAST, f"{topic}: history {q.history}")
             check(q.depth == t["depth"], f"{topic}: depth {q.depth}")
             check(q.reliability == QosReliability.RELIABLE, f"{topic}: {q.reliability}")
-            check(q.durability == QosDurability.VOLATILE, f"{topic}: {q.durability}")
+            want_durability = {
+                "volatile": QosDurability.VOLATILE,
+                "transient_local": QosDurability.TRANSIENT_LOCAL,
+            }[t.get("durability", "volatile")]
+            check(q.durability == want_durability, f"{topic}: {q.durability}")
             check(q.deadline.sec == 9223372036 and q.deadline.nsec == 854775807, "deadline")
         check(r.message_count == len(exp_msgs), f"rosbags message_count {r.message_count}")
     print(f"rosbags Reader: {len(conns)} connections, QoS parsed")

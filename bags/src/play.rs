@@ -1,0 +1,384 @@
+//! `rodr-bag play`: republishes a bag's messages over DDS with their recorded timing.
+//!
+//! - The CDR bytes are sent as stored (no decode/re-encode), on each topic's recorded type, with
+//!   the QoS of its `offered_qos_profiles` ([`dds::qos_from_offered`]); `-r old:=new` remaps
+//!   (rcl's rules, [`rodr_ros::ros_args`]).
+//! - Timing: message i goes out at T0 + (log_time_i − log_time_0) / rate on the monotonic clock,
+//!   an absolute deadline per message, so waiting errors never add up (no drift); a late
+//!   message is sent at once. `--start-offset S` skips the first S s of the bag; `--loop` starts
+//!   again at the end.
+//! - `--clock HZ`: `/clock` (`rosgraph_msgs/msg/Clock`) at HZ on wall-clock deadlines, holding
+//!   the bag time being played (log_time_0 + elapsed·rate), as `ros2 bag play --clock` does; the
+//!   bag's own `/clock` is then not played.
+//! - `--wait-for-readers N`: before the first message, wait until every writer matched N
+//!   readers (plus a short grace: the reader may not have matched the writer yet). After the
+//!   last message the player waits for the readers' acknowledgements before it leaves, so a
+//!   reliable reader gets everything.
+//! - A full reliable send window ([`rodr_ros::RosError::WouldBlock`]) is retried for up to 1 s,
+//!   then the message counts as failed.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use msgs::{Clock, Time};
+use rodr_ros::{qos, raw::RawMessage, ros_args, NodeSpec, RosError, RosNode};
+use ros2_client::QosProfile;
+use serde::Serialize;
+
+use crate::dds::{self, RawWriter};
+use crate::error::{BagError, Result};
+use crate::reader::Bag;
+
+/// How to play.
+#[derive(Debug, Clone)]
+pub struct PlayOptions {
+    /// Playback speed (2 = twice as fast).
+    pub rate: f64,
+    /// Start again at the end.
+    pub repeat: bool,
+    /// Topics to play; empty = all.
+    pub topics: Vec<String>,
+    /// Skip this much of the bag's start (s).
+    pub start_offset_s: f64,
+    /// Publish `/clock` at this rate (Hz).
+    pub clock_hz: Option<f64>,
+    /// Topic remaps `old:=new`.
+    pub remaps: Vec<String>,
+    /// Readers each writer must match before the first message (0 = do not wait).
+    pub wait_for_readers: usize,
+    /// How long to wait for them (s).
+    pub wait_timeout_s: f64,
+    /// Sleep before the first message (s).
+    pub delay_s: f64,
+}
+
+impl Default for PlayOptions {
+    fn default() -> Self {
+        PlayOptions {
+            rate: 1.0,
+            repeat: false,
+            topics: Vec::new(),
+            start_offset_s: 0.0,
+            clock_hz: None,
+            remaps: Vec::new(),
+            wait_for_readers: 0,
+            wait_timeout_s: 30.0,
+            delay_s: 0.0,
+        }
+    }
+}
+
+/// What was played (printed as one JSON line at the end).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlaySummary {
+    /// Messages sent per topic (remapped names).
+    pub published: BTreeMap<String, u64>,
+    /// Messages that could not be sent.
+    pub failed: u64,
+    /// `/clock` messages sent.
+    pub clock_published: u64,
+    /// Passes over the bag (more than 1 with `--loop`).
+    pub passes: u64,
+    /// Wall time from the start of playback to the last message sent (s).
+    pub wall_s: f64,
+    /// Log-time span played per pass (s).
+    pub bag_span_s: f64,
+    /// Largest lateness of a message against its deadline (s).
+    pub max_late_s: f64,
+    /// Whether every reliable reader acknowledged everything at the end.
+    pub acknowledged: bool,
+}
+
+struct Out {
+    topic: String,
+    writer: RawWriter,
+    count: u64,
+}
+
+fn check(opts: &PlayOptions) -> Result<()> {
+    if !(opts.rate.is_finite() && opts.rate > 0.0) {
+        return Err(BagError::Usage(format!(
+            "--rate {} must be finite and > 0",
+            opts.rate
+        )));
+    }
+    if !(opts.start_offset_s.is_finite() && opts.start_offset_s >= 0.0) {
+        return Err(BagError::Usage(format!(
+            "--start-offset {} must be finite and >= 0",
+            opts.start_offset_s
+        )));
+    }
+    if let Some(hz) = opts.clock_hz {
+        if !(hz.is_finite() && hz > 0.0 && hz <= 10_000.0) {
+            return Err(BagError::Usage(format!(
+                "--clock {hz} must be a rate in Hz in (0, 10000]"
+            )));
+        }
+    }
+    if !(opts.delay_s.is_finite() && opts.delay_s >= 0.0) {
+        return Err(BagError::Usage(format!(
+            "--delay {} must be finite and >= 0",
+            opts.delay_s
+        )));
+    }
+    Ok(())
+}
+
+/// Sleeps until `deadline`, waking every 50 ms to look at `stop`; false if stopped.
+fn sleep_until(deadline: Instant, stop: &AtomicBool) -> bool {
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return true;
+        }
+        std::thread::sleep((deadline - now).min(Duration::from_millis(50)));
+    }
+}
+
+fn publish_retrying(w: &RawWriter, msg: &RawMessage) -> std::result::Result<(), RosError> {
+    let give_up = Instant::now() + Duration::from_secs(1);
+    loop {
+        match w.publish(msg.clone()) {
+            Err(RosError::WouldBlock) if Instant::now() < give_up => {
+                std::thread::sleep(Duration::from_millis(1))
+            }
+            r => return r,
+        }
+    }
+}
+
+/// Plays `bag` until its end (or forever with `repeat`, or until `stop`). `progress(done,
+/// total)` counts the messages of the current pass; `log` gets notes for stderr.
+pub fn play(
+    bag: &Bag,
+    opts: &PlayOptions,
+    stop: &AtomicBool,
+    progress: &mut dyn FnMut(u64, u64),
+    log: &mut dyn FnMut(&str),
+) -> Result<PlaySummary> {
+    check(opts)?;
+    for t in &opts.topics {
+        if bag.channel(t).is_none() {
+            return Err(BagError::NoSuchTopic(t.clone()));
+        }
+    }
+    // Channels to play, by index in bag.channels().
+    let mut selected: Vec<usize> = Vec::new();
+    for (i, c) in bag.channels().iter().enumerate() {
+        if !opts.topics.is_empty() && !opts.topics.contains(&c.topic) {
+            continue;
+        }
+        if opts.clock_hz.is_some() && c.topic == crate::topics::CLOCK {
+            log("--clock: the bag's own /clock is not played");
+            continue;
+        }
+        if c.message_encoding != "cdr" || c.ros_type.is_empty() {
+            log(&format!(
+                "{}: encoding `{}` is not cdr: not played",
+                c.topic, c.message_encoding
+            ));
+            continue;
+        }
+        selected.push(i);
+    }
+    let topics: Vec<&str> = {
+        let mut t: Vec<&str> = selected
+            .iter()
+            .map(|&i| bag.channels()[i].topic.as_str())
+            .collect();
+        t.dedup();
+        t
+    };
+
+    let ctx = rodr_ros::ros_context()?;
+    let mut argv: Vec<String> = vec!["--ros-args".into(), "--disable-rosout-logs".into()];
+    for r in &opts.remaps {
+        argv.push("-r".into());
+        argv.push(r.clone());
+    }
+    let args = ros_args::parse(&argv, "rodr_bag_player").map_err(RosError::from)?;
+    let mut node = RosNode::new(&ctx, NodeSpec::new("rodr_bag_player"), &args)?;
+    // One writer per channel index.
+    let mut outs: BTreeMap<usize, Out> = BTreeMap::new();
+    for &i in &selected {
+        let c = &bag.channels()[i];
+        let q: QosProfile = dds::qos_from_offered(c.offered_qos_profiles());
+        let topic = node.topic(&c.topic, &c.ros_type, &q)?;
+        let writer = RawWriter::new(&ctx, &topic, &q)?;
+        outs.insert(
+            i,
+            Out {
+                topic: node.resolve_topic(&c.topic),
+                writer,
+                count: 0,
+            },
+        );
+    }
+    let clock = match opts.clock_hz {
+        Some(_) => Some(node.publisher::<Clock>(crate::topics::CLOCK, &qos::clock_qos())?),
+        None => None,
+    };
+
+    if opts.wait_for_readers > 0 && !outs.is_empty() {
+        let until = Instant::now() + Duration::from_secs_f64(opts.wait_timeout_s.max(0.0));
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let short: Vec<&Out> = outs
+                .values()
+                .filter(|o| o.writer.matched_readers() < opts.wait_for_readers)
+                .collect();
+            if short.is_empty() {
+                // The readers may not have matched the writers yet (each side matches on its own).
+                std::thread::sleep(Duration::from_millis(300));
+                break;
+            }
+            if Instant::now() >= until {
+                let names: Vec<&str> = short.iter().map(|o| o.topic.as_str()).collect();
+                return Err(BagError::Usage(format!(
+                    "--wait-for-readers {}: not matched within {} s on {}",
+                    opts.wait_for_readers,
+                    opts.wait_timeout_s,
+                    names.join(", ")
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    if opts.delay_s > 0.0 {
+        sleep_until(Instant::now() + Duration::from_secs_f64(opts.delay_s), stop);
+    }
+
+    let first_ns = selected
+        .iter()
+        .filter_map(|&i| bag.channels()[i].first_log_time_ns)
+        .min();
+    let last_ns = selected
+        .iter()
+        .filter_map(|&i| bag.channels()[i].last_log_time_ns)
+        .max();
+    let Some(first_ns) = first_ns else {
+        log("nothing to play");
+        return Ok(PlaySummary {
+            published: BTreeMap::new(),
+            failed: 0,
+            clock_published: 0,
+            passes: 0,
+            wall_s: 0.0,
+            bag_span_s: 0.0,
+            max_late_s: 0.0,
+            acknowledged: true,
+        });
+    };
+    let offset_ns = (opts.start_offset_s * 1e9).round() as u64;
+    let t0_ns = first_ns.saturating_add(offset_ns);
+    let total: u64 = selected
+        .iter()
+        .map(|&i| bag.channels()[i].message_count)
+        .sum();
+    let mut failed = 0u64;
+    let mut clock_published = 0u64;
+    let mut passes = 0u64;
+    let mut max_late = Duration::ZERO;
+    let started = Instant::now();
+    let mut last_sent = started;
+    let clock_period = opts.clock_hz.map(|hz| Duration::from_secs_f64(1.0 / hz));
+    'passes: loop {
+        passes += 1;
+        let pass_start = Instant::now();
+        let mut ticks = 0u64;
+        let mut done = 0u64;
+        let mut publish_clock_until =
+            |until: Instant, clock_published: &mut u64, failed: &mut u64| -> bool {
+                let (Some(p), Some(c)) = (clock_period, clock.as_ref()) else {
+                    return true;
+                };
+                loop {
+                    let due = pass_start + p * u32::try_from(ticks).unwrap_or(u32::MAX);
+                    if due > until {
+                        return true;
+                    }
+                    if !sleep_until(due, stop) {
+                        return false;
+                    }
+                    // Integer nanoseconds: epoch times do not fit an f64's 53 bits.
+                    let played = ((due - pass_start).as_nanos() as f64 * opts.rate).round() as u64;
+                    let bag_ns = t0_ns.saturating_add(played);
+                    let stamp = Time::from_nanos(i64::try_from(bag_ns).unwrap_or(i64::MAX));
+                    match rodr_ros::write_result(c.publish(Clock { clock: stamp })) {
+                        Ok(()) => *clock_published += 1,
+                        Err(_) => *failed += 1,
+                    }
+                    ticks += 1;
+                }
+            };
+        for m in bag.messages_on(&topics)? {
+            let m = m?;
+            done += 1;
+            if done.is_multiple_of(256) {
+                progress(done, total);
+            }
+            let Some(out) = outs.get_mut(&m.channel) else {
+                continue;
+            };
+            if m.log_time_ns < t0_ns {
+                continue;
+            }
+            let due = pass_start
+                + Duration::from_secs_f64((m.log_time_ns - t0_ns) as f64 * 1e-9 / opts.rate);
+            if !publish_clock_until(due, &mut clock_published, &mut failed) {
+                break 'passes;
+            }
+            if !sleep_until(due, stop) {
+                break 'passes;
+            }
+            let now = Instant::now();
+            max_late = max_late.max(now - due);
+            let sent = RawMessage::from_cdr_bytes(&m.data)
+                .map_err(|e| e.to_string())
+                .and_then(|raw| publish_retrying(&out.writer, &raw).map_err(|e| e.to_string()));
+            match sent {
+                Ok(()) => out.count += 1,
+                Err(e) => {
+                    failed += 1;
+                    if failed <= 5 {
+                        log(&format!("{}: not sent: {e}", out.topic));
+                    }
+                }
+            }
+            last_sent = Instant::now();
+        }
+        progress(total, total);
+        if !opts.repeat || stop.load(Ordering::Relaxed) {
+            break;
+        }
+    }
+    let wall_s = last_sent.saturating_duration_since(started).as_secs_f64();
+    let acknowledged = outs
+        .values()
+        .filter(|o| o.count > 0)
+        .all(|o| o.writer.wait_for_acknowledgments(Duration::from_secs(3)));
+    let mut published = BTreeMap::new();
+    for o in outs.values() {
+        *published.entry(o.topic.clone()).or_insert(0) += o.count;
+    }
+    let bag_span_s = last_ns.map_or(0.0, |l| l.saturating_sub(t0_ns) as f64 * 1e-9);
+    drop(outs);
+    drop(clock);
+    node.shutdown();
+    Ok(PlaySummary {
+        published,
+        failed,
+        clock_published,
+        passes,
+        wall_s,
+        bag_span_s,
+        max_late_s: max_late.as_secs_f64(),
+        acknowledged,
+    })
+}

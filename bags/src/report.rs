@@ -1,0 +1,350 @@
+//! `rodr-bag report`: the run summary of DESIGN.md ("The run summary") from a recorded run,
+//! computed by [`arm_plant_sim::run_summary::SummaryBuilder`], the code the offline runner uses.
+//!
+//! One sample per recorded joint state that got a command, in order: t_k, q from
+//! `/joint_states`, q_d from the reference with the same stamp, V = the command that answered
+//! the state.
+//! - **Lockstep** (the controller's or the plant's recorded `use_sim_time` is true; without
+//!   recorded parameters: as many commands as joint states): answers are paired with states by
+//!   order (see [`crate::recorded`]); t_k = k·σ with k = round(stamp/σ), exactly the offline
+//!   runner's time; a state sent again (same stamp) counts once. For a lockstep recording the
+//!   summary equals the offline runner's for the same scenario, seed and duration, except
+//!   `wall_time_s`, which here is the span of the joint states' receive times.
+//! - **Real time**: each state takes the first command received after it (before the next
+//!   state); t_k = stamp − first stamp; states without a command or a reference are left out.
+//!
+//! [`RunInfo`] comes from the recorded parameters: σ, voltage limit and trajectory period
+//! (`TrajectorySpec::period_s`, capped at the run's duration as the offline runner does) from
+//! the controller's; seed, disturbance (amplitude > 0) and link lengths from the plant's; the
+//! scenario name from the `recording` metadata (else any record's `scenario`), else `recorded`. Missing parameters fall back to
+//! the nodes' defaults with a warning.
+
+use std::collections::HashMap;
+
+use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
+use nalgebra::Vector2;
+use rodr_controller::ControllerParams;
+
+use crate::error::{BagError, Result};
+use crate::params::{self, ParamMap, PlantRun};
+use crate::reader::{Bag, ProgressFn};
+use crate::recorded::{self, Answer, LockstepRules, Recorded};
+use crate::run::RunTopics;
+
+/// What to report on.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// Topic names.
+    pub topics: RunTopics,
+    /// The controller node's name (whose parameters were recorded).
+    pub controller_node: String,
+    /// The plant node's name.
+    pub plant_node: String,
+    /// Overrides the scenario name.
+    pub scenario: Option<String>,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            topics: RunTopics::default(),
+            controller_node: params::CONTROLLER_NODE.to_owned(),
+            plant_node: params::PLANT_NODE.to_owned(),
+            scenario: None,
+        }
+    }
+}
+
+/// How answers were paired with states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pairing {
+    /// By order, one answer per joint state (lockstep).
+    Lockstep,
+    /// By receive time (real time).
+    RealTime,
+}
+
+/// The summary and how it was made.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The summary of DESIGN.md.
+    pub summary: RunSummary,
+    /// How commands were paired with states.
+    pub pairing: Pairing,
+    /// What fell back to defaults or was left out.
+    pub warnings: Vec<String>,
+}
+
+/// The run's parameters as recorded (or the defaults, with warnings).
+#[derive(Debug, Clone)]
+pub struct RunParams {
+    /// The controller's node parameters.
+    pub controller_map: Option<ParamMap>,
+    /// The controller's library parameters.
+    pub controller: ControllerParams,
+    /// The plant's.
+    pub plant: PlantRun,
+    /// Whether the plant's parameters were recorded.
+    pub plant_recorded: bool,
+}
+
+/// Reads the recorded parameters of both nodes; what is missing takes the defaults and adds a
+/// warning.
+pub fn run_params(
+    bag: &Bag,
+    controller_node: &str,
+    plant_node: &str,
+    warnings: &mut Vec<String>,
+) -> Result<RunParams> {
+    let controller_map = params::recorded_params(bag, controller_node)?.map(|m| {
+        let (m, filled) = params::complete(&m, &params::controller_defaults());
+        if !filled.is_empty() {
+            warnings.push(format!(
+                "`{}` lacks {} (recorded by an older node): using the defaults",
+                params::record_name(controller_node),
+                filled.join(", ")
+            ));
+        }
+        m
+    });
+    let controller = match &controller_map {
+        Some(m) => params::controller_params(m)?,
+        None => {
+            warnings.push(format!(
+                "no `{}` record: using the controller's default parameters",
+                params::record_name(controller_node)
+            ));
+            ControllerParams::default()
+        }
+    };
+    let plant_map = params::recorded_params(bag, plant_node)?.map(|m| {
+        let (m, filled) = params::complete(&m, &params::plant_defaults());
+        if !filled.is_empty() {
+            warnings.push(format!(
+                "`{}` lacks {} (recorded by an older node): using the defaults",
+                params::record_name(plant_node),
+                filled.join(", ")
+            ));
+        }
+        m
+    });
+    let plant_recorded = plant_map.is_some();
+    let plant = match &plant_map {
+        Some(m) => params::plant_params(m)?,
+        None => {
+            warnings.push(format!(
+                "no `{}` record: using the plant's default parameters (seed, link lengths)",
+                params::record_name(plant_node)
+            ));
+            params::plant_params(&params::plant_defaults())?
+        }
+    };
+    Ok(RunParams {
+        controller_map,
+        controller,
+        plant,
+        plant_recorded,
+    })
+}
+
+impl RunParams {
+    /// Lockstep: a recorded `use_sim_time` of either node.
+    pub fn lockstep(&self) -> Option<bool> {
+        let ctl = self
+            .controller_map
+            .as_ref()
+            .and_then(|m| m.get("use_sim_time"))
+            .and_then(|v| v.as_bool());
+        match (ctl, self.plant_recorded) {
+            (Some(c), true) => Some(c || self.plant.use_sim_time),
+            (Some(c), false) => Some(c),
+            (None, true) => Some(self.plant.use_sim_time),
+            (None, false) => None,
+        }
+    }
+}
+
+fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
+    match v {
+        [a, b] => Ok(Vector2::new(*a, *b)),
+        _ => Err(BagError::MissingData(format!(
+            "{what} #{i} has {} values, the arm has 2 motors",
+            v.len()
+        ))),
+    }
+}
+
+/// A sample of the summary: t, q, q_d, V.
+type Row = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
+
+fn lockstep_rows(
+    rec: &Recorded,
+    ctl: &ControllerParams,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Row>> {
+    let mut rules = LockstepRules::new(&ctl.joint_names, ctl.sigma_s);
+    let mut rows = Vec::with_capacity(rec.states.len());
+    let mut answer = 0usize;
+    let mut refused = 0u64;
+    for s in &rec.states {
+        let (k, state) = match rules.classify(&s.msg) {
+            Answer::Refused => {
+                refused += 1;
+                continue;
+            }
+            Answer::Resend { .. } => {
+                answer += 1;
+                continue;
+            }
+            Answer::New { k, state } => (k, state),
+        };
+        let n = answer;
+        answer += 1;
+        let (Some(v), Some(r)) = (rec.voltages.get(n), rec.references.get(n)) else {
+            warnings.push(format!(
+                "the recording ends after {} commands and {} references: the joint states from \
+                 sample {k} on have no answer and are left out",
+                rec.voltages.len(),
+                rec.references.len()
+            ));
+            break;
+        };
+        let reference = recorded::extract(&ctl.joint_names, &r.msg)
+            .map_err(|e| BagError::MissingData(format!("reference #{n} cannot be used: {e}")))?;
+        if reference.stamp_ns != state.stamp_ns {
+            return Err(BagError::MissingData(format!(
+                "answer #{n} does not match its joint state: the reference is stamped {} ns, the \
+                 state {} ns; messages were lost (or another node answered), so commands cannot \
+                 be paired with states",
+                reference.stamp_ns, state.stamp_ns
+            )));
+        }
+        rules.computed(k);
+        rows.push((
+            k as f64 * ctl.sigma_s,
+            Vector2::from(state.q_rad),
+            Vector2::from(reference.q_rad),
+            vector(&v.msg.data, "command", n)?,
+        ));
+    }
+    if refused > 0 {
+        warnings.push(format!(
+            "{refused} joint states the controller does not answer (unusable or out of order) \
+             are left out"
+        ));
+    }
+    if answer < rec.voltages.len() {
+        warnings.push(format!(
+            "{} commands more than joint states to answer",
+            rec.voltages.len() - answer
+        ));
+    }
+    Ok(rows)
+}
+
+fn realtime_rows(
+    rec: &Recorded,
+    ctl: &ControllerParams,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Row>> {
+    let refs: HashMap<i64, [f64; 2]> = rec
+        .references
+        .iter()
+        .filter_map(|r| recorded::extract(&ctl.joint_names, &r.msg).ok())
+        .map(|m| (m.stamp_ns, m.q_rad))
+        .collect();
+    let origin = rec
+        .states
+        .first()
+        .map_or(0, |s| s.msg.header.stamp.as_nanos());
+    let mut rows = Vec::new();
+    let mut vi = 0usize;
+    let mut left_out = 0u64;
+    for (i, s) in rec.states.iter().enumerate() {
+        let next_log = rec.states.get(i + 1).map_or(u64::MAX, |n| n.log_time_ns);
+        while vi < rec.voltages.len() && rec.voltages[vi].log_time_ns < s.log_time_ns {
+            vi += 1;
+        }
+        let Some(v) = rec.voltages.get(vi).filter(|v| v.log_time_ns < next_log) else {
+            left_out += 1;
+            continue;
+        };
+        let Ok(m) = recorded::extract(&ctl.joint_names, &s.msg) else {
+            left_out += 1;
+            continue;
+        };
+        let Some(q_d) = refs.get(&m.stamp_ns) else {
+            left_out += 1;
+            continue;
+        };
+        rows.push((
+            (m.stamp_ns - origin) as f64 * 1e-9,
+            Vector2::from(m.q_rad),
+            Vector2::from(*q_d),
+            vector(&v.msg.data, "command", vi)?,
+        ));
+    }
+    if left_out > 0 {
+        warnings.push(format!(
+            "{left_out} joint states without a following command or a reference are left out"
+        ));
+    }
+    Ok(rows)
+}
+
+/// The report of `bag` (see the module doc). `progress(done, total)` counts messages read.
+pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Result<Report> {
+    let mut warnings = Vec::new();
+    let rp = run_params(bag, &opts.controller_node, &opts.plant_node, &mut warnings)?;
+    let rec = recorded::read(bag, &opts.topics, progress)?;
+    let lockstep = rp
+        .lockstep()
+        .unwrap_or(rec.voltages.len() == rec.states.len());
+    let ctl = &rp.controller;
+    let (rows, pairing) = if lockstep {
+        (lockstep_rows(&rec, ctl, &mut warnings)?, Pairing::Lockstep)
+    } else {
+        (realtime_rows(&rec, ctl, &mut warnings)?, Pairing::RealTime)
+    };
+    let duration_s = if rp.plant.duration_s > 0.0 {
+        rp.plant.duration_s
+    } else {
+        rows.len() as f64 * ctl.sigma_s
+    };
+    let scenario = opts
+        .scenario
+        .clone()
+        .or_else(|| {
+            // The `recording` record first, then any record with a `scenario` key.
+            let named = bag.metadata_named(params::RECORDING).into_iter();
+            named
+                .chain(bag.metadata().iter().map(|m| &m.entries))
+                .find_map(|m| m.get("scenario").filter(|s| !s.is_empty()).cloned())
+        })
+        .unwrap_or_else(|| "recorded".to_owned());
+    let plant = &rp.plant.params;
+    let info = RunInfo {
+        scenario,
+        controller: "rodr".into(),
+        sigma_s: ctl.sigma_s,
+        seed: plant.disturbance.seed,
+        disturbance: plant.disturbance.amplitude_v > 0.0,
+        link_length_m: plant.link.length_m,
+        voltage_limit_v: ctl.voltage_limit_v,
+        period_s: ctl.trajectory.period_s().min(duration_s),
+    };
+    let mut b = SummaryBuilder::with_capacity(info, rows.len());
+    for (t, q, q_d, v) in &rows {
+        b.push(*t, q, q_d, v);
+    }
+    let wall = match (rec.states.first(), rec.states.last()) {
+        (Some(a), Some(z)) => z.log_time_ns.saturating_sub(a.log_time_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    Ok(Report {
+        summary: b.finish(wall),
+        pairing,
+        warnings,
+    })
+}

@@ -1,0 +1,296 @@
+//! `report` and `replay` on lockstep bags written without DDS (see `lockstep/mod.rs`): the report
+//! is the offline runner's summary, the replay reproduces every command bit for bit, finds where
+//! a recorded parameter change took effect, and reports the first tampered or unexplained answer.
+#![allow(clippy::unwrap_used)]
+
+mod lockstep;
+
+use std::process::Command;
+
+use bags::replay::{replay, ReplayOptions};
+use bags::report::{report, Pairing, ReportOptions};
+use bags::Bag;
+use lockstep::{Change, Synth};
+use rodr_controller::offline;
+
+fn quiet(_: u64, _: u64) {}
+
+fn sim1(duration: f64) -> offline::Scenario {
+    offline::scenario("paper-sim1")
+        .unwrap()
+        .with_duration(duration)
+}
+
+#[test]
+fn report_of_a_lockstep_bag_is_the_offline_summary() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("run.mcap");
+    let sc = sim1(3.0);
+    lockstep::write(&path, &sc, &Synth::default());
+    let bag = Bag::open(&path).unwrap();
+    let r = report(&bag, &ReportOptions::default(), &mut quiet).unwrap();
+    assert_eq!(r.pairing, Pairing::Lockstep);
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    let mut want = offline::run(&sc, |_| {}).unwrap();
+    let mut got = r.summary;
+    assert!(got.wall_time_s > 0.0);
+    want.wall_time_s = 0.0;
+    got.wall_time_s = 0.0;
+    assert_eq!(got, want);
+    assert_eq!(got.samples, 3000);
+    assert_eq!(got.scenario, "paper-sim1");
+}
+
+#[test]
+fn a_resent_state_counts_once_and_replays_exactly() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("run.mcap");
+    let sc = sim1(1.5);
+    let synth = Synth {
+        resend: vec![0, 700, 701, 1499],
+        ..Synth::default()
+    };
+    lockstep::write(&path, &sc, &synth);
+    let bag = Bag::open(&path).unwrap();
+    let mut want = offline::run(&sc, |_| {}).unwrap();
+    let mut got = report(&bag, &ReportOptions::default(), &mut quiet)
+        .unwrap()
+        .summary;
+    want.wall_time_s = 0.0;
+    got.wall_time_s = 0.0;
+    assert_eq!(got, want);
+    let out = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap();
+    assert!(out.exact(), "{out}");
+    assert_eq!((out.samples, out.answers, out.resent), (1500, 1504, 4));
+    assert_eq!(
+        out.to_string()
+            .lines()
+            .next()
+            .unwrap()
+            .split(" (")
+            .next()
+            .unwrap(),
+        "exact match over 1500 samples"
+    );
+}
+
+#[test]
+fn replay_places_recorded_parameter_changes() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("run.mcap");
+    let sc = sim1(2.0);
+    let synth = Synth {
+        changes: vec![
+            // Logged 30 samples before the node applied it (its 20 ms poll came later)...
+            Change {
+                before_sample: 600,
+                event_lead_samples: 30,
+                amplitude: [0.5, 0.7],
+                record_event: true,
+            },
+            // ... and one the node applied 3 samples before the recorder logged the event.
+            Change {
+                before_sample: 1400,
+                event_lead_samples: -3,
+                amplitude: [0.9, 0.2],
+                record_event: true,
+            },
+        ],
+        resend: vec![1000],
+    };
+    lockstep::write(&path, &sc, &synth);
+    let bag = Bag::open(&path).unwrap();
+    let out = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap();
+    assert!(out.exact(), "{out}");
+    assert_eq!(out.samples, 2000);
+    let applied: Vec<i64> = out.changes.iter().map(|c| c.before_sample).collect();
+    assert_eq!(applied, vec![600, 1400]);
+    assert_eq!(out.changes[0].names, vec!["trajectory.amplitude_rad"]);
+    assert_eq!(out.unused_events, 0);
+
+    // Without the second event in the bag, nothing explains the answers from sample 1400 on.
+    let path2 = d.path().join("no-event.mcap");
+    let mut synth2 = synth.clone();
+    synth2.changes[1].record_event = false;
+    lockstep::write(&path2, &sc, &synth2);
+    let out = replay(
+        &Bag::open(&path2).unwrap(),
+        &ReplayOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    let dv = out.divergence.clone().expect("a divergence");
+    assert_eq!(dv.sample, 1400, "{out}");
+    assert!(dv.what.contains("reference"), "{out}");
+}
+
+#[test]
+fn a_tampered_voltage_is_reported_at_its_sample() {
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("run.mcap");
+    let sc = sim1(1.0);
+    let answers = lockstep::write(&path, &sc, &Synth::default());
+    let bad = d.path().join("tampered.mcap");
+    lockstep::copy_bag(&path, &bad, |topic, i, data| {
+        if topic == "/motor_voltages" && i == 777 {
+            lockstep::nudge_voltage(&data, 1)
+        } else {
+            data
+        }
+    });
+    let out = replay(
+        &Bag::open(&bad).unwrap(),
+        &ReplayOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    let dv = out.divergence.clone().expect("a divergence");
+    assert_eq!((dv.sample, dv.answer), (777, 777));
+    assert_eq!(dv.replayed_v, answers[777].to_vec());
+    assert_eq!(dv.recorded_v[0].to_bits(), answers[777][0].to_bits());
+    assert_eq!(dv.recorded_v[1].to_bits(), answers[777][1].to_bits() + 1);
+    assert_eq!(out.samples, 777);
+
+    // The command line: exit 1 and the sample on stdout; exit 0 for the original.
+    let exe = env!("CARGO_BIN_EXE_rodr-bag");
+    let o = Command::new(exe)
+        .args(["--quiet", "replay"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(
+        text.starts_with("divergence at sample 777 (answer 777"),
+        "{text}"
+    );
+    let o = Command::new(exe)
+        .args(["--quiet", "replay"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    assert!(text.starts_with("exact match over 1000 samples"), "{text}");
+}
+
+#[test]
+fn report_and_replay_refuse_what_they_cannot_use() {
+    let d = tempfile::tempdir().unwrap();
+    // A bag without recorded parameters: report uses defaults and says so; replay refuses.
+    let path = d.path().join("plain.mcap");
+    let mut w = bags::BagWriter::create(&path).unwrap();
+    let c = w
+        .add_channel_for::<msgs::JointState>("/joint_states", "[]")
+        .unwrap();
+    w.write(c, 1, 1, &msgs::JointState::default()).unwrap();
+    w.finish().unwrap();
+    let bag = Bag::open(&path).unwrap();
+    let r = report(&bag, &ReportOptions::default(), &mut quiet).unwrap();
+    assert_eq!(r.summary.scenario, "recorded");
+    assert!(
+        r.warnings.iter().any(|w| w.contains("default parameters")),
+        "{:?}",
+        r.warnings
+    );
+    let e = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap_err();
+    assert!(e.to_string().contains("rodr_controller.parameters"), "{e}");
+    // Answers that do not pair with their states (a lost reference) are an error, not a guess.
+    let good = d.path().join("run.mcap");
+    lockstep::write(&good, &sim1(0.5), &Synth::default());
+    let lost = d.path().join("lost.mcap");
+    lockstep::copy_bag(&good, &lost, |topic, i, data| {
+        if topic == "/rodr_controller/reference" && i == 100 {
+            // Stamp it like the next sample: as if #100 were lost and #101 arrived instead.
+            let mut r: msgs::JointState = msgs::from_cdr(&data).unwrap();
+            r.header.stamp = msgs::Time::from_nanos(101_000_000);
+            msgs::to_cdr(&r).unwrap()
+        } else {
+            data
+        }
+    });
+    let e = report(
+        &Bag::open(&lost).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("cannot be paired"), "{e}");
+}
+
+#[test]
+fn a_real_time_bag_pairs_each_state_with_the_next_command() {
+    use bags::params::{self, ParamValue};
+    use bags::writer::BagWriter;
+    use msgs::{Float64MultiArray, Header, JointState, Time};
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("rt.mcap");
+    let mut w = BagWriter::create(&path).unwrap();
+    let js = w
+        .add_channel_for::<JointState>("/joint_states", "[]")
+        .unwrap();
+    let v = w
+        .add_channel_for::<Float64MultiArray>("/motor_voltages", "[]")
+        .unwrap();
+    let r = w
+        .add_channel(
+            "/rodr_controller/reference",
+            "sensor_msgs/msg/JointState",
+            "",
+            "[]",
+        )
+        .unwrap();
+    let mut cp = params::controller_defaults();
+    cp.insert("use_sim_time".into(), ParamValue::Bool(false));
+    w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
+        .unwrap();
+    let t0: i64 = 1_750_000_000_000_000_000; // wall-clock stamps
+    let msg = |stamp: i64, q: f64| JointState {
+        header: Header::new(Time::from_nanos(stamp), ""),
+        name: vec!["joint1".into(), "joint2".into()],
+        position: vec![q, 1.0],
+        velocity: vec![0.0, 0.0],
+        effort: vec![],
+    };
+    // 100 states 1 ms apart; the controller answers all but #50 (no command before #51), and
+    // answers #70 twice (the second is not the one that followed the state).
+    for k in 0..100i64 {
+        let stamp = t0 + k * 1_000_000;
+        let log = stamp as u64 + 50_000;
+        w.write(js, log, stamp as u64, &msg(stamp, 0.001 * k as f64))
+            .unwrap();
+        if k == 50 {
+            continue;
+        }
+        w.write(r, log + 300_000, log, &msg(stamp, 0.0)).unwrap();
+        let cmd = Float64MultiArray::motor_voltages(&[k as f64, -1.0]);
+        w.write(v, log + 310_000, log, &cmd).unwrap();
+        if k == 70 {
+            let again = Float64MultiArray::motor_voltages(&[1000.0, -1.0]);
+            w.write(v, log + 500_000, log, &again).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    let rep = report(
+        &Bag::open(&path).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert_eq!(rep.pairing, Pairing::RealTime);
+    assert_eq!(rep.summary.samples, 99, "{:?}", rep.warnings);
+    assert_eq!(rep.summary.max_abs_voltage_v, [99.0, 1.0]);
+    assert!(
+        rep.warnings.iter().any(|w| w.contains("1 joint states")),
+        "{:?}",
+        rep.warnings
+    );
+    assert!(replay(
+        &Bag::open(&path).unwrap(),
+        &ReplayOptions::default(),
+        &mut quiet
+    )
+    .unwrap_err()
+    .to_string()
+    .contains("lockstep"));
+}
