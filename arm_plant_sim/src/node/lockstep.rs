@@ -180,12 +180,6 @@ pub fn run(
             .map_err(|e| format!("writing the command log failed: {e}"))?;
     }
     result?;
-    // Keep the participant up a moment so reliable retransmissions of the last samples reach
-    // every reader (a recorder included) before the writer disappears.
-    let linger = Instant::now();
-    while linger.elapsed() < Duration::from_millis(800) && !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
     let wall = started.elapsed().as_secs_f64();
     let summary = format!(
         "{{\"node\": \"arm_plant_sim\", \"mode\": \"lockstep\", \"samples\": {done}, \"simulated_s\": {}, \"wall_time_s\": {wall:.3}, \"samples_per_s\": {:.0}, \"round_trip\": {}, \"resends\": {resends}, \"dropped_duplicates\": {dropped_duplicates}, \"refused_commands\": {refused}, \"publish_failures\": {publish_failures}}}",
@@ -195,6 +189,12 @@ pub fn run(
     );
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");
+    // Keep the participant up a moment so reliable retransmissions of the last samples reach
+    // every reader (a recorder included) before the writer disappears.
+    let linger = Instant::now();
+    while linger.elapsed() < Duration::from_millis(800) && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
     Ok(())
 }
 
