@@ -48,13 +48,24 @@ fn the_main_job_runs_records_reports_and_plots() {
     let _serial = serial();
     let out_dir = scratch("launch");
     let domain = 131;
-    let (code, stdout, stderr) = script(&["--duration", "3", "--out", out_dir.to_str().unwrap()], domain);
+    let (code, stdout, stderr) = script(
+        &["--duration", "3", "--out", out_dir.to_str().unwrap()],
+        domain,
+    );
     assert_eq!(code, 0, "paper_sim.sh failed:\n{stdout}\n{stderr}");
     assert!(stdout.contains("end-point error at the end"), "{stdout}");
-    let runs: Vec<_> = std::fs::read_dir(&out_dir).unwrap().flatten().map(|e| e.path()).collect();
+    let runs: Vec<_> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     assert_eq!(runs.len(), 1, "one run folder: {runs:?}");
     let run = &runs[0];
-    assert!(run.file_name().unwrap().to_string_lossy().ends_with("-paper-sim1"));
+    assert!(run
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .ends_with("-paper-sim1"));
     let check = Command::new(python())
         .arg(root().join("launch_scripts/tests/check_run.py"))
         .arg(run)
@@ -68,13 +79,27 @@ fn the_main_job_runs_records_reports_and_plots() {
         String::from_utf8_lossy(&check.stderr)
     );
     // The run's figures equal the offline runner's for the same scenario, seed and duration.
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
-    let offline = rodr_controller::offline::run(&rodr_controller::offline::scenario("paper-sim1").unwrap().with_duration(3.0), |_| {}).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let offline = rodr_controller::offline::run(
+        &rodr_controller::offline::scenario("paper-sim1")
+            .unwrap()
+            .with_duration(3.0),
+        |_| {},
+    )
+    .unwrap();
     assert_eq!(summary["samples"], 3000);
     assert_eq!(summary["saturated_samples"], offline.saturated_samples);
     let rel = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
-    assert!(rel(summary["final_error_norm_m"].as_f64().unwrap(), offline.final_error_norm_m));
-    assert!(processes_in_domain(domain).is_empty(), "left running: {:?}", processes_in_domain(domain));
+    assert!(rel(
+        summary["final_error_norm_m"].as_f64().unwrap(),
+        offline.final_error_norm_m
+    ));
+    assert!(
+        processes_in_domain(domain).is_empty(),
+        "left running: {:?}",
+        processes_in_domain(domain)
+    );
 }
 
 #[test]
@@ -85,15 +110,36 @@ fn a_node_that_fails_stops_the_run_and_is_named() {
     let _serial = serial();
     let dir = scratch("launch-fail");
     let bad = dir.join("bad.yaml");
-    std::fs::write(&bad, "rodr_controller:\n  ros__parameters:\n    voltage_limit_v: -3.0\n").unwrap();
+    std::fs::write(
+        &bad,
+        "rodr_controller:\n  ros__parameters:\n    voltage_limit_v: -3.0\n",
+    )
+    .unwrap();
     let domain = 132;
     let out = dir.join("runs");
     let (code, stdout, stderr) = script(
-        &["--duration", "3", "--params-file", bad.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[
+            "--duration",
+            "3",
+            "--params-file",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
         domain,
     );
     assert_ne!(code, 0, "the run should fail:\n{stdout}\n{stderr}");
-    assert!(stderr.contains("controller exited with status 2"), "{stderr}");
-    assert!(stderr.contains("voltage_limit_v"), "the reason is shown: {stderr}");
-    assert!(processes_in_domain(domain).is_empty(), "left running: {:?}", processes_in_domain(domain));
+    assert!(
+        stderr.contains("controller exited with status 2"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("voltage_limit_v"),
+        "the reason is shown: {stderr}"
+    );
+    assert!(
+        processes_in_domain(domain).is_empty(),
+        "left running: {:?}",
+        processes_in_domain(domain)
+    );
 }
