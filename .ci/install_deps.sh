@@ -3,7 +3,8 @@
 # system packages (apt), then the Python venv of independent implementations (.ci/setup_venv.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-pkgs=(python3-venv iproute2 util-linux pkg-config libfontconfig1-dev fonts-dejavu-core)
+# iproute2 + util-linux: the loopback-only network namespace (ip, unshare); fonts-dejavu-core: plot text.
+pkgs=(python3-venv iproute2 util-linux fonts-dejavu-core)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
