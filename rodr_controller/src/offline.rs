@@ -12,6 +12,9 @@ use arm_plant_sim::{ArmPlant, PlantParams};
 use nalgebra::Vector2;
 use std::time::Instant;
 
+/// Largest number of samples of one offline run (the summary keeps a row per sample).
+pub const MAX_SAMPLES: u64 = 100_000_000;
+
 /// Names of the scenarios of DESIGN.md.
 pub const SCENARIOS: &[&str] = &["paper-sim1", "paper-sim2"];
 
@@ -145,6 +148,14 @@ pub fn run(
         ArmPlant::new(scenario.plant).map_err(|e| ControllerError::Plant(e.to_string()))?;
     let mut controller = RodrController::new(scenario.controller.clone())?;
     let n = scenario.samples();
+    if n > MAX_SAMPLES {
+        return Err(crate::error::invalid(
+            "duration_s",
+            format!(
+                "{n} samples (duration / σ) is more than the {MAX_SAMPLES} an offline run takes"
+            ),
+        ));
+    }
     let sigma = scenario.controller.sigma_s;
     let lengths = scenario.plant.link.length_m;
     let mut summary = SummaryBuilder::with_capacity(scenario.run_info(), n as usize);

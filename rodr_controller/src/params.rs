@@ -5,6 +5,11 @@ use crate::nominal_model::NominalMotorParams;
 use crate::trajectory::TrajectorySpec;
 use serde::{Deserialize, Serialize};
 
+/// Largest sampling period accepted, s.
+pub const MAX_SIGMA_S: f64 = 1.0;
+/// Largest timeout accepted, s.
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
+
 /// The LQ weights of eq. (30): Q = diag(q_diag), R = diag(r_diag).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -81,10 +86,10 @@ impl Default for ControllerParams {
 impl ControllerParams {
     /// Checks every value; the error names the ROS parameter.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        if !(self.sigma_s.is_finite() && self.sigma_s > 0.0) {
+        if !(self.sigma_s.is_finite() && self.sigma_s > 0.0 && self.sigma_s <= MAX_SIGMA_S) {
             return Err(invalid(
                 "sigma_s",
-                format!("{} must be finite and > 0", self.sigma_s),
+                format!("{} must be in (0, {MAX_SIGMA_S}] s", self.sigma_s),
             ));
         }
         if let Some(v) = self
@@ -140,10 +145,13 @@ impl ControllerParams {
                 format!("{} must be finite and >= 0", self.blend_s),
             ));
         }
-        if !(self.state_timeout_s.is_finite() && self.state_timeout_s > 0.0) {
+        if !(self.state_timeout_s.is_finite()
+            && self.state_timeout_s > 0.0
+            && self.state_timeout_s <= MAX_TIMEOUT_S)
+        {
             return Err(invalid(
                 "state_timeout_s",
-                format!("{} must be finite and > 0", self.state_timeout_s),
+                format!("{} must be in (0, {MAX_TIMEOUT_S}] s", self.state_timeout_s),
             ));
         }
         if !(self.actuation_delay_s.is_finite()

@@ -229,6 +229,13 @@ impl RodrController {
             // eq. (29) U_1 = −K_k E_k; eq. (25) U_2 = −ψ_{k-1}; together eq. (34) solved for U_k.
             (-(k_gain * e) - psi, psi)
         };
+        // An overflow (states far outside anything physical) restarts the law as at sample 0
+        // rather than sending the limiter a NaN.
+        let (u, psi) = if (v_d - u).iter().all(|x| x.is_finite()) {
+            (u, psi)
+        } else {
+            (Vector2::zeros(), Vector2::zeros())
+        };
         // eq. (17): V = V_d − U, then the controller's own clip (Assumption 3).
         let (voltage_v, saturated) = clip(&(v_d - u), self.params.voltage_limit_v);
         let u_fed_back = match self.params.uncertainty_feedback {
@@ -236,21 +243,25 @@ impl RodrController {
             UncertaintyFeedback::Unclipped => u,
         };
         // For the next sample: V_d,k − V_{k-1} (the part of the period under the older command).
-        self.u_prev2 = if self.memory_valid {
+        let u_prev2 = if self.memory_valid {
             v_d - self.v_prev
         } else {
             u_fed_back
         };
-        self.v_prev = v_d - u_fed_back;
+        let v_prev = v_d - u_fed_back;
+        let memory_finite = [u_fed_back, u_prev2, v_prev]
+            .iter()
+            .all(|m| m.iter().all(|x| x.is_finite()))
+            && e.iter().all(|x| x.is_finite());
         self.e_prev = e;
-        self.u_prev = if u_fed_back.iter().all(|v| v.is_finite()) {
-            u_fed_back
-        } else {
-            Vector2::zeros()
-        };
+        self.u_prev = u_fed_back;
+        self.u_prev2 = u_prev2;
+        self.v_prev = v_prev;
         self.last_t_s = Some(t);
         self.samples += 1;
-        self.memory_valid = true;
+        // A non-finite memory (an overflow in extreme states) is forgotten: the next sample
+        // restarts as sample 0 does, rather than carrying NaN forward.
+        self.memory_valid = memory_finite;
         Ok(Command {
             voltage_v,
             desired,

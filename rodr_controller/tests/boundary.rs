@@ -151,3 +151,28 @@ fn the_command_is_always_finite_and_within_the_limit() {
     let clipped = rodr_controller::rodr::clip(&Vector2::new(f64::NAN, -1e9), 40.0);
     assert_eq!(clipped.0, Vector2::new(0.0, -40.0));
 }
+
+#[test]
+fn an_overflow_in_the_memory_is_forgotten_not_latched() {
+    for feedback in [
+        rodr_controller::UncertaintyFeedback::Applied,
+        rodr_controller::UncertaintyFeedback::Unclipped,
+    ] {
+        let params = ControllerParams {
+            uncertainty_feedback: feedback,
+            ..ControllerParams::default()
+        };
+        let mut c = RodrController::new(params.clone()).unwrap();
+        let mut fresh = RodrController::new(params).unwrap();
+        c.step(&sample(0.0, [1e308, -1e308], [1e308, 1e308]))
+            .unwrap();
+        c.step(&sample(0.001, [1e308, -1e308], [-1e308, 1e308]))
+            .unwrap();
+        // Normal states again: the controller answers like one that restarts from them.
+        let a = c.step(&sample(0.002, [1.0, 1.0], [0.0, 0.0])).unwrap();
+        let b = fresh.step(&sample(0.002, [1.0, 1.0], [0.0, 0.0])).unwrap();
+        assert!(a.voltage_v.iter().all(|v| v.is_finite()));
+        assert!(a.voltage_v.amax() > 0.0, "{feedback:?}: latched at 0 V");
+        assert_eq!(a.voltage_v, b.voltage_v, "{feedback:?}");
+    }
+}

@@ -152,10 +152,65 @@ fn a_known_actuation_delay_is_compensated_in_the_time_delay_estimate() {
         comp.max_error_norm_last_period_m
     );
     assert_eq!(comp.saturated_samples, 0);
-    // With no delay the parameter is the paper's law, bit for bit.
-    let (a, _) = voltages(&offline::scenario("paper-sim1").unwrap().with_duration(5.0));
-    let mut zero = offline::scenario("paper-sim1").unwrap().with_duration(5.0);
-    zero.controller.actuation_delay_s = 0.0;
-    let (b, _) = voltages(&zero);
-    assert_eq!(a, b);
+}
+
+#[test]
+fn the_controller_computes_equation_34() {
+    // An independent evaluation of the law along a closed-loop run: V_d from eq. (14), E from
+    // eq. (16), B U_k = −(I + B K_k) E_k + A E_{k−1} + B U_{k−1} (eq. 34) solved by an SVD
+    // pseudo-inverse, V = V_d − U (eq. 17), with U_0 = 0 and U_{k−1} the applied one.
+    use nalgebra::{Matrix4, Vector2, Vector4};
+    use rodr_controller::nominal_model::NominalModel;
+    use rodr_controller::riccati_gain::RiccatiGain;
+    use rodr_controller::trajectory::ReferenceGenerator;
+    let s = offline::scenario("paper-sim1").unwrap().with_duration(3.0);
+    let mut rows = Vec::new();
+    offline::run(&s, |r| rows.push(*r)).unwrap();
+    let p = &s.controller;
+    let model = NominalModel::new(&p.nominal, p.sigma_s).unwrap();
+    // M and N of eq. (12) from the nominal motor values, entry by entry.
+    for i in 0..2 {
+        let n = &p.nominal;
+        let b = n.gear_ratio[i] * n.torque_constant[i] / (n.rotor_inertia[i] * n.resistance_ohm[i]);
+        let a = n.rotor_damping[i] / n.rotor_inertia[i]
+            + n.torque_constant[i] * n.back_emf[i] / (n.rotor_inertia[i] * n.resistance_ohm[i]);
+        assert!((model.n[(2 + i, i)] - b).abs() < 1e-12 * b);
+        assert!((model.m[(2 + i, 2 + i)] + a).abs() < 1e-12 * a);
+        assert_eq!(model.m[(i, 2 + i)], 1.0);
+    }
+    let b_pinv = model.b.pseudo_inverse(1e-15).unwrap();
+    let n_pinv = model.n.pseudo_inverse(1e-15).unwrap();
+    let mut gain = RiccatiGain::new(model.a, model.b, p.lq.q_diag, p.lq.r_diag).unwrap();
+    let mut reference = ReferenceGenerator::new(p.trajectory.clone()).unwrap();
+    let (mut e_prev, mut u_prev) = (Vector4::zeros(), Vector2::zeros());
+    let mut worst = 0.0_f64;
+    for (k, r) in rows.iter().enumerate() {
+        let d = reference.sample(r.t_s);
+        let x_d = Vector4::new(d.q_rad[0], d.q_rad[1], d.qdot_radps[0], d.qdot_radps[1]);
+        let xdot_d = Vector4::new(
+            d.qdot_radps[0],
+            d.qdot_radps[1],
+            d.qddot_radps2[0],
+            d.qddot_radps2[1],
+        );
+        let v_d = n_pinv * (xdot_d - model.m * x_d);
+        let x = Vector4::new(r.q_rad[0], r.q_rad[1], r.qdot_radps[0], r.qdot_radps[1]);
+        let e = x_d - x;
+        let k_k = *gain.advance();
+        let u = if k == 0 {
+            Vector2::zeros()
+        } else {
+            b_pinv
+                * (-(Matrix4::identity() + model.b * k_k) * e + model.a * e_prev + model.b * u_prev)
+        };
+        let v = v_d - u;
+        assert!(v.amax() < 40.0, "no clipping in this stretch");
+        worst = worst.max((v - r.voltage_v).amax() / v.amax().max(1.0));
+        e_prev = e;
+        u_prev = v_d - r.voltage_v;
+    }
+    assert!(
+        worst < 1e-9,
+        "controller differs from eq. (34) by {worst} (relative)"
+    );
 }

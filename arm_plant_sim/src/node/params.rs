@@ -111,12 +111,13 @@ fn optional2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<Option<[f64
     }
 }
 
+/// A timeout in (0, 3600] s (bounded so that durations built from it cannot overflow).
 fn positive(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String> {
     let v = f64_of(m, name)?;
-    if v.is_finite() && v > 0.0 {
+    if v.is_finite() && v > 0.0 && v <= 3600.0 {
         Ok(v)
     } else {
-        Err(format!("`{name}` = {v} must be finite and > 0"))
+        Err(format!("`{name}` = {v} must be in (0, 3600] s"))
     }
 }
 
@@ -198,10 +199,13 @@ pub fn plant_params(
         ));
     }
     let grace = f64_of(m, "lockstep_grace_s")?;
-    if !(grace.is_finite() && grace >= 0.0) {
+    if !(grace.is_finite() && (0.0..=3600.0).contains(&grace)) {
         return Err(format!(
-            "`lockstep_grace_s` = {grace} must be finite and >= 0"
+            "`lockstep_grace_s` = {grace} must be in [0, 3600] s"
         ));
+    }
+    if p.sigma_s > 1.0 {
+        return Err(format!("`sigma_s` = {} must be at most 1 s", p.sigma_s));
     }
     let readers = get(m, "wait_for_readers")?
         .as_i64()

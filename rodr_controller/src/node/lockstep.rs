@@ -70,6 +70,30 @@ pub fn run(
                             counters.resent += 1;
                             (v.clone(), r.clone())
                         }
+                        Some((last_k, _, _)) if k == 0 && *last_k > 0 => {
+                            // A plant that starts again from sample 0: a new run, a fresh controller.
+                            logger.warn(&format!("joint state of sample 0 after sample {last_k}: a new run starts, the controller restarts"));
+                            match RodrController::new(ctl.params().clone()) {
+                                Ok(fresh) => ctl = fresh,
+                                Err(e) => {
+                                    logger.error(&format!("cannot restart the controller: {e}"));
+                                    continue;
+                                }
+                            }
+                            last = None;
+                            match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
+                                Ok((v, r)) => {
+                                    counters.answered += 1;
+                                    last = Some((k, v.clone(), r.clone()));
+                                    (v, r)
+                                }
+                                Err(e) => {
+                                    counters.refused += 1;
+                                    limiter.log(&logger, LogLevel::Warn, "step", &format!("refused a joint state: {e}"));
+                                    continue;
+                                }
+                            }
+                        }
                         Some((last_k, _, _)) if k < *last_k => {
                             counters.refused += 1;
                             limiter.log(&logger, LogLevel::Warn, "backwards",
@@ -77,15 +101,14 @@ pub fn run(
                             continue;
                         }
                         _ => {
-                            let sample = Sample {
-                                t_s: k as f64 * sigma_s,
-                                q_rad: s.q_rad.into(),
-                                qdot_radps: s.qdot_radps.into(),
-                            };
-                            match ctl.step(&sample) {
-                                Ok(cmd) => {
-                                    let v = voltage_message(&cmd);
-                                    let r = reference_message(&cmd, msg.header.stamp, map.names());
+                            if let Some((last_k, _, _)) = &last {
+                                if k != *last_k + 1 {
+                                    limiter.log(&logger, LogLevel::Warn, "gap", &format!(
+                                        "sample {k} follows sample {last_k}: the plant's σ differs from sigma_s = {sigma_s} s or samples were lost; the nominal model assumes one σ per sample"));
+                                }
+                            }
+                            match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
+                                Ok((v, r)) => {
                                     counters.answered += 1;
                                     last = Some((k, v.clone(), r.clone()));
                                     (v, r)
@@ -126,6 +149,26 @@ pub fn run(
     logger.info(&format!("loop statistics: {summary}"));
     println!("{summary}");
     Ok(())
+}
+
+/// Computes the answer to sample k.
+fn answer(
+    ctl: &mut RodrController,
+    map: &JointMap,
+    msg: &JointState,
+    s: &super::MeasuredState,
+    k: i64,
+    sigma_s: f64,
+) -> Result<(Float64MultiArray, JointState), rodr_controller::ControllerError> {
+    let cmd = ctl.step(&Sample {
+        t_s: k as f64 * sigma_s,
+        q_rad: s.q_rad.into(),
+        qdot_radps: s.qdot_radps.into(),
+    })?;
+    Ok((
+        voltage_message(&cmd),
+        reference_message(&cmd, msg.header.stamp, map.names()),
+    ))
 }
 
 #[cfg(test)]

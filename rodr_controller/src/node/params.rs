@@ -166,6 +166,19 @@ pub fn check_change(
              controller); restart the node to change it"
         ));
     }
+    if name == "voltage_limit_v" {
+        if let (Some(new), Some(old)) = (
+            value.as_f64(),
+            accepted.get(name).and_then(ParamValue::as_f64),
+        ) {
+            if new > old {
+                return Err(format!(
+                    "`voltage_limit_v` may be lowered while running, not raised ({new} > {old} V); \
+                     restart the node to raise it"
+                ));
+            }
+        }
+    }
     let mut candidate = accepted.clone();
     candidate.insert(name.to_string(), value.clone());
     if name == "trajectory.kind" && value.as_str() == Some("waypoints") {
@@ -241,6 +254,9 @@ mod tests {
         assert!(e.contains("2 values"), "{e}");
         let e = check_change(&m, "sigma_s", &ParamValue::Double(0.002)).unwrap_err();
         assert!(e.contains("fixed after start"), "{e}");
+        assert!(check_change(&m, "voltage_limit_v", &ParamValue::Double(24.0)).is_ok());
+        let e = check_change(&m, "voltage_limit_v", &ParamValue::Double(400.0)).unwrap_err();
+        assert!(e.contains("not raised"), "{e}");
         let e = check_change(&m, "voltage_limit_v", &ParamValue::Double(-1.0)).unwrap_err();
         assert!(e.contains("voltage_limit_v"), "{e}");
         let e = check_change(

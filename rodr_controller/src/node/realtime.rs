@@ -25,8 +25,13 @@ fn ros_now_ns() -> i64 {
         .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
+/// Joint states more than this far ahead of the controller's clock are refused (a driver whose
+/// clock runs ahead would otherwise never look stale, and later true stamps would look backwards).
+const MAX_FUTURE_NS: i64 = 50_000_000;
+
 struct Shared {
-    latest: Mutex<Option<MeasuredState>>,
+    /// The newest accepted state and when it was received (monotonic).
+    latest: Mutex<Option<(MeasuredState, Instant)>>,
     refused: AtomicU64,
 }
 
@@ -73,15 +78,21 @@ pub fn run(
                         }
                     };
                     match map.extract(&msg) {
+                        Ok(s) if s.stamp_ns > ros_now_ns().saturating_add(MAX_FUTURE_NS) => {
+                            shared.refused.fetch_add(1, Ordering::Relaxed);
+                            limiter.log(&logger, LogLevel::Warn, "future", &format!(
+                                "refused a joint state: stamp {} ns is {:.1} ms ahead of this clock (synchronise the driver's clock)",
+                                s.stamp_ns, (s.stamp_ns - ros_now_ns()) as f64 * 1e-6));
+                        }
                         Ok(s) => {
                             if let Ok(mut latest) = shared.latest.lock() {
                                 match *latest {
-                                    Some(prev) if s.stamp_ns < prev.stamp_ns => {
+                                    Some((prev, _)) if s.stamp_ns < prev.stamp_ns => {
                                         shared.refused.fetch_add(1, Ordering::Relaxed);
                                         limiter.log(&logger, LogLevel::Warn, "backwards", &format!(
                                             "refused a joint state: stamp {} ns is before the previous {} ns", s.stamp_ns, prev.stamp_ns));
                                     }
-                                    _ => *latest = Some(s),
+                                    _ => *latest = Some((s, Instant::now())),
                                 }
                             }
                         }
@@ -174,8 +185,11 @@ fn control_loop(
                     "waiting for /joint_states",
                 );
             }
-            Some(s) => {
-                let age_ns = ros_now_ns().saturating_sub(s.stamp_ns);
+            Some((s, received)) => {
+                // Stale if old by its stamp or by when it came (whichever is older).
+                let age_ns = ros_now_ns()
+                    .saturating_sub(s.stamp_ns)
+                    .max(i64::try_from(received.elapsed().as_nanos()).unwrap_or(i64::MAX));
                 if age_ns as f64 * 1e-9 > state_timeout_s {
                     stale_ticks += 1;
                     if !stale {
