@@ -4,6 +4,12 @@
 set -euo pipefail
 if [ "${RODR_IN_NETNS:-}" = 1 ]; then exec "$@"; fi
 if [ "$(id -u)" -eq 0 ]; then UNSHARE=(unshare -n); else UNSHARE=(unshare -rn); fi
+if ! "${UNSHARE[@]}" true 2>/dev/null; then
+  echo "netns.sh: cannot create a network namespace here (needs root with CAP_SYS_ADMIN, or" >&2
+  echo "unprivileged user namespaces; containers often allow neither). Run with the host network" >&2
+  echo "instead, e.g. launch_scripts/paper_sim.sh --host-network (discovery stays on loopback)." >&2
+  exit 2
+fi
 exec "${UNSHARE[@]}" env RODR_IN_NETNS=1 bash -c '
   ip link set lo up
   ip link set lo multicast on
