@@ -41,7 +41,7 @@ fn run(record: bool, duration: f64, domain: u32) -> serde_json::Value {
     });
     let mut ctl = Proc::spawn(
         "controller",
-        &workspace_bin("rodr_controller"),
+        &bin("rodr_controller"),
         &["--ros-args", "-p", "use_sim_time:=true"],
         domain,
         &dir,
@@ -49,17 +49,19 @@ fn run(record: bool, duration: f64, domain: u32) -> serde_json::Value {
     let readers = if record { "2" } else { "1" };
     let cpu0 = rec.as_ref().and_then(Proc::cpu_s).unwrap_or(0.0);
     let ctl0 = ctl.cpu_s().unwrap_or(0.0);
+    let duration_arg = format!("duration_s:={duration}");
+    let readers_arg = format!("wait_for_readers:={readers}");
     let mut plant = Proc::spawn(
         "plant",
-        &workspace_bin("arm_plant_sim"),
+        &bin("arm_plant_sim"),
         &[
-            "--ros-args".to_string(),
-            "-p".into(),
-            "use_sim_time:=true".into(),
-            "-p".into(),
-            format!("duration_s:={duration}"),
-            "-p".into(),
-            format!("wait_for_readers:={readers}"),
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            &duration_arg,
+            "-p",
+            &readers_arg,
         ],
         domain,
         &dir,

@@ -147,7 +147,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
     );
     let mut ctl = Proc::spawn(
         "controller",
-        &workspace_bin("rodr_controller"),
+        &bin("rodr_controller"),
         &["--ros-args", "-p", "use_sim_time:=true"],
         domain,
         &dir,
@@ -155,7 +155,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
     let cpu0 = rec.cpu_s().unwrap();
     let mut plant = Proc::spawn(
         "plant",
-        &workspace_bin("arm_plant_sim"),
+        &bin("arm_plant_sim"),
         &[
             "--ros-args",
             "-p",
@@ -513,14 +513,14 @@ fn a_killed_recorder_leaves_its_flushed_chunks_readable() {
         .contains("recording /")));
     let _ctl = Proc::spawn(
         "controller",
-        &workspace_bin("rodr_controller"),
+        &bin("rodr_controller"),
         &["--ros-args", "-p", "use_sim_time:=true"],
         domain,
         &dir,
     );
     let mut plant = Proc::spawn(
         "plant",
-        &workspace_bin("arm_plant_sim"),
+        &bin("arm_plant_sim"),
         &[
             "--ros-args",
             "-p",

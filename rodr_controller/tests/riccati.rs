@@ -2,8 +2,6 @@
 
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
-mod common;
-
 use nalgebra::{Matrix2x4, Matrix4};
 use rodr_controller::nominal_model::{NominalModel, NominalMotorParams};
 use rodr_controller::riccati_gain::RiccatiGain;
@@ -91,7 +89,7 @@ fn converged_gain_agrees_with_python_control_dlqr() {
         to_json(&rows(&nalgebra::Matrix2::<f64>::identity())),
     );
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/dlqr.py");
-    let mut child = Command::new(common::python())
+    let mut child = Command::new(test_support::python())
         .arg(script)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
