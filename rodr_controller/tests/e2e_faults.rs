@@ -43,17 +43,11 @@ fn a_killed_plant_makes_the_controller_command_zero_and_a_new_plant_resumes_cont
     let dir = scratch("faults-kill-plant");
     let domain = 111;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let mut echo = spawn_py(
+    let mut echo = spawn_echo(
         "echo-voltages",
-        "echo.py",
-        &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--wait-publisher",
-            "60",
-        ],
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        &[],
         domain,
         &dir,
     );
@@ -108,21 +102,9 @@ fn a_killed_plant_makes_the_controller_command_zero_and_a_new_plant_resumes_cont
         "control with the new plant",
         || nonzero_after(t_new, &echo) >= 500,
     );
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
-    assert!(
-        plant2.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        plant2.stderr()
-    );
-    assert!(
-        echo.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        echo.stderr()
-    );
+    stop(&mut ctl);
+    stop(&mut plant2);
+    stop(&mut echo);
     let msgs = json_lines(&echo.stdout());
     let resumed_at = msgs
         .iter()
@@ -168,24 +150,13 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     let dir = scratch("faults-kill-controller");
     let domain = 112;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let (s, echo) = run_py_watching(
+    let (s, echo) = echo_count(
         "echo-voltages",
-        "echo.py",
-        &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--count",
-            "1000",
-            "--wait-publisher",
-            "60",
-            "--timeout",
-            "60",
-        ],
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        1000,
         domain,
         &dir,
-        Duration::from_secs(150),
         &[&plant, &ctl],
     );
     assert!(
@@ -212,11 +183,7 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     // Let the plant run on 0 V for a while (a measuring window), then stop it.
     std::thread::sleep(Duration::from_secs(1));
     let t_stop = unix_now_ns();
-    assert!(
-        plant.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        plant.stderr()
-    );
+    stop(&mut plant);
     let p = plant.last_json();
     // substeps of σ/10 = 0.1 ms (integrator.substeps 10, σ 1 ms)
     let watchdog_s = p["watchdog_substeps"].as_f64().unwrap() * 1e-4;
@@ -264,11 +231,7 @@ fn bad_states_are_refused(test: &str, inject: &str, reason: &str, domain: u32) {
         &[&ctl],
     );
     assert!(s.success(), "driver: {s:?}\n{}", driver.stderr());
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
+    stop(&mut ctl);
     let d = driver.last_json();
     let c = ctl.last_json();
     eprintln!("--inject {inject}\ndriver: {d}\ncontroller: {c}");
@@ -352,24 +315,13 @@ fn a_killed_plant_does_not_silence_the_controller_for_its_successor() {
     let dir = scratch("faults-successor");
     let domain = 117;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let (s, echo) = run_py_watching(
+    let (s, echo) = echo_count(
         "echo-voltages",
-        "echo.py",
-        &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--count",
-            "500",
-            "--wait-publisher",
-            "60",
-            "--timeout",
-            "60",
-        ],
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        500,
         domain,
         &dir,
-        Duration::from_secs(150),
         &[&plant, &ctl],
     );
     assert!(s.success(), "no control: {}", echo.stderr());
@@ -377,16 +329,8 @@ fn a_killed_plant_does_not_silence_the_controller_for_its_successor() {
     let mut plant2 = Proc::spawn("plant2", &bin("arm_plant_sim"), &[], domain, &dir);
     let run_s = 15.0;
     std::thread::sleep(Duration::from_secs_f64(run_s));
-    assert!(
-        plant2.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        plant2.stderr()
-    );
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
+    stop(&mut plant2);
+    stop(&mut ctl);
     let p = plant2.last_json();
     let c = ctl.last_json();
     eprintln!("plant2: {p}\ncontroller: {c}");

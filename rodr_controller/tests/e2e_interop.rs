@@ -66,24 +66,13 @@ fn voltages_and_joint_states_of_the_realtime_pair_are_seen_by_cyclone_dds() {
     let domain = 101;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
 
-    let (s, echo) = run_py_watching(
+    let (s, echo) = echo_count(
         "echo-voltages",
-        "echo.py",
-        &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--count",
-            "2000",
-            "--wait-publisher",
-            "60",
-            "--timeout",
-            "60",
-        ],
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        2000,
         domain,
         &dir,
-        Duration::from_secs(150),
         &[&plant, &ctl],
     );
     assert!(s.success(), "echo: {s:?}\n{}", echo.stderr());
@@ -99,24 +88,13 @@ fn voltages_and_joint_states_of_the_realtime_pair_are_seen_by_cyclone_dds() {
     eprintln!("/motor_voltages: {rate:.0} Hz received by echo.py, {src_rate:.0} Hz at the writer");
     assert!(rate >= 300.0, "voltages at {rate:.0} Hz");
 
-    let (s, echo) = run_py_watching(
+    let (s, echo) = echo_count(
         "echo-states",
-        "echo.py",
-        &[
-            "--topic",
-            "/joint_states",
-            "--type",
-            "sensor_msgs/msg/JointState",
-            "--count",
-            "500",
-            "--wait-publisher",
-            "60",
-            "--timeout",
-            "60",
-        ],
+        "/joint_states",
+        "sensor_msgs/msg/JointState",
+        500,
         domain,
         &dir,
-        Duration::from_secs(150),
         &[&plant, &ctl],
     );
     assert!(s.success(), "echo: {s:?}\n{}", echo.stderr());
@@ -146,16 +124,8 @@ fn voltages_and_joint_states_of_the_realtime_pair_are_seen_by_cyclone_dds() {
     eprintln!("/joint_states: {rate:.0} Hz received by echo.py");
     assert!(rate >= 300.0, "joint states at {rate:.0} Hz");
 
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
-    assert!(
-        plant.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        plant.stderr()
-    );
+    stop(&mut ctl);
+    stop(&mut plant);
     let (c, p) = (ctl.last_json(), plant.last_json());
     eprintln!("controller: {c}\nplant: {p}");
     assert_eq!(c["refused_states"], 0);
@@ -182,17 +152,11 @@ fn a_cyclone_dds_driver_is_driven_by_the_controller_in_real_time() {
         domain,
         &dir,
     );
-    let mut reference = spawn_py(
+    let mut reference = spawn_echo(
         "echo-reference",
-        "echo.py",
-        &[
-            "--topic",
-            "/rodr_controller/reference",
-            "--type",
-            "sensor_msgs/msg/JointState",
-            "--wait-publisher",
-            "60",
-        ],
+        "/rodr_controller/reference",
+        "sensor_msgs/msg/JointState",
+        &[],
         domain,
         &dir,
     );
@@ -222,18 +186,10 @@ fn a_cyclone_dds_driver_is_driven_by_the_controller_in_real_time() {
     std::thread::sleep(Duration::from_secs(6));
     assert_running(&[&ctl, &driver, &reference], "the end of the run");
     // Stop the controller first, while the driver still sends fresh states.
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
+    stop(&mut ctl);
     let run_s = run_start.elapsed().as_secs_f64();
-    assert!(
-        driver.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        driver.stderr()
-    );
-    assert!(reference.interrupt(Duration::from_secs(30)).success());
+    stop(&mut driver);
+    stop(&mut reference);
     let d = driver.last_json();
     let c = ctl.last_json();
     eprintln!("driver: {d}\ncontroller: {c}");
@@ -294,17 +250,11 @@ fn parameters_are_listed_read_and_set_from_cyclone_dds_while_the_loop_runs() {
     let domain = 103;
     let node = "/rodr_controller";
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let mut reference = spawn_py(
+    let mut reference = spawn_echo(
         "echo-reference",
-        "echo.py",
-        &[
-            "--topic",
-            "/rodr_controller/reference",
-            "--type",
-            "sensor_msgs/msg/JointState",
-            "--wait-publisher",
-            "60",
-        ],
+        "/rodr_controller/reference",
+        "sensor_msgs/msg/JointState",
+        &[],
         domain,
         &dir,
     );
@@ -411,24 +361,13 @@ fn parameters_are_listed_read_and_set_from_cyclone_dds_while_the_loop_runs() {
                 .is_some_and(|m| stamp_ns(m) > settled_ns)
         },
     );
-    let (s, echo) = run_py_watching(
+    let (s, echo) = echo_count(
         "echo-voltages",
-        "echo.py",
-        &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--count",
-            "100",
-            "--wait-publisher",
-            "60",
-            "--timeout",
-            "60",
-        ],
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        100,
         domain,
         &dir,
-        Duration::from_secs(150),
         &[&plant, &ctl],
     );
     assert!(
@@ -436,17 +375,9 @@ fn parameters_are_listed_read_and_set_from_cyclone_dds_while_the_loop_runs() {
         "no voltages after the refusals: {}",
         echo.stderr()
     );
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
-    assert!(
-        plant.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        plant.stderr()
-    );
-    assert!(reference.interrupt(Duration::from_secs(30)).success());
+    stop(&mut ctl);
+    stop(&mut plant);
+    stop(&mut reference);
     let c = ctl.last_json();
     eprintln!("controller: {c}");
     assert_eq!(c["refused_states"], 0);
@@ -533,23 +464,12 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     let dir = scratch("interop-lockstep");
     let domain = 104;
     let log = dir.join("commands.csv");
-    let mut ctl = Proc::spawn(
-        "controller",
-        &bin("rodr_controller"),
-        &["--ros-args", "-p", "use_sim_time:=true"],
-        domain,
-        &dir,
-    );
-    let mut echo = spawn_py(
+    let mut ctl = sim_time_controller(domain, &dir);
+    let mut echo = spawn_echo(
         "echo-voltages",
-        "echo.py",
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
         &[
-            "--topic",
-            "/motor_voltages",
-            "--type",
-            "std_msgs/msg/Float64MultiArray",
-            "--wait-publisher",
-            "60",
             // Python takes in batches and lags the lockstep pace; a deep reader history keeps
             // what it has not taken yet (with the default depth 10 it loses some).
             "--qos-depth",
@@ -581,11 +501,7 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     assert!(s.success(), "plant: {}", plant.stderr());
     let p = plant.last_json();
     assert_eq!(p["samples"], 5000);
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        ctl.stderr()
-    );
+    stop(&mut ctl);
     let c = ctl.last_json();
     let sent = c["answered"].as_u64().unwrap() + c["resent"].as_u64().unwrap();
     assert_eq!(c["answered"], 5000);
@@ -593,11 +509,7 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     let drained = wait_until(Duration::from_secs(30), || {
         json_lines(&echo.stdout()).len() as u64 >= sent
     });
-    assert!(
-        echo.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        echo.stderr()
-    );
+    stop(&mut echo);
     let msgs = json_lines(&echo.stdout());
     eprintln!(
         "plant: {p}\ncontroller: {c}\necho.py: {} of {sent} commands ({:.0} Hz received; drained: {drained})",

@@ -30,13 +30,7 @@ fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
     let dir = scratch("lockstep");
     let log = dir.join("commands.csv");
     let domain = 61;
-    let mut ctl = Proc::spawn(
-        "controller",
-        &bin("rodr_controller"),
-        &["--ros-args", "-p", "use_sim_time:=true"],
-        domain,
-        &dir,
-    );
+    let mut ctl = sim_time_controller(domain, &dir);
     let log_arg = format!("command_log_path:={}", log.display());
     let mut plant = Proc::spawn(
         "plant",
@@ -57,11 +51,7 @@ fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
     assert!(status.success(), "plant failed: {}", plant.stderr());
     let stats = plant.last_json();
     assert_eq!(stats["samples"], 12_000);
-    assert!(
-        ctl.interrupt(Duration::from_secs(30)).success(),
-        "controller: {}",
-        ctl.stderr()
-    );
+    stop(&mut ctl);
     let ctl_stats = ctl.last_json();
     assert_eq!(ctl_stats["refused"], 0);
 

@@ -5,6 +5,7 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::PathBuf;
+use std::process::ExitStatus;
 use std::time::Duration;
 
 pub use test_support::*;
@@ -98,4 +99,70 @@ pub fn realtime_pair(domain: u32, dir: &std::path::Path) -> (Proc, Proc) {
     let plant = Proc::spawn("plant", &bin("arm_plant_sim"), &[], domain, dir);
     let ctl = Proc::spawn("controller", &bin("rodr_controller"), &[], domain, dir);
     (plant, ctl)
+}
+
+/// The controller in lockstep mode (`use_sim_time:=true`): it answers each joint state.
+pub fn sim_time_controller(domain: u32, dir: &std::path::Path) -> Proc {
+    Proc::spawn(
+        "controller",
+        &bin("rodr_controller"),
+        &["--ros-args", "-p", "use_sim_time:=true"],
+        domain,
+        dir,
+    )
+}
+
+/// Starts `echo.py` on `topic` of type `ty` (waiting up to 60 s for a publisher), with `extra`
+/// arguments; it echoes until interrupted.
+pub fn spawn_echo(
+    name: &str,
+    topic: &str,
+    ty: &str,
+    extra: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+) -> Proc {
+    let mut args = vec!["--topic", topic, "--type", ty, "--wait-publisher", "60"];
+    args.extend_from_slice(extra);
+    spawn_py(name, "echo.py", &args, domain, dir)
+}
+
+/// Runs `echo.py` until it has `count` messages of `topic` (60 s for a publisher, 60 s for the
+/// messages, 150 s in all), failing at once when one of `watch` ends first; returns it, exited.
+pub fn echo_count(
+    name: &str,
+    topic: &str,
+    ty: &str,
+    count: usize,
+    domain: u32,
+    dir: &std::path::Path,
+    watch: &[&Proc],
+) -> (ExitStatus, Proc) {
+    let count = count.to_string();
+    run_py_watching(
+        name,
+        "echo.py",
+        &[
+            "--topic",
+            topic,
+            "--type",
+            ty,
+            "--count",
+            &count,
+            "--wait-publisher",
+            "60",
+            "--timeout",
+            "60",
+        ],
+        domain,
+        dir,
+        Duration::from_secs(150),
+        watch,
+    )
+}
+
+/// SIGINT (a clean stop); panics with its stderr unless it exits with success within 30 s.
+pub fn stop(p: &mut Proc) {
+    let s = p.interrupt(Duration::from_secs(30));
+    assert!(s.success(), "{} exited with {s:?}:\n{}", p.name, p.stderr());
 }
