@@ -1,7 +1,7 @@
 //! The `offered_qos_profiles` channel metadata that rosbag2 writes and `ros2 bag play` reads
 //! (shared/notes/mcap-rosbag2.md: rosbag2 v9 writes the policies as strings).
 
-use std::fmt::Write as _;
+use ros2_client::qos::{Durability as RosDurability, History as RosHistory, WhenFull};
 
 /// History policy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,48 +54,37 @@ impl QosProfile {
     }
 }
 
-/// rosbag2's encoding of an infinite duration (`RMW_DURATION_INFINITE`).
-const INFINITE_SEC: i64 = 9_223_372_036;
-const INFINITE_NSEC: u32 = 854_775_807;
+impl QosProfile {
+    /// The same policies as a ros2-client profile: deadline, lifespan and liveliness lease
+    /// infinite, liveliness automatic; a reliable writer's `WhenFull` (not part of the bag's
+    /// record) is [`WhenFull::Fail`], as rodr's own writers use.
+    pub fn to_ros(&self) -> ros2_client::QosProfile {
+        let q = ros2_client::QosProfile::subscription_default();
+        let q = match self.history {
+            History::KeepLast(depth) => q.history(RosHistory::KeepLast {
+                depth: depth as usize,
+            }),
+            History::KeepAll => q.history(RosHistory::KeepAll),
+        };
+        let q = match self.reliability {
+            Reliability::Reliable => q.reliability_reliable(WhenFull::Fail),
+            Reliability::BestEffort => q.reliability_best_effort(),
+        };
+        match self.durability {
+            Durability::Volatile => q.durability(RosDurability::Volatile),
+            Durability::TransientLocal => q.durability(RosDurability::TransientLocal),
+        }
+    }
+}
 
-/// The rosbag2 v9 `offered_qos_profiles` YAML for these profiles (one list entry per publisher).
+/// The rosbag2 v9 `offered_qos_profiles` YAML for these profiles (one list entry per publisher),
+/// written by [`rodr_ros::qos::offered_qos_yaml_list`]; `[]` for none.
 pub fn offered_qos_yaml(profiles: &[QosProfile]) -> String {
     if profiles.is_empty() {
         return "[]".to_owned();
     }
-    let mut out = String::new();
-    for p in profiles {
-        let (history, depth) = match p.history {
-            History::KeepLast(d) => ("keep_last", d),
-            History::KeepAll => ("keep_all", 0),
-        };
-        let reliability = match p.reliability {
-            Reliability::Reliable => "reliable",
-            Reliability::BestEffort => "best_effort",
-        };
-        let durability = match p.durability {
-            Durability::Volatile => "volatile",
-            Durability::TransientLocal => "transient_local",
-        };
-        // Writing to a String cannot fail.
-        let _ = write!(
-            out,
-            "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n"
-        );
-        for key in ["deadline", "lifespan"] {
-            let _ = write!(
-                out,
-                "  {key}:\n    sec: {INFINITE_SEC}\n    nsec: {INFINITE_NSEC}\n"
-            );
-        }
-        out.push_str("  liveliness: automatic\n");
-        let _ = write!(
-            out,
-            "  liveliness_lease_duration:\n    sec: {INFINITE_SEC}\n    nsec: {INFINITE_NSEC}\n"
-        );
-        out.push_str("  avoid_ros_namespace_conventions: false\n");
-    }
-    out
+    let ros: Vec<ros2_client::QosProfile> = profiles.iter().map(QosProfile::to_ros).collect();
+    rodr_ros::qos::offered_qos_yaml_list(&ros)
 }
 
 /// The YAML for one reliable, volatile, keep-last-`depth` publisher.
@@ -136,5 +125,16 @@ mod tests {
         assert_eq!(list[1]["reliability"].as_str(), Some("best_effort"));
         assert_eq!(list[1]["durability"].as_str(), Some("transient_local"));
         assert_eq!(offered_qos_yaml(&[]), "[]");
+    }
+
+    #[test]
+    fn default_yaml_is_rosbag2_v9_text() {
+        let inf = "    sec: 9223372036\n    nsec: 854775807\n";
+        let want = format!(
+            "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  \
+             deadline:\n{inf}  lifespan:\n{inf}  liveliness: automatic\n  \
+             liveliness_lease_duration:\n{inf}  avoid_ros_namespace_conventions: false\n"
+        );
+        assert_eq!(default_offered_qos_yaml(10), want);
     }
 }
