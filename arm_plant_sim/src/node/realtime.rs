@@ -138,6 +138,7 @@ fn sim_loop(
     let (mut watchdog_substeps, mut late_periods, mut publish_failures) = (0u64, 0u64, 0u64);
     let mut in_watchdog = false;
     let mut k: u64 = 0;
+    let mut arrivals: Vec<(Instant, [f64; 2])> = Vec::with_capacity(1024);
     while k < samples && !stop.load(Ordering::Relaxed) {
         let period_start = start + sigma.mul_f64(k as f64);
         let deadline = period_start + sigma;
@@ -147,11 +148,15 @@ fn sim_loop(
         } else if now - deadline > sigma {
             late_periods += 1;
         }
-        let arrivals: Vec<(Instant, [f64; 2])> = shared
-            .arrivals
-            .lock()
-            .map(|mut q| q.drain(..).collect())
-            .unwrap_or_default();
+        // The commands that arrived by the end of this period (later ones wait for the next).
+        arrivals.clear();
+        if let Ok(mut q) = shared.arrivals.lock() {
+            while q.front().is_some_and(|(at, _)| *at <= deadline) {
+                if let Some(a) = q.pop_front() {
+                    arrivals.push(a);
+                }
+            }
+        }
         let timeout = Duration::from_nanos(shared.command_timeout_ns.load(Ordering::Relaxed));
         let mut next = 0usize;
         let mut watchdog_now = false;
@@ -194,12 +199,14 @@ fn sim_loop(
             ));
         }
         in_watchdog = watchdog_now;
-        if rodr_ros::write_result(states.publish(joint_state(
-            &plant,
-            ros_now(),
-            &settings.joint_names,
-        )))
-        .is_err()
+        // The state is the one at the end of the period: stamp it with that instant's ROS time.
+        let stamp = Time::from_nanos(
+            ros_now()
+                .as_nanos()
+                .saturating_sub(i64::try_from(deadline.elapsed().as_nanos()).unwrap_or(0)),
+        );
+        if rodr_ros::write_result(states.publish(joint_state(&plant, stamp, &settings.joint_names)))
+            .is_err()
         {
             publish_failures += 1;
             limiter.log(
