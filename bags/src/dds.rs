@@ -1,18 +1,15 @@
 //! DDS pieces shared by `record` and `play`: the topic table, ROS ↔ DDS names, QoS from a bag's
-//! `offered_qos_profiles`, and a raw (undecoded CDR) writer that also reports its matched
-//! readers and waits for acknowledgements.
+//! `offered_qos_profiles`. The player's raw writer is [`rodr_ros::RawPublisher`] (it reports
+//! its matched readers and waits for acknowledgements).
 
-use std::cell::Cell;
 use std::time::Duration;
 
 use msgs::{Clock, Float64MultiArray, JointState, Log, ParameterEvent, RosMessage};
-use rodr_ros::raw::{RawAdapter, RawMessage};
-use rodr_ros::{qos, RosError};
+use rodr_ros::qos;
 use ros2_client::{
     qos::{Durability, History, Reliability, WhenFull},
-    Context, QosProfile,
+    QosProfile,
 };
-use rustdds::{no_key::DataWriter, DataWriterStatus, QosPolicies, StatusEvented, Timestamp, Topic};
 
 /// `/parameter_events` as ros2-client offers it: reliable, transient local, keep last 1.
 pub const fn parameter_events_qos() -> QosProfile {
@@ -150,67 +147,6 @@ pub fn deep_reader(q: &QosProfile, depth: usize) -> QosProfile {
 /// Is `q` reliable?
 pub fn is_reliable(q: &QosProfile) -> bool {
     matches!(q.reliability, Reliability::Reliable { .. })
-}
-
-/// A writer of serialized (little-endian CDR) messages, built like
-/// [`rodr_ros::RawPublisher`] (on the context's participant, with [`RawAdapter`]), that also
-/// tells how many readers it matched and waits for their acknowledgements (the player needs
-/// both: wait for the readers before the first message, and for the acks after the last).
-pub struct RawWriter {
-    writer: DataWriter<RawMessage, RawAdapter>,
-    _publisher: rustdds::Publisher,
-    matched: Cell<i32>,
-}
-
-impl std::fmt::Debug for RawWriter {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RawWriter").finish_non_exhaustive()
-    }
-}
-
-impl RawWriter {
-    /// A writer of `topic` with `qos`.
-    pub fn new(ctx: &Context, topic: &Topic, qos: &QosProfile) -> Result<Self, RosError> {
-        let dds_qos = QosPolicies::from(qos);
-        let publisher = ctx
-            .domain_participant()
-            .create_publisher(&dds_qos)
-            .map_err(|e| RosError::Dds(format!("cannot create a publisher: {e}")))?;
-        let writer = publisher
-            .create_datawriter_no_key::<RawMessage, RawAdapter>(topic, Some(dds_qos))
-            .map_err(|e| RosError::Dds(format!("cannot create a raw writer: {e}")))?;
-        Ok(RawWriter {
-            writer,
-            _publisher: publisher,
-            matched: Cell::new(0),
-        })
-    }
-
-    /// Sends `msg`, stamped now; [`RosError::WouldBlock`] when a reliable send window is full.
-    pub fn publish(&self, msg: RawMessage) -> Result<(), RosError> {
-        self.writer
-            .write(msg, Some(Timestamp::now()))
-            .map_err(|e| match e {
-                rustdds::dds::WriteError::WouldBlock { .. } => RosError::WouldBlock,
-                e => RosError::Write(e.to_string()),
-            })
-    }
-
-    /// Readers matched now (from the writer's publication-matched status events).
-    pub fn matched_readers(&self) -> usize {
-        while let Some(status) = self.writer.try_recv_status() {
-            if let DataWriterStatus::PublicationMatched { current, .. } = status {
-                self.matched.set(current.count());
-            }
-        }
-        usize::try_from(self.matched.get()).unwrap_or(0)
-    }
-
-    /// Waits up to `max` until every matched reliable reader acknowledged everything sent;
-    /// `true` if they did.
-    pub fn wait_for_acknowledgments(&self, max: Duration) -> bool {
-        self.writer.wait_for_acknowledgments(max).unwrap_or(false)
-    }
 }
 
 #[cfg(test)]

@@ -22,11 +22,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use msgs::{Clock, Time};
-use rodr_ros::{qos, raw::RawMessage, ros_args, NodeSpec, RosError, RosNode};
+use rodr_ros::{qos, raw::RawMessage, ros_args, NodeSpec, RawPublisher, RosError, RosNode};
 use ros2_client::QosProfile;
 use serde::Serialize;
 
-use crate::dds::{self, RawWriter};
+use crate::dds;
 use crate::error::{BagError, Result};
 use crate::reader::Bag;
 
@@ -92,7 +92,7 @@ pub struct PlaySummary {
 
 struct Out {
     topic: String,
-    writer: RawWriter,
+    writer: RawPublisher,
     count: u64,
 }
 
@@ -139,7 +139,7 @@ fn sleep_until(deadline: Instant, stop: &AtomicBool) -> bool {
     }
 }
 
-fn publish_retrying(w: &RawWriter, msg: &RawMessage) -> std::result::Result<(), RosError> {
+fn publish_retrying(w: &RawPublisher, msg: &RawMessage) -> std::result::Result<(), RosError> {
     let give_up = Instant::now() + Duration::from_secs(1);
     loop {
         match w.publish(msg.clone()) {
@@ -208,7 +208,7 @@ pub fn play(
         let c = &bag.channels()[i];
         let q: QosProfile = dds::qos_from_offered(c.offered_qos_profiles());
         let topic = node.topic(&c.topic, &c.ros_type, &q)?;
-        let writer = RawWriter::new(&ctx, &topic, &q)?;
+        let writer = RawPublisher::new(&ctx, &topic, &q)?;
         outs.insert(
             i,
             Out {

@@ -11,12 +11,16 @@
 //! node's `ros_discovery_info` (so `ros2 node info` does not show it; DDS matching and `ros2
 //! topic info` are unaffected).
 
+use std::cell::Cell;
+use std::time::Duration;
+
 use futures::{Stream, StreamExt};
 use ros2_client::{Context, MessageInfo, QosProfile};
 use rustdds::{
     bytes::Bytes,
     no_key::{self, DataWriter, DeserializerAdapter, SerializerAdapter, SimpleDataReader},
-    QosPolicies, RTPSEntity, RepresentationIdentifier, Timestamp, Topic,
+    DataWriterStatus, QosPolicies, RTPSEntity, RepresentationIdentifier, StatusEvented, Timestamp,
+    Topic,
 };
 
 use crate::RosError;
@@ -193,10 +197,13 @@ impl RawSubscription {
     }
 }
 
-/// A publisher of already-serialized (little-endian CDR) messages, e.g. for bag playback.
+/// A publisher of already-serialized (little-endian CDR) messages, e.g. for bag playback. It also
+/// tells how many readers it matched and waits for their acknowledgements (a player needs both:
+/// wait for the readers before the first message, and for the acks after the last).
 pub struct RawPublisher {
     writer: DataWriter<RawMessage, RawAdapter>,
     _publisher: rustdds::Publisher,
+    matched: Cell<i32>,
 }
 
 impl std::fmt::Debug for RawPublisher {
@@ -221,10 +228,12 @@ impl RawPublisher {
         Ok(RawPublisher {
             writer,
             _publisher: publisher,
+            matched: Cell::new(0),
         })
     }
 
-    /// Sends `msg` (must be CDR little endian), stamped now.
+    /// Sends `msg` (must be CDR little endian), stamped now; [`RosError::WouldBlock`] when a
+    /// reliable send window is full.
     pub fn publish(&self, msg: RawMessage) -> Result<(), RosError> {
         self.writer
             .write(msg, Some(Timestamp::now()))
@@ -232,6 +241,22 @@ impl RawPublisher {
                 rustdds::dds::WriteError::WouldBlock { .. } => RosError::WouldBlock,
                 e => RosError::Write(e.to_string()),
             })
+    }
+
+    /// Readers matched now (from the writer's publication-matched status events).
+    pub fn matched_readers(&self) -> usize {
+        while let Some(status) = self.writer.try_recv_status() {
+            if let DataWriterStatus::PublicationMatched { current, .. } = status {
+                self.matched.set(current.count());
+            }
+        }
+        usize::try_from(self.matched.get()).unwrap_or(0)
+    }
+
+    /// Waits up to `max` until every matched reliable reader acknowledged everything sent;
+    /// `true` if they did.
+    pub fn wait_for_acknowledgments(&self, max: Duration) -> bool {
+        self.writer.wait_for_acknowledgments(max).unwrap_or(false)
     }
 
     /// The writer's DDS GUID.
