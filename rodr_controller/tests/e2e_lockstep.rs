@@ -96,3 +96,67 @@ fn a_plant_run_stops_cleanly_when_interrupted_while_waiting_for_a_controller() {
     let s = plant.interrupt(Duration::from_secs(20));
     assert!(s.success(), "exit {s:?}: {}", plant.stderr());
 }
+
+#[test]
+fn resends_and_duplicate_drops_keep_the_run_bit_identical() {
+    // A lockstep timeout shorter than the round trip forces the resend path of DESIGN.md: the
+    // plant publishes state k again, the controller answers it again byte-identically, the plant
+    // drops that later duplicate. No sample may be skipped or applied twice.
+    if !dds_allowed("resends_and_duplicate_drops_keep_the_run_bit_identical") {
+        return;
+    }
+    let dir = scratch("lockstep-resend");
+    let log = dir.join("commands.csv");
+    let domain = 63;
+    let mut ctl = sim_time_controller(domain, &dir);
+    let log_arg = format!("command_log_path:={}", log.display());
+    let mut plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &[
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "duration_s:=2.0",
+            "-p",
+            "lockstep_timeout_s:=0.0002",
+            "-p",
+            &log_arg,
+        ],
+        domain,
+        &dir,
+    );
+    let status = plant.wait(Duration::from_secs(300));
+    assert!(status.success(), "plant failed: {}", plant.stderr());
+    let stats = plant.last_json();
+    stop(&mut ctl);
+    let ctl_stats = ctl.last_json();
+    let resends = stats["resends"].as_u64().unwrap();
+    let dropped = stats["dropped_duplicates"].as_u64().unwrap();
+    assert!(
+        resends > 0,
+        "the short timeout should force resends: {stats}"
+    );
+    assert!(ctl_stats["resent"].as_u64().unwrap() > 0, "{ctl_stats}");
+    // Every resend's second answer is dropped, but for the few still in flight at the end.
+    assert!(dropped <= resends && resends - dropped <= 5, "{stats}");
+    let received = parse_log(&std::fs::read_to_string(&log).unwrap());
+    let mut expected = Vec::new();
+    offline::run(
+        &offline::scenario("paper-sim1").unwrap().with_duration(2.0),
+        |r| expected.push((r.k, r.voltage_v[0], r.voltage_v[1])),
+    )
+    .unwrap();
+    assert_eq!(received.len(), expected.len());
+    for (got, want) in received.iter().zip(&expected) {
+        assert_eq!(got.0, want.0, "sample order");
+        assert!(
+            got.1.to_bits() == want.1.to_bits() && got.2.to_bits() == want.2.to_bits(),
+            "sample {}: {:?} vs offline {:?}",
+            got.0,
+            (got.1, got.2),
+            (want.1, want.2)
+        );
+    }
+}

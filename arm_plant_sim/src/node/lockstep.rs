@@ -130,7 +130,7 @@ pub fn run(
                         }
                         resends += 1;
                         resends_k += 1;
-                        logger.warn(&format!("no command for sample {k} within {} s: publishing it again", lockstep_timeout.as_secs_f64()));
+                        limiter.log(&logger, LogLevel::Warn, "resend", &format!("no command for sample {k} within {} s: publishing it again", lockstep_timeout.as_secs_f64()));
                         publish_state(&state);
                     }
                 }
