@@ -93,17 +93,19 @@ pub fn run(
     let mut done = 0u64;
     let mut stream = std::pin::pin!(io.commands.async_stream());
     let result: Result<(), String> = smol::block_on(async {
+        let mut timer = smol::Timer::after(lockstep_timeout);
         for k in 0..samples {
             if stop.load(Ordering::Relaxed) {
                 break;
             }
             let stamp = Time::from_nanos(k as i64 * sigma_ns);
             let state = joint_state(&plant, stamp, &settings.joint_names);
+            // The joint state first (the controller waits for it), then /clock for the same t_k.
             let mut publish_state = |state: &msgs::JointState| {
-                if rodr_ros::write_result(io.clock.publish(Clock { clock: stamp })).is_err() {
+                if rodr_ros::write_result(io.states.publish(state.clone())).is_err() {
                     publish_failures += 1;
                 }
-                if rodr_ros::write_result(io.states.publish(state.clone())).is_err() {
+                if rodr_ros::write_result(io.clock.publish(Clock { clock: stamp })).is_err() {
                     publish_failures += 1;
                 }
             };
@@ -111,7 +113,8 @@ pub fn run(
             let sent = Instant::now();
             let mut resends_k = 0u64;
             let data = loop {
-                let mut timeout = FutureExt::fuse(smol::Timer::after(lockstep_timeout));
+                timer.set_after(lockstep_timeout);
+                let mut timeout = FutureExt::fuse(&mut timer);
                 futures::select! {
                     r = stream.select_next_some() => match r {
                         Ok((msg, _)) => {
