@@ -154,17 +154,7 @@ pub fn extract(names: &[String], msg: &JointState) -> std::result::Result<Measur
     })
 }
 
-/// Sample index of a stamp, k = round(stamp / σ) in integer nanoseconds: the controller node's
-/// rule (`rodr_controller/src/node/lockstep.rs`, `sample_index`), so t_k = k·σ is the offline
-/// runner's time bit for bit.
-pub fn sample_index(stamp_ns: i64, sigma_ns: i64) -> i64 {
-    (stamp_ns + sigma_ns / 2).div_euclid(sigma_ns)
-}
-
-/// σ in integer nanoseconds, as the node computes it.
-pub fn sigma_ns(sigma_s: f64) -> i64 {
-    ((sigma_s * 1e9).round() as i64).max(1)
-}
+pub use rodr_controller::sampling::{sample_index, sigma_ns};
 
 /// How the lockstep controller treats a joint state.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -295,7 +295,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
             Answer::New { k, state } => (k, state),
         };
         let sample = Sample {
-            t_s: k as f64 * sigma_s,
+            t_s: rodr_controller::sampling::sample_time_s(k, sigma_s),
             q_rad: state.q_rad.into(),
             qdot_radps: state.qdot_radps.into(),
         };

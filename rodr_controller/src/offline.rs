@@ -170,7 +170,7 @@ pub fn run(
     let delay_substeps = (delay / sigma * f64::from(substeps)).round() as u32;
     let mut previous_v = nalgebra::Vector2::zeros();
     for k in 0..n {
-        let t_s = k as f64 * sigma;
+        let t_s = crate::sampling::sample_time_s(k as i64, sigma);
         let state = plant.state();
         let command = controller.step(&Sample {
             t_s,

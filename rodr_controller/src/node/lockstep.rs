@@ -13,10 +13,7 @@ use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// Sample index of a stamp: round(stamp / σ), in integer nanoseconds.
-pub fn sample_index(stamp_ns: i64, sigma_ns: i64) -> i64 {
-    (stamp_ns + sigma_ns / 2).div_euclid(sigma_ns)
-}
+use rodr_controller::sampling::{sample_index, sample_time_s, sigma_ns as sigma_in_ns};
 
 #[derive(Debug, Default)]
 struct Counters {
@@ -33,7 +30,7 @@ pub fn run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let sigma_s = ctl.params().sigma_s;
-    let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
+    let sigma_ns = sigma_in_ns(sigma_s);
     let map = JointMap::new(&ctl.params().joint_names);
     let mut last: Option<(i64, Float64MultiArray, JointState)> = None;
     let mut counters = Counters::default();
@@ -161,7 +158,7 @@ fn answer(
     sigma_s: f64,
 ) -> Result<(Float64MultiArray, JointState), rodr_controller::ControllerError> {
     let cmd = ctl.step(&Sample {
-        t_s: k as f64 * sigma_s,
+        t_s: sample_time_s(k, sigma_s),
         q_rad: s.q_rad.into(),
         qdot_radps: s.qdot_radps.into(),
     })?;
@@ -169,19 +166,4 @@ fn answer(
         voltage_message(&cmd),
         reference_message(&cmd, msg.header.stamp, map.names()),
     ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::sample_index;
-
-    #[test]
-    fn stamps_round_to_the_nearest_sample() {
-        assert_eq!(sample_index(0, 1_000_000), 0);
-        assert_eq!(sample_index(1_000_000, 1_000_000), 1);
-        assert_eq!(sample_index(1_499_999, 1_000_000), 1);
-        assert_eq!(sample_index(1_500_000, 1_000_000), 2);
-        assert_eq!(sample_index(39_999_000_001, 1_000_000), 39_999);
-        assert_eq!(sample_index(-1_000_000, 1_000_000), -1);
-    }
 }
