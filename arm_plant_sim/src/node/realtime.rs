@@ -50,12 +50,16 @@ pub fn run(
         command_timeout_ns: AtomicU64::new((settings.command_timeout_s * 1e9) as u64),
     });
     let logger = node.logger().clone();
+    // A controller that dies stays matched for RustDDS's lease; renew a writer whose window stays full.
+    let stuck_after = ((0.2 / plant.params().sigma_s) as u32).max(10);
+    let states = Arc::new(rodr_ros::RenewablePublisher::new(states, stuck_after));
     let sim = {
-        let (shared, stop, logger, settings) = (
+        let (shared, stop, logger, settings, states) = (
             shared.clone(),
             stop.clone(),
             logger.clone(),
             settings.clone(),
+            states.clone(),
         );
         std::thread::Builder::new()
             .name("plant-sim".into())
@@ -91,6 +95,7 @@ pub fn run(
                     Err(e) => limiter.log(&logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
                 },
                 _ = tick.next() => {
+                    rodr_ros::renewable::renew_if_stuck(node, &states, "/joint_states", &rodr_ros::qos::joint_states_qos());
                     for (name, value) in node.poll_param_updates() {
                         if name == "command_timeout_s" {
                             if let Some(s) = value.as_f64() {
@@ -110,7 +115,7 @@ pub fn run(
 
 fn sim_loop(
     mut plant: ArmPlant,
-    states: &ros2_client::Publisher<msgs::JointState>,
+    states: &rodr_ros::RenewablePublisher<msgs::JointState>,
     shared: &Shared,
     settings: &NodeSettings,
     stop: &AtomicBool,
@@ -205,7 +210,8 @@ fn sim_loop(
                 .as_nanos()
                 .saturating_sub(i64::try_from(deadline.elapsed().as_nanos()).unwrap_or(0)),
         );
-        if rodr_ros::write_result(states.publish(joint_state(&plant, stamp, &settings.joint_names)))
+        if states
+            .publish(joint_state(&plant, stamp, &settings.joint_names))
             .is_err()
         {
             publish_failures += 1;
@@ -222,10 +228,11 @@ fn sim_loop(
         let _ = w.flush();
     }
     let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {watchdog_substeps}, \"late_periods\": {late_periods}, \"publish_failures\": {publish_failures}}}",
+        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {watchdog_substeps}, \"late_periods\": {late_periods}, \"publish_failures\": {publish_failures}, \"writer_renewals\": {}}}",
         start.elapsed().as_secs_f64(),
         shared.received.load(Ordering::Relaxed),
-        shared.refused.load(Ordering::Relaxed)
+        shared.refused.load(Ordering::Relaxed),
+        states.renewals()
     );
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");

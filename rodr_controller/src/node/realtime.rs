@@ -13,7 +13,7 @@ use futures::StreamExt;
 use msgs::{Float64MultiArray, JointState, Time};
 use rodr_controller::{RodrController, Sample};
 use rodr_ros::MicrosHistogram;
-use rodr_ros::{LogLevel, RateLimitedLog, RosLogger, RosNode};
+use rodr_ros::{qos, LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver};
 use std::sync::{Arc, Mutex};
@@ -46,6 +46,10 @@ pub fn run(
         voltages,
         reference,
     } = io;
+    // A peer that dies stays matched for RustDDS's lease; renew a writer whose window stays full.
+    let stuck_after = ((0.2 / ctl.params().sigma_s) as u32).max(10);
+    let voltages = Arc::new(RenewablePublisher::new(voltages, stuck_after));
+    let reference = Arc::new(RenewablePublisher::new(reference, stuck_after));
     let shared = Arc::new(Shared {
         latest: Mutex::new(None),
         refused: AtomicU64::new(0),
@@ -55,6 +59,7 @@ pub fn run(
     let logger = node.logger().clone();
     let control = {
         let (shared, stop, logger) = (shared.clone(), stop.clone(), logger.clone());
+        let (voltages, reference) = (voltages.clone(), reference.clone());
         std::thread::Builder::new()
             .name("rodr-control".into())
             .spawn(move || control_loop(ctl, &voltages, &reference, &shared, &rx, &stop, &logger))
@@ -107,6 +112,8 @@ pub fn run(
                     for change in changes_from_updates(node.params(), &updates) {
                         let _ = tx.send(change);
                     }
+                    rodr_ros::renewable::renew_if_stuck(node, &voltages, "/motor_voltages", &qos::motor_voltages_qos());
+                    rodr_ros::renewable::renew_if_stuck(node, &reference, "/rodr_controller/reference", &qos::reference_qos());
                 }
             }
         }
@@ -123,8 +130,8 @@ fn zero_voltage() -> Float64MultiArray {
 
 fn control_loop(
     mut ctl: RodrController,
-    voltages: &ros2_client::Publisher<Float64MultiArray>,
-    reference: &ros2_client::Publisher<JointState>,
+    voltages: &RenewablePublisher<Float64MultiArray>,
+    reference: &RenewablePublisher<JointState>,
     shared: &Shared,
     changes: &Receiver<Change>,
     stop: &AtomicBool,
@@ -172,7 +179,7 @@ fn control_loop(
         }
         let latest = shared.latest.lock().ok().and_then(|l| *l);
         let mut publish = |msg: Float64MultiArray| {
-            if rodr_ros::write_result(voltages.publish(msg)).is_err() {
+            if voltages.publish(msg).is_err() {
                 publish_failures += 1;
             }
         };
@@ -227,10 +234,9 @@ fn control_loop(
                             commanded += 1;
                             publish(voltage_message(&cmd));
                             let stamp = Time::from_nanos(s.stamp_ns);
-                            if rodr_ros::write_result(
-                                reference.publish(reference_message(&cmd, stamp, &names)),
-                            )
-                            .is_err()
+                            if reference
+                                .publish(reference_message(&cmd, stamp, &names))
+                                .is_err()
                             {
                                 publish_failures += 1;
                             }
@@ -261,8 +267,9 @@ fn control_loop(
     // Leave the motors at 0 V rather than at the last command until the driver's watchdog.
     let _ = voltages.publish(zero);
     let summary = format!(
-        "{{\"node\": \"rodr_controller\", \"mode\": \"realtime\", \"ticks\": {ticks}, \"commanded\": {commanded}, \"stale_ticks\": {stale_ticks}, \"overruns\": {overruns}, \"missed_periods\": {missed}, \"publish_failures\": {publish_failures}, \"refused_states\": {}, \"lateness\": {}, \"state_age\": {}}}",
+        "{{\"node\": \"rodr_controller\", \"mode\": \"realtime\", \"ticks\": {ticks}, \"commanded\": {commanded}, \"stale_ticks\": {stale_ticks}, \"overruns\": {overruns}, \"missed_periods\": {missed}, \"publish_failures\": {publish_failures}, \"refused_states\": {}, \"writer_renewals\": {}, \"lateness\": {}, \"state_age\": {}}}",
         shared.refused.load(Ordering::Relaxed),
+        voltages.renewals() + reference.renewals(),
         lateness.json(),
         state_age.json()
     );
