@@ -22,46 +22,45 @@ fn parse_log(text: &str) -> Vec<(u64, f64, f64)> {
         .collect()
 }
 
-#[test]
-fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
-    if !dds_allowed("lockstep_pair_matches_the_offline_run_bit_for_bit") {
-        return;
-    }
-    let dir = scratch("lockstep");
+/// Runs the lockstep pair for `duration_s` of paper-sim1 (plant given `plant_params` too) and
+/// checks that the voltages the plant received equal the offline runner's bit for bit, in order,
+/// one per sample. Returns the plant's and the controller's statistics.
+fn run_pair_against_offline(
+    test: &str,
+    domain: u32,
+    duration_s: f64,
+    plant_params: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
+    let dir = scratch(test);
     let log = dir.join("commands.csv");
-    let domain = 61;
     let mut ctl = sim_time_controller(domain, &dir);
     let log_arg = format!("command_log_path:={}", log.display());
-    let mut plant = Proc::spawn(
-        "plant",
-        &bin("arm_plant_sim"),
-        &[
-            "--ros-args",
-            "-p",
-            "use_sim_time:=true",
-            "-p",
-            "duration_s:=12.0",
-            "-p",
-            &log_arg,
-        ],
-        domain,
-        &dir,
-    );
+    let duration_arg = format!("duration_s:={duration_s:?}");
+    let mut args = vec![
+        "--ros-args",
+        "-p",
+        "use_sim_time:=true",
+        "-p",
+        &duration_arg,
+        "-p",
+        &log_arg,
+    ];
+    for p in plant_params {
+        args.extend(["-p", p]);
+    }
+    let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, &dir);
     let status = plant.wait(Duration::from_secs(300));
     assert!(status.success(), "plant failed: {}", plant.stderr());
     let stats = plant.last_json();
-    assert_eq!(stats["samples"], 12_000);
     stop(&mut ctl);
     let ctl_stats = ctl.last_json();
-    assert_eq!(ctl_stats["refused"], 0);
-
     let received = parse_log(&std::fs::read_to_string(&log).unwrap());
     let mut expected = Vec::new();
     offline::run(
-        &offline::scenario("paper-sim1").unwrap().with_duration(12.0),
-        |r| {
-            expected.push((r.k, r.voltage_v[0], r.voltage_v[1]));
-        },
+        &offline::scenario("paper-sim1")
+            .unwrap()
+            .with_duration(duration_s),
+        |r| expected.push((r.k, r.voltage_v[0], r.voltage_v[1])),
     )
     .unwrap();
     assert_eq!(received.len(), expected.len(), "one command per sample");
@@ -75,6 +74,17 @@ fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
             (want.1, want.2)
         );
     }
+    (stats, ctl_stats)
+}
+
+#[test]
+fn lockstep_pair_matches_the_offline_run_bit_for_bit() {
+    if !dds_allowed("lockstep_pair_matches_the_offline_run_bit_for_bit") {
+        return;
+    }
+    let (stats, ctl_stats) = run_pair_against_offline("lockstep", 61, 12.0, &[]);
+    assert_eq!(stats["samples"], 12_000);
+    assert_eq!(ctl_stats["refused"], 0);
     // No sample skipped or applied twice, whatever the resends.
     assert_eq!(ctl_stats["answered"].as_u64().unwrap(), 12_000);
 }
@@ -105,33 +115,8 @@ fn resends_and_duplicate_drops_keep_the_run_bit_identical() {
     if !dds_allowed("resends_and_duplicate_drops_keep_the_run_bit_identical") {
         return;
     }
-    let dir = scratch("lockstep-resend");
-    let log = dir.join("commands.csv");
-    let domain = 63;
-    let mut ctl = sim_time_controller(domain, &dir);
-    let log_arg = format!("command_log_path:={}", log.display());
-    let mut plant = Proc::spawn(
-        "plant",
-        &bin("arm_plant_sim"),
-        &[
-            "--ros-args",
-            "-p",
-            "use_sim_time:=true",
-            "-p",
-            "duration_s:=2.0",
-            "-p",
-            "lockstep_timeout_s:=0.0002",
-            "-p",
-            &log_arg,
-        ],
-        domain,
-        &dir,
-    );
-    let status = plant.wait(Duration::from_secs(300));
-    assert!(status.success(), "plant failed: {}", plant.stderr());
-    let stats = plant.last_json();
-    stop(&mut ctl);
-    let ctl_stats = ctl.last_json();
+    let (stats, ctl_stats) =
+        run_pair_against_offline("lockstep-resend", 63, 2.0, &["lockstep_timeout_s:=0.0002"]);
     let resends = stats["resends"].as_u64().unwrap();
     let dropped = stats["dropped_duplicates"].as_u64().unwrap();
     assert!(
@@ -141,22 +126,4 @@ fn resends_and_duplicate_drops_keep_the_run_bit_identical() {
     assert!(ctl_stats["resent"].as_u64().unwrap() > 0, "{ctl_stats}");
     // Every resend's second answer is dropped, but for the few still in flight at the end.
     assert!(dropped <= resends && resends - dropped <= 5, "{stats}");
-    let received = parse_log(&std::fs::read_to_string(&log).unwrap());
-    let mut expected = Vec::new();
-    offline::run(
-        &offline::scenario("paper-sim1").unwrap().with_duration(2.0),
-        |r| expected.push((r.k, r.voltage_v[0], r.voltage_v[1])),
-    )
-    .unwrap();
-    assert_eq!(received.len(), expected.len());
-    for (got, want) in received.iter().zip(&expected) {
-        assert_eq!(got.0, want.0, "sample order");
-        assert!(
-            got.1.to_bits() == want.1.to_bits() && got.2.to_bits() == want.2.to_bits(),
-            "sample {}: {:?} vs offline {:?}",
-            got.0,
-            (got.1, got.2),
-            (want.1, want.2)
-        );
-    }
 }

@@ -71,7 +71,7 @@ pub mod stats;
 pub use context::{context_with, ros_context, DdsConfig, DiscoveryRange};
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
-pub use param_map::{AcceptedParams, ParamMap};
+pub use param_map::{node_main, AcceptedParams, NodeStart, ParamMap};
 pub use raw::{RawMessage, RawPublisher, RawSubscription};
 pub use renewable::RenewablePublisher;
 pub use ros2_client::ros2::LogLevel;

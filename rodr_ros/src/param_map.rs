@@ -82,3 +82,72 @@ impl AcceptedParams {
         self.started.store(true, Ordering::Release);
     }
 }
+
+/// A node's start, up to its DDS entities: the parsed arguments, the spec with its validator, and
+/// the starting parameter values (checked by the node as a whole set before anything is created).
+/// Errors are `(exit status, message)`: 2 for bad arguments or parameters, 1 otherwise.
+#[derive(Debug)]
+pub struct NodeStart {
+    pub args: crate::RosArgs,
+    /// The starting values of every declared parameter.
+    pub params: ParamMap,
+    spec: NodeSpec,
+    accepted: AcceptedParams,
+}
+
+impl NodeStart {
+    /// Parses `argv` (without the program name) for node `name` and resolves its parameters.
+    pub fn prepare(
+        name: &str,
+        declared: Vec<(String, ParamValue)>,
+        check: impl Fn(&ParamMap, &str, &ParamValue) -> Result<ParamMap, String> + Send + Sync + 'static,
+        argv: &[String],
+    ) -> Result<NodeStart, (i32, String)> {
+        let args = crate::ros_args::parse(argv, name).map_err(|e| (2, e.to_string()))?;
+        let (spec, accepted) = AcceptedParams::install(NodeSpec::new(name), declared, check);
+        let resolved = crate::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
+        Ok(NodeStart {
+            args,
+            params: resolved.values.into_iter().collect(),
+            spec,
+            accepted,
+        })
+    }
+
+    /// Installs the SIGINT/SIGTERM flag, creates the DDS context and the node, and from then on
+    /// checks parameter changes against the accepted set. Warns about ignored params-file entries.
+    pub fn create(self) -> Result<(crate::RosNode, Arc<AtomicBool>), (i32, String)> {
+        let stop = crate::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
+        let ctx = crate::ros_context().map_err(|e| (2, e.to_string()))?;
+        let node =
+            crate::RosNode::new(&ctx, self.spec, &self.args).map_err(|e| (2, e.to_string()))?;
+        self.accepted.start(node.params());
+        for (name, origin) in node.ignored_params() {
+            node.logger().warn(&format!(
+                "ignoring `{name}` from {origin}: not a parameter of this node"
+            ));
+        }
+        Ok((node, stop))
+    }
+}
+
+/// A node binary's main: `--help` prints `help`; otherwise `run(argv)`, whose error is printed
+/// in ROS's log format and becomes the exit status.
+pub fn node_main(
+    name: &str,
+    help: &str,
+    argv: &[String],
+    run: impl FnOnce(&[String]) -> Result<(), (i32, String)>,
+) -> i32 {
+    if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
+        print!("{help}");
+        return 0;
+    }
+    match run(argv) {
+        Ok(()) => 0,
+        Err((code, msg)) => {
+            eprintln!("[ERROR] [{name}]: {msg}");
+            code
+        }
+    }
+}

@@ -10,8 +10,7 @@ mod realtime;
 
 use arm_plant_sim::ArmPlant;
 use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
-use rodr_ros::{qos, NodeSpec, ParamValue, RosNode};
-use std::collections::BTreeMap;
+use rodr_ros::qos;
 
 const NODE_NAME: &str = "arm_plant_sim";
 
@@ -89,41 +88,18 @@ pub fn command_voltages(msg: &Float64MultiArray) -> Result<[f64; 2], String> {
 }
 
 pub fn main(argv: &[String]) -> i32 {
-    if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
-        print!("{HELP}");
-        return 0;
-    }
-    match run(argv) {
-        Ok(()) => 0,
-        Err((code, msg)) => {
-            eprintln!("[ERROR] [{NODE_NAME}]: {msg}");
-            code
-        }
-    }
+    rodr_ros::node_main(NODE_NAME, HELP, argv, run)
 }
 
 fn run(argv: &[String]) -> Result<(), (i32, String)> {
-    let args = rodr_ros::ros_args::parse(argv, NODE_NAME).map_err(|e| (2, e.to_string()))?;
-    let (spec, accepted) = rodr_ros::AcceptedParams::install(
-        NodeSpec::new(NODE_NAME),
-        params::declared(),
-        params::check_change,
-    );
-    let resolved = rodr_ros::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
-    let start_map: BTreeMap<String, ParamValue> = resolved.values.into_iter().collect();
+    let start =
+        rodr_ros::NodeStart::prepare(NODE_NAME, params::declared(), params::check_change, argv)?;
+    let start_map = &start.params;
     let (plant_params, settings) =
-        params::plant_params(&start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
+        params::plant_params(start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
     let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
 
-    let stop = rodr_ros::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
-    let ctx = rodr_ros::ros_context().map_err(|e| (2, e.to_string()))?;
-    let mut node = RosNode::new(&ctx, spec, &args).map_err(|e| (2, e.to_string()))?;
-    accepted.start(node.params());
-    for (name, origin) in node.ignored_params() {
-        node.logger().warn(&format!(
-            "ignoring `{name}` from {origin}: not a parameter of this node"
-        ));
-    }
+    let (mut node, stop) = start.create()?;
     let io = Io {
         states: node
             .publisher::<JointState>("/joint_states", &qos::joint_states_qos())

@@ -11,7 +11,7 @@ mod realtime;
 
 use msgs::{Float64MultiArray, Header, JointState, Time};
 use rodr_controller::{Command, ControllerParams, RodrController, TrajectorySpec};
-use rodr_ros::{qos, NodeSpec, ParamValue, RosNode};
+use rodr_ros::{qos, ParamValue};
 use std::collections::BTreeMap;
 
 const NODE_NAME: &str = "rodr_controller";
@@ -222,44 +222,21 @@ pub struct Io {
 
 /// The node's entry point; `argv` without the program name. Returns the exit status.
 pub fn main(argv: &[String]) -> i32 {
-    if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
-        print!("{HELP}");
-        return 0;
-    }
-    match run(argv) {
-        Ok(()) => 0,
-        Err((code, msg)) => {
-            eprintln!("[ERROR] [{NODE_NAME}]: {msg}");
-            code
-        }
-    }
+    rodr_ros::node_main(NODE_NAME, HELP, argv, run)
 }
 
 fn run(argv: &[String]) -> Result<(), (i32, String)> {
-    let args = rodr_ros::ros_args::parse(argv, NODE_NAME).map_err(|e| (2, e.to_string()))?;
-    let (spec, accepted) = rodr_ros::AcceptedParams::install(
-        NodeSpec::new(NODE_NAME),
-        params::declared(),
-        params::check_change,
-    );
-    let resolved = rodr_ros::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
-    let start_map: BTreeMap<String, ParamValue> = resolved.values.into_iter().collect();
-    let controller_params: ControllerParams = params::controller_params(&start_map)
+    let start =
+        rodr_ros::NodeStart::prepare(NODE_NAME, params::declared(), params::check_change, argv)?;
+    let start_map = &start.params;
+    let controller_params: ControllerParams = params::controller_params(start_map)
         .map_err(|e| (2, format!("invalid parameters: {e}")))?;
     let use_sim_time = start_map
         .get("use_sim_time")
         .and_then(ParamValue::as_bool)
         .unwrap_or(false);
 
-    let stop = rodr_ros::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
-    let ctx = rodr_ros::ros_context().map_err(|e| (2, e.to_string()))?;
-    let mut node = RosNode::new(&ctx, spec, &args).map_err(|e| (2, e.to_string()))?;
-    accepted.start(node.params());
-    for (name, origin) in node.ignored_params() {
-        node.logger().warn(&format!(
-            "ignoring `{name}` from {origin}: not a parameter of this node"
-        ));
-    }
+    let (mut node, stop) = start.create()?;
     let io = Io {
         states: node
             .subscription::<JointState>("/joint_states", &qos::joint_states_qos())
