@@ -2,7 +2,9 @@
 //! (monotonic clock) uses the newest joint state. A state older than `state_timeout_s` (its stamp
 //! against ROS time, the system clock) commands 0 V with a rate-limited error until fresh data
 //! returns; the controller then restarts its time-delay memory (the gap is not uncertainty).
-//! The trajectory's time starts at 0 with the first fresh state. The thread never waits on the
+//! The trajectory's time starts at 0 with the first fresh state. The deadline grid is phase-locked
+//! to the arrivals of the joint states (moved at most 20 µs a tick toward waking 100 µs after each
+//! arrival): without it the state used is anywhere up to σ old, which the law cannot afford. The thread never waits on the
 //! network (non-blocking publishes, failures counted) and the control math does not allocate.
 
 use super::{
@@ -28,6 +30,11 @@ fn ros_now_ns() -> i64 {
 /// Joint states more than this far ahead of the controller's clock are refused (a driver whose
 /// clock runs ahead would otherwise never look stale, and later true stamps would look backwards).
 const MAX_FUTURE_NS: i64 = 50_000_000;
+
+/// Phase lock target: wake this long after a new joint state arrives, ns.
+const PHASE_LEAD_NS: i64 = 100_000;
+/// Largest phase correction per tick, ns.
+const PHASE_STEP_NS: i64 = 20_000;
 
 struct Shared {
     /// The newest accepted state and when it was received (monotonic).
@@ -152,8 +159,20 @@ fn control_loop(
     let start = Instant::now();
     let mut tick: u64 = 0;
     let zero = zero_voltage();
+    // Phase lock: the deadline grid start + k·σ + phase is moved, at most PHASE_STEP_NS a tick,
+    // toward waking PHASE_LEAD_NS after each new joint state arrives, so the state used is fresh
+    // (its age is the delay the time-delay estimate has to live with).
+    let sigma_ns = i64::try_from(sigma.as_nanos()).unwrap_or(i64::MAX).max(1);
+    let mut phase_ns: i64 = 0;
+    let mut last_used_stamp: Option<i64> = None;
     while !stop.load(Ordering::Relaxed) {
-        let deadline = start + sigma.mul_f64(tick as f64);
+        let base = start + sigma.mul_f64(tick as f64);
+        let deadline = if phase_ns >= 0 {
+            base + Duration::from_nanos(phase_ns.unsigned_abs())
+        } else {
+            base.checked_sub(Duration::from_nanos(phase_ns.unsigned_abs()))
+                .unwrap_or(start)
+        };
         let now = Instant::now();
         if now < deadline {
             std::thread::sleep(deadline - now);
@@ -178,6 +197,15 @@ fn control_loop(
             tick += skip;
         }
         let latest = shared.latest.lock().ok().and_then(|l| *l);
+        if let Some((s, received)) = latest {
+            if last_used_stamp != Some(s.stamp_ns) && received <= woke {
+                let lag_ns = i64::try_from((woke - received).as_nanos()).unwrap_or(i64::MAX);
+                let error =
+                    (PHASE_LEAD_NS - lag_ns + sigma_ns / 2).rem_euclid(sigma_ns) - sigma_ns / 2;
+                phase_ns += (error / 8).clamp(-PHASE_STEP_NS, PHASE_STEP_NS);
+            }
+            last_used_stamp = Some(s.stamp_ns);
+        }
         let mut publish = |msg: Float64MultiArray| {
             if voltages.publish(msg).is_err() {
                 publish_failures += 1;
