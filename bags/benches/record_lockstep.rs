@@ -26,19 +26,7 @@ fn env_f64(k: &str, d: f64) -> f64 {
 fn run(record: bool, duration: f64, domain: u32) -> serde_json::Value {
     let dir = scratch(&format!("bench-{domain}"));
     let bag = dir.join("run.mcap");
-    let mut rec = record.then(|| {
-        let r = Proc::spawn(
-            "recorder",
-            &rodr_bag(),
-            &["--quiet", "record", "-o", bag.to_str().unwrap()],
-            domain,
-            &dir,
-        );
-        assert!(wait_until(Duration::from_secs(30), || r
-            .stderr()
-            .contains("recording /")));
-        r
-    });
+    let mut rec = record.then(|| start_recorder(&bag, &[], domain, &dir));
     let mut ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),

@@ -36,6 +36,9 @@ mod controller_node;
 #[path = "../../arm_plant_sim/src/node/params.rs"]
 mod plant_node;
 
+/// How the controller node applies accepted parameter updates (the node's own code).
+pub(crate) use controller_node::{apply_change, changes_from_updates};
+
 /// Parameter name → value.
 pub type ParamMap = BTreeMap<String, ParamValue>;
 

@@ -156,6 +156,15 @@ pub fn plot_path(run: &RunData, path: &Path) -> Result<()> {
         .map_err(&e)?
         .label("P(0)")
         .legend(|(x, y)| Circle::new((x + 12, y), 5, BLACK.filled()));
+    draw_legend(&mut chart).map_err(&e)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// The legend all three figures share: upper right, on a translucent white box.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
         .label_font(("sans-serif", 18))
@@ -163,9 +172,6 @@ pub fn plot_path(run: &RunData, path: &Path) -> Result<()> {
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(&e)?;
-    root.present().map_err(&e)?;
-    Ok(())
 }
 
 /// Fig. 3: |P_d − P| over time, on a log scale (states paired with references by stamp).
@@ -222,14 +228,7 @@ pub fn plot_error(run: &RunData, path: &Path) -> Result<()> {
         .map_err(&e)?
         .label("|P_d - P|")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLUE_P.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 18))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(&e)?;
+    draw_legend(&mut chart).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(())
 }
@@ -283,14 +282,7 @@ pub fn plot_voltages(run: &RunData, path: &Path) -> Result<()> {
             .label(format!("v{} (motor {})", k + 1, k + 1))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 18))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(&e)?;
+    draw_legend(&mut chart).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(())
 }

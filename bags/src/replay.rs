@@ -167,11 +167,10 @@ fn controller_events(
         .collect()
 }
 
-/// Applies one poll's updates as the node does (`changes_from_updates` + `apply_change` in
-/// `rodr_controller/src/node/mod.rs`): the parameters are updated first; then, in update order,
-/// `trajectory.blend_s` and `voltage_limit_v` are set; last, if any other `trajectory.*` name
-/// changed, the trajectory the updated set describes starts at `t_now_s`. A change the
-/// controller refuses is skipped, as the node logs and skips it.
+/// Applies one poll's updates with the node's own code (`changes_from_updates` and
+/// `apply_change` of `rodr_controller/src/node/params.rs`): the parameters are updated first, then
+/// each change is applied at `t_now_s`. A change the controller refuses is skipped, as the node
+/// logs and skips it.
 fn apply_updates(
     ctl: &mut RodrController,
     params: &mut ParamMap,
@@ -181,27 +180,10 @@ fn apply_updates(
     for (n, v) in updates {
         params.insert(n.clone(), v.clone());
     }
-    let mut trajectory = false;
-    for (name, value) in updates {
-        match name.as_str() {
-            "trajectory.blend_s" => {
-                if let Some(b) = value.as_f64() {
-                    let _ = ctl.set_blend_s(b);
-                }
-            }
-            n if n.starts_with("trajectory.") => trajectory = true,
-            "voltage_limit_v" => {
-                if let Some(v) = value.as_f64() {
-                    let _ = ctl.set_voltage_limit_v(v);
-                }
-            }
-            _ => {}
-        }
-    }
-    if trajectory {
-        if let Ok(spec) = params::trajectory_spec(params) {
-            let _ = ctl.set_trajectory(spec, t_now_s);
-        }
+    // The real-time staleness limit is not part of a replay; the node's code wants a slot for it.
+    let mut state_timeout_s = ctl.params().state_timeout_s;
+    for change in params::changes_from_updates(params, updates) {
+        params::apply_change(ctl, &change, t_now_s, &mut state_timeout_s);
     }
 }
 

@@ -131,20 +131,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
     let bag_s = bag.to_str().unwrap();
     let domain = 91;
     // Start order (record's doc): recorder, controller, then the plant waiting for 2 readers.
-    let mut rec = Proc::spawn(
-        "recorder",
-        &rodr_bag(),
-        &["--quiet", "record", "-o", bag_s, "--scenario", "paper-sim1"],
-        domain,
-        &dir,
-    );
-    assert!(
-        wait_until(Duration::from_secs(30), || rec
-            .stderr()
-            .contains("recording /")),
-        "recorder did not start: {}",
-        rec.stderr()
-    );
+    let mut rec = start_recorder(&bag, &["--scenario", "paper-sim1"], domain, &dir);
     let mut ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),
@@ -501,16 +488,7 @@ fn a_killed_recorder_leaves_its_flushed_chunks_readable() {
     let dir = scratch("record-kill");
     let bag = dir.join("killed.mcap");
     let domain = 94;
-    let mut rec = Proc::spawn(
-        "recorder",
-        &rodr_bag(),
-        &["--quiet", "record", "-o", bag.to_str().unwrap()],
-        domain,
-        &dir,
-    );
-    assert!(wait_until(Duration::from_secs(30), || rec
-        .stderr()
-        .contains("recording /")));
+    let mut rec = start_recorder(&bag, &[], domain, &dir);
     let _ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),

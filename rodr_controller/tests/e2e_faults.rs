@@ -150,21 +150,7 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     let dir = scratch("faults-kill-controller");
     let domain = 112;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let (s, echo) = echo_count(
-        "echo-voltages",
-        "/motor_voltages",
-        "std_msgs/msg/Float64MultiArray",
-        1000,
-        domain,
-        &dir,
-        &[&plant, &ctl],
-    );
-    assert!(
-        s.success(),
-        "no control: {}\ncontroller: {}",
-        echo.stderr(),
-        ctl.stderr()
-    );
+    echo_voltages("no control", 1000, domain, &dir, &[&plant, &ctl]);
     let plant_log_before = plant.stderr().len();
     assert!(
         !plant.stderr().contains("(watchdog)"),
@@ -315,16 +301,7 @@ fn a_killed_plant_does_not_silence_the_controller_for_its_successor() {
     let dir = scratch("faults-successor");
     let domain = 117;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
-    let (s, echo) = echo_count(
-        "echo-voltages",
-        "/motor_voltages",
-        "std_msgs/msg/Float64MultiArray",
-        500,
-        domain,
-        &dir,
-        &[&plant, &ctl],
-    );
-    assert!(s.success(), "no control: {}", echo.stderr());
+    echo_voltages("no control", 500, domain, &dir, &[&plant, &ctl]);
     plant.kill();
     let mut plant2 = Proc::spawn("plant2", &bin("arm_plant_sim"), &[], domain, &dir);
     let run_s = 15.0;

@@ -66,18 +66,7 @@ fn voltages_and_joint_states_of_the_realtime_pair_are_seen_by_cyclone_dds() {
     let domain = 101;
     let (mut plant, mut ctl) = realtime_pair(domain, &dir);
 
-    let (s, echo) = echo_count(
-        "echo-voltages",
-        "/motor_voltages",
-        "std_msgs/msg/Float64MultiArray",
-        2000,
-        domain,
-        &dir,
-        &[&plant, &ctl],
-    );
-    assert!(s.success(), "echo: {s:?}\n{}", echo.stderr());
-    let msgs = json_lines(&echo.stdout());
-    assert_eq!(msgs.len(), 2000);
+    let msgs = echo_voltages("echo", 2000, domain, &dir, &[&plant, &ctl]);
     let nonzero = msgs
         .iter()
         .map(check_voltages)
@@ -361,19 +350,12 @@ fn parameters_are_listed_read_and_set_from_cyclone_dds_while_the_loop_runs() {
                 .is_some_and(|m| stamp_ns(m) > settled_ns)
         },
     );
-    let (s, echo) = echo_count(
-        "echo-voltages",
-        "/motor_voltages",
-        "std_msgs/msg/Float64MultiArray",
+    echo_voltages(
+        "no voltages after the refusals",
         100,
         domain,
         &dir,
         &[&plant, &ctl],
-    );
-    assert!(
-        s.success(),
-        "no voltages after the refusals: {}",
-        echo.stderr()
     );
     stop(&mut ctl);
     stop(&mut plant);

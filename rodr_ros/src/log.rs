@@ -223,6 +223,28 @@ impl RateLimitedLog {
             None => {}
         }
     }
+
+    /// The message of a read from `topic`, or `None` after logging the read error (at most once
+    /// per period).
+    pub fn read_ok<M, I, E: std::fmt::Display>(
+        &mut self,
+        logger: &RosLogger,
+        topic: &str,
+        read: Result<(M, I), E>,
+    ) -> Option<M> {
+        match read {
+            Ok((message, _)) => Some(message),
+            Err(e) => {
+                self.log(
+                    logger,
+                    LogLevel::Error,
+                    "read",
+                    &format!("reading {topic} failed: {e}"),
+                );
+                None
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -16,3 +16,24 @@ pub fn rodr_bag() -> PathBuf {
 pub fn scratch(test: &str) -> PathBuf {
     scratch_dir("rodr-bags", test)
 }
+
+/// Starts `rodr-bag record -o BAG EXTRA...` in `domain` and waits until it subscribes (the start
+/// order of record's doc: the recorder first, then the controller, then the plant).
+pub fn start_recorder(
+    bag: &std::path::Path,
+    extra: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+) -> Proc {
+    let mut args = vec!["--quiet", "record", "-o", bag.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let rec = Proc::spawn("recorder", &rodr_bag(), &args, domain, dir);
+    assert!(
+        wait_until(std::time::Duration::from_secs(30), || rec
+            .stderr()
+            .contains("recording /")),
+        "recorder did not start: {}",
+        rec.stderr()
+    );
+    rec
+}

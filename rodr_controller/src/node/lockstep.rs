@@ -46,13 +46,7 @@ pub fn run(
             }
             futures::select! {
                 r = stream.select_next_some() => {
-                    let msg = match r {
-                        Ok((msg, _info)) => msg,
-                        Err(e) => {
-                            limiter.log(&logger, LogLevel::Error, "read", &format!("reading /joint_states failed: {e}"));
-                            continue;
-                        }
-                    };
+                    let Some(msg) = limiter.read_ok(&logger, "/joint_states", r) else { continue };
                     let s = match map.extract(&msg) {
                         Ok(s) => s,
                         Err(reason) => {

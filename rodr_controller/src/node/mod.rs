@@ -9,10 +9,11 @@ mod lockstep;
 pub mod params;
 mod realtime;
 
+pub use params::{apply_change, changes_from_updates, Change};
+
 use msgs::{Float64MultiArray, Header, JointState, Time};
-use rodr_controller::{Command, ControllerParams, RodrController, TrajectorySpec};
+use rodr_controller::{Command, ControllerParams, RodrController};
 use rodr_ros::{qos, ParamValue};
-use std::collections::BTreeMap;
 
 const NODE_NAME: &str = "rodr_controller";
 
@@ -120,79 +121,6 @@ impl JointMap {
     pub fn names(&self) -> &[String] {
         &self.names
     }
-}
-
-/// A change of the running controller, from an accepted parameter update.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Change {
-    Trajectory(TrajectorySpec),
-    BlendS(f64),
-    VoltageLimitV(f64),
-    StateTimeoutS(f64),
-}
-
-/// The changes that accepted parameter updates (already in `params`) make.
-pub fn changes_from_updates(
-    params: &BTreeMap<String, ParamValue>,
-    updates: &[(String, ParamValue)],
-) -> Vec<Change> {
-    let mut out = Vec::new();
-    let mut trajectory = false;
-    for (name, value) in updates {
-        match name.as_str() {
-            "trajectory.blend_s" => {
-                if let Some(v) = value.as_f64() {
-                    out.push(Change::BlendS(v))
-                }
-            }
-            n if n.starts_with("trajectory.") => trajectory = true,
-            "voltage_limit_v" => {
-                if let Some(v) = value.as_f64() {
-                    out.push(Change::VoltageLimitV(v))
-                }
-            }
-            "state_timeout_s" => {
-                if let Some(v) = value.as_f64() {
-                    out.push(Change::StateTimeoutS(v))
-                }
-            }
-            _ => {}
-        }
-    }
-    if trajectory {
-        if let Ok(spec) = params::trajectory_spec(params) {
-            out.push(Change::Trajectory(spec));
-        }
-    }
-    out
-}
-
-/// Applies a change at controller time `t_now_s`; returns a line for the log.
-pub fn apply_change(
-    ctl: &mut RodrController,
-    change: &Change,
-    t_now_s: f64,
-    state_timeout_s: &mut f64,
-) -> String {
-    let r = match change {
-        Change::Trajectory(spec) => ctl.set_trajectory(spec.clone(), t_now_s).map(|_| {
-            format!(
-                "new trajectory from t = {t_now_s:.3} s, blending over {} s",
-                ctl.params().blend_s
-            )
-        }),
-        Change::BlendS(b) => ctl
-            .set_blend_s(*b)
-            .map(|_| format!("trajectory.blend_s = {b}")),
-        Change::VoltageLimitV(v) => ctl
-            .set_voltage_limit_v(*v)
-            .map(|_| format!("voltage_limit_v = {v}")),
-        Change::StateTimeoutS(s) => {
-            *state_timeout_s = *s;
-            Ok(format!("state_timeout_s = {s}"))
-        }
-    };
-    r.unwrap_or_else(|e| format!("change not applied: {e}"))
 }
 
 /// The messages of one answer.

@@ -3,7 +3,7 @@
 //! service answers with.
 
 use rodr_controller::nominal_model::NominalMotorParams;
-use rodr_controller::{ControllerParams, TrajectorySpec, UncertaintyFeedback};
+use rodr_controller::{ControllerParams, RodrController, TrajectorySpec, UncertaintyFeedback};
 use rodr_ros::param_map::{f64_array as array, f64_of, get};
 use rodr_ros::ParamValue;
 use std::collections::BTreeMap;
@@ -217,6 +217,82 @@ pub fn check_change(
     }
     controller_params(&candidate)?;
     Ok(candidate)
+}
+
+// Applying accepted updates to the running controller: the node's loops and `rodr-bag replay`
+// (which compiles this file) use the same code, so a replay applies a change as the node did.
+
+/// A change of the running controller, from an accepted parameter update.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Change {
+    Trajectory(TrajectorySpec),
+    BlendS(f64),
+    VoltageLimitV(f64),
+    StateTimeoutS(f64),
+}
+
+/// The changes that accepted parameter updates (already in `params`) make.
+pub fn changes_from_updates(
+    params: &BTreeMap<String, ParamValue>,
+    updates: &[(String, ParamValue)],
+) -> Vec<Change> {
+    let mut out = Vec::new();
+    let mut trajectory = false;
+    for (name, value) in updates {
+        match name.as_str() {
+            "trajectory.blend_s" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::BlendS(v))
+                }
+            }
+            n if n.starts_with("trajectory.") => trajectory = true,
+            "voltage_limit_v" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::VoltageLimitV(v))
+                }
+            }
+            "state_timeout_s" => {
+                if let Some(v) = value.as_f64() {
+                    out.push(Change::StateTimeoutS(v))
+                }
+            }
+            _ => {}
+        }
+    }
+    if trajectory {
+        if let Ok(spec) = trajectory_spec(params) {
+            out.push(Change::Trajectory(spec));
+        }
+    }
+    out
+}
+
+/// Applies a change at controller time `t_now_s`; returns a line for the log.
+pub fn apply_change(
+    ctl: &mut RodrController,
+    change: &Change,
+    t_now_s: f64,
+    state_timeout_s: &mut f64,
+) -> String {
+    let r = match change {
+        Change::Trajectory(spec) => ctl.set_trajectory(spec.clone(), t_now_s).map(|_| {
+            format!(
+                "new trajectory from t = {t_now_s:.3} s, blending over {} s",
+                ctl.params().blend_s
+            )
+        }),
+        Change::BlendS(b) => ctl
+            .set_blend_s(*b)
+            .map(|_| format!("trajectory.blend_s = {b}")),
+        Change::VoltageLimitV(v) => ctl
+            .set_voltage_limit_v(*v)
+            .map(|_| format!("voltage_limit_v = {v}")),
+        Change::StateTimeoutS(s) => {
+            *state_timeout_s = *s;
+            Ok(format!("state_timeout_s = {s}"))
+        }
+    };
+    r.unwrap_or_else(|e| format!("change not applied: {e}"))
 }
 
 #[cfg(test)]

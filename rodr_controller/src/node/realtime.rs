@@ -82,13 +82,7 @@ pub fn run(
             }
             futures::select! {
                 r = stream.select_next_some() => {
-                    let msg = match r {
-                        Ok((msg, _)) => msg,
-                        Err(e) => {
-                            limiter.log(&logger, LogLevel::Error, "read", &format!("reading /joint_states failed: {e}"));
-                            continue;
-                        }
-                    };
+                    let Some(msg) = limiter.read_ok(&logger, "/joint_states", r) else { continue };
                     match map.extract(&msg) {
                         Ok(s) if s.stamp_ns > ros_now_ns().saturating_add(MAX_FUTURE_NS) => {
                             shared.refused.fetch_add(1, Ordering::Relaxed);

@@ -161,6 +161,39 @@ pub fn echo_count(
     )
 }
 
+/// Echoes `count` messages of /motor_voltages with echo.py and returns them; `what` names the
+/// failure (echo.py and the watched nodes' stderr are shown).
+pub fn echo_voltages(
+    what: &str,
+    count: usize,
+    domain: u32,
+    dir: &std::path::Path,
+    watch: &[&Proc],
+) -> Vec<serde_json::Value> {
+    let (s, echo) = echo_count(
+        "echo-voltages",
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+        count,
+        domain,
+        dir,
+        watch,
+    );
+    let nodes: Vec<String> = watch
+        .iter()
+        .map(|p| format!("{}: {}", p.name, p.stderr()))
+        .collect();
+    assert!(
+        s.success(),
+        "{what}: echo {s:?}: {}\n{}",
+        echo.stderr(),
+        nodes.join("\n")
+    );
+    let msgs = json_lines(&echo.stdout());
+    assert_eq!(msgs.len(), count, "{what}");
+    msgs
+}
+
 /// SIGINT (a clean stop); panics with its stderr unless it exits with success within 30 s.
 pub fn stop(p: &mut Proc) {
     let s = p.interrupt(Duration::from_secs(30));
