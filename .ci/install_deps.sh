@@ -3,8 +3,9 @@
 # system packages (apt), then the Python venv of independent implementations (.ci/setup_venv.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-# iproute2 + util-linux: the loopback-only network namespace (ip, unshare); fonts-dejavu-core: plot text.
-pkgs=(python3-venv iproute2 util-linux fonts-dejavu-core)
+# iproute2 + util-linux: the loopback-only network namespace (ip, unshare); nftables: packet loss on
+# the two-host link (tests, bench); fonts-dejavu-core: plot text.
+pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -57,6 +57,9 @@ pub struct RunSummary {
     pub non_finite_samples: u64,
     /// Extra: trajectory period used for the last-period figure, s.
     pub period_s: f64,
+    /// Extra: saturated samples after the first second (the start may saturate by design).
+    #[serde(default)]
+    pub saturated_samples_after_1s: u64,
 }
 
 /// x ≥ threshold, with NaN counting as above (a NaN error is not settled).
@@ -140,6 +143,7 @@ impl SummaryBuilder {
         let mut step_sq = [0.0_f64; 2];
         let mut step_n = 0u64;
         let mut saturated = 0u64;
+        let mut saturated_after_1s = 0u64;
         let mut settle: Option<f64> = Some(0.0);
         let mut prev_v: Option<Vector2<f64>> = None;
         for r in &self.rows {
@@ -162,6 +166,9 @@ impl SummaryBuilder {
             }
             if sat {
                 saturated += 1;
+                if r.t_s > VOLTAGE_STEP_AFTER_S {
+                    saturated_after_1s += 1;
+                }
             }
             if let Some(p) = prev_v {
                 if r.t_s > VOLTAGE_STEP_AFTER_S {
@@ -206,6 +213,7 @@ impl SummaryBuilder {
             max_error_norm_m: max_all,
             non_finite_samples: self.non_finite,
             period_s: info.period_s,
+            saturated_samples_after_1s: saturated_after_1s,
         }
     }
 }
@@ -255,8 +263,8 @@ impl fmt::Display for RunSummary {
         )?;
         writeln!(
             f,
-            "  saturated samples               {}",
-            self.saturated_samples
+            "  saturated samples               {} ({} after 1 s)",
+            self.saturated_samples, self.saturated_samples_after_1s
         )?;
         write!(
             f,

@@ -16,6 +16,7 @@
 pub mod dds;
 pub mod error;
 pub mod export;
+pub mod ground_truth;
 pub mod info;
 pub mod params;
 pub mod play;

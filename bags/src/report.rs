@@ -10,16 +10,15 @@
 //!   runner's time; a state sent again (same stamp) counts once. For a lockstep recording the
 //!   summary equals the offline runner's for the same scenario, seed and duration, except
 //!   `wall_time_s`, which here is the span of the joint states' receive times.
-//! - **Real time**: each state takes the first command received after it (before the next
-//!   state); t_k = stamp − first stamp; states without a command or a reference are left out.
+//! - **Real time**: the ground truth ([`crate::ground_truth`]): every joint state the plant
+//!   published against q_d at its stamp, interpolated from the references, which the controller
+//!   stamps with the instant q_d is evaluated for; t = stamp − the first reference's stamp.
 //!
 //! [`RunInfo`] comes from the recorded parameters: σ, voltage limit and trajectory period
 //! (`TrajectorySpec::period_s`, capped at the run's duration as the offline runner does) from
 //! the controller's; seed, disturbance (amplitude > 0) and link lengths from the plant's; the
 //! scenario name from the `recording` metadata (else any record's `scenario`), else `recorded`. Missing parameters fall back to
 //! the nodes' defaults with a warning.
-
-use std::collections::HashMap;
 
 use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
 use nalgebra::Vector2;
@@ -61,8 +60,23 @@ impl Default for ReportOptions {
 pub enum Pairing {
     /// By order, one answer per joint state (lockstep).
     Lockstep,
-    /// By receive time (real time).
+    /// Ground truth (real time): every plant state against q_d at its stamp.
     RealTime,
+}
+
+impl Pairing {
+    /// How the tracking figures were measured, in words.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Pairing::Lockstep => {
+                "lockstep: each joint state with the command that answered it (by order)"
+            }
+            Pairing::RealTime => {
+                "real time, ground truth: every plant joint state against q_d at its stamp \
+                 (interpolated from the controller's references)"
+            }
+        }
+    }
 }
 
 /// The summary and how it was made.
@@ -248,46 +262,12 @@ fn realtime_rows(
     ctl: &ControllerParams,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Row>> {
-    let refs: HashMap<i64, [f64; 2]> = rec
-        .references
-        .iter()
-        .filter_map(|r| recorded::extract(&ctl.joint_names, &r.msg).ok())
-        .map(|m| (m.stamp_ns, m.q_rad))
-        .collect();
-    let origin = rec
-        .states
-        .first()
-        .map_or(0, |s| s.msg.header.stamp.as_nanos());
-    let mut rows = Vec::new();
-    let mut vi = 0usize;
     let mut left_out = 0u64;
-    for (i, s) in rec.states.iter().enumerate() {
-        let next_log = rec.states.get(i + 1).map_or(u64::MAX, |n| n.log_time_ns);
-        while vi < rec.voltages.len() && rec.voltages[vi].log_time_ns < s.log_time_ns {
-            vi += 1;
-        }
-        let Some(v) = rec.voltages.get(vi).filter(|v| v.log_time_ns < next_log) else {
-            left_out += 1;
-            continue;
-        };
-        let Ok(m) = recorded::extract(&ctl.joint_names, &s.msg) else {
-            left_out += 1;
-            continue;
-        };
-        let Some(q_d) = refs.get(&m.stamp_ns) else {
-            left_out += 1;
-            continue;
-        };
-        rows.push((
-            (m.stamp_ns - origin) as f64 * 1e-9,
-            Vector2::from(m.q_rad),
-            Vector2::from(*q_d),
-            vector(&v.msg.data, "command", vi)?,
-        ));
-    }
+    let rows = crate::ground_truth::realtime_rows(rec, &ctl.joint_names, &mut left_out);
     if left_out > 0 {
         warnings.push(format!(
-            "{left_out} joint states without a following command or a reference are left out"
+            "{left_out} joint states outside the references' span (or unusable, or before the \
+             first command) are left out"
         ));
     }
     Ok(rows)

@@ -176,11 +176,12 @@ fn sim_loop(
                     Some((at, v)) if t_j.saturating_duration_since(at) <= timeout => {
                         Vector2::new(v[0], v[1])
                     }
-                    _ => {
+                    Some(_) => {
                         watchdog_substeps += 1;
                         watchdog_now = true;
                         Vector2::zeros()
                     }
+                    None => Vector2::zeros(),
                 }
             })
             .map_err(|e| e.to_string())?;

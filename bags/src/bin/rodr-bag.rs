@@ -283,6 +283,7 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
             for w in &r.warnings {
                 eprintln!("warning: {w}");
             }
+            eprintln!("tracking measured {}", r.pairing.describe());
             if json {
                 println!("{}", to_json(&r.summary)?);
             } else {

@@ -147,7 +147,7 @@ fn control_loop(
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let (mut ticks, mut overruns, mut missed, mut publish_failures, mut stale_ticks, mut commanded) =
         (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
-    let mut first_tick: Option<u64> = None;
+    let mut first_tick: Option<(u64, i64)> = None;
     let mut stale = false;
     let mut last_t_s = 0.0;
     let start = Instant::now();
@@ -243,7 +243,7 @@ fn control_loop(
                         stale = false;
                         logger.info("fresh joint states again: control resumes");
                     }
-                    let k0 = *first_tick.get_or_insert(tick);
+                    let (k0, origin_ns) = *first_tick.get_or_insert((tick, ros_now_ns()));
                     let t_s = (tick - k0) as f64 * sigma_s;
                     last_t_s = t_s;
                     state_age.record((age_ns.max(0) / 1000) as u64);
@@ -255,7 +255,8 @@ fn control_loop(
                         Ok(cmd) => {
                             commanded += 1;
                             publish(voltage_message(&cmd));
-                            let stamp = Time::from_nanos(s.stamp_ns);
+                            // Stamped with the instant q_d is evaluated for (ground truth).
+                            let stamp = Time::from_nanos(origin_ns + (t_s * 1e9).round() as i64);
                             if reference
                                 .publish(reference_message(&cmd, stamp, &names))
                                 .is_err()

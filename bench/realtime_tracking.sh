@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# Real-time tracking of the simulated pair, measured from the ground truth (`rodr-bag report` of a
+# recording: every plant joint state against q_d at its stamp), RUNS runs of DURATION seconds.
+# Prints one JSON line per run (tracking, voltages, the plant's watchdog, the controller's
+# lateness and state age, sample-to-actuation delay) and keeps each run's bag and logs.
+#
+#   bench/realtime_tracking.sh [--runs N=3] [--duration S=60] [--busy] [--two-hosts [--loss-permille P=5]]
+#                              [--ctl 'ARGS'] [--plant 'ARGS'] [--out DIR]
+#
+#   --busy        a busy loop on one core beside the pair (a loaded machine)
+#   --two-hosts   controller (with the recorder) and plant in two network namespaces joined by a
+#                 veth pair (198.18.0.1 and .2, the benchmarking range; nothing leaves them), with
+#                 P per mille random packet loss in each direction (nftables)
+#   --ctl, --plant  extra `-p name:=value` words for the controller's / plant's --ros-args
+# Without --two-hosts everything runs in one loopback-only namespace (launch_scripts/netns.sh).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+runs=3 dur=60 busy=0 two=0 loss=5 ctl_args="" plant_args="" out=""
+orig=("$@")
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --runs) runs="$2"; shift 2 ;;
+    --duration) dur="$2"; shift 2 ;;
+    --busy) busy=1; shift ;;
+    --two-hosts) two=1; shift ;;
+    --loss-permille) loss="$2"; shift 2 ;;
+    --ctl) ctl_args="$2"; shift 2 ;;
+    --plant) plant_args="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "realtime_tracking.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+if [ "$two" = 0 ] && [ "${RODR_IN_NETNS:-}" != 1 ]; then
+  exec "$root/launch_scripts/netns.sh" "$0" "${orig[@]}"
+fi
+bin="$root/target/release"
+for b in rodr_controller arm_plant_sim rodr-bag; do
+  [ -x "$bin/$b" ] || { echo "build first: cargo build --release --workspace ($b missing)" >&2; exit 2; }
+done
+out="${out:-$(mktemp -d /tmp/rodr-rt-XXXXXX)}"
+mkdir -p "$out"
+nsA="rodr-plant-$$" nsB="rodr-ctl-$$"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  if [ "$two" = 1 ]; then ip netns del "$nsA" 2>/dev/null || true; ip netns del "$nsB" 2>/dev/null || true; fi
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+two_hosts_up() {
+  ip netns add "$nsA"; ip netns add "$nsB"
+  ip link add "va$$" type veth peer name "vb$$"
+  ip link set "va$$" netns "$nsA"; ip link set "vb$$" netns "$nsB"
+  local ns dev addr
+  for ns in "$nsA:va$$:198.18.0.1" "$nsB:vb$$:198.18.0.2"; do
+    IFS=: read -r ns dev addr <<<"$ns"
+    ip -n "$ns" link set lo up
+    ip -n "$ns" addr add "$addr/30" dev "$dev"
+    ip -n "$ns" link set "$dev" up multicast on
+    ip -n "$ns" route add 224.0.0.0/4 dev "$dev"
+    if [ "$loss" -gt 0 ]; then
+      ip netns exec "$ns" nft add table inet rodr_lossy
+      ip netns exec "$ns" nft add chain inet rodr_lossy out '{ type filter hook output priority 0; }'
+      ip netns exec "$ns" nft add rule inet rodr_lossy out oifname "$dev" numgen random mod 1000 "< $loss" drop
+    fi
+  done
+}
+# in_ns plant|ctl CMD...: replaces the (sub)shell with CMD on that "host" (signals reach CMD).
+in_ns() {
+  local host="$1"; shift
+  if [ "$two" = 1 ]; then
+    local ns="$nsB"; [ "$host" = plant ] && ns="$nsA"
+    exec ip netns exec "$ns" "$@"
+  else
+    exec "$@"
+  fi
+}
+
+one_run() {
+  local i="$1" dir="$out/run$1"
+  mkdir -p "$dir"
+  local domain=$((60 + i))
+  if [ "$two" = 1 ]; then export -n ROS_LOCALHOST_ONLY 2>/dev/null || true; unset ROS_LOCALHOST_ONLY
+  else export ROS_LOCALHOST_ONLY=1; fi
+  export ROS_DOMAIN_ID=$domain
+  in_ns ctl "$bin/rodr-bag" --quiet record -o "$dir/run.mcap" --scenario realtime >"$dir/rec.out" 2>"$dir/rec.err" &
+  local rec=$!; pids+=("$rec")
+  # shellcheck disable=SC2086
+  in_ns ctl "$bin/rodr_controller" --ros-args $ctl_args >"$dir/ctl.out" 2>"$dir/ctl.err" &
+  local ctl=$!; pids+=("$ctl")
+  local busy_pid=""
+  if [ "$busy" = 1 ]; then (while :; do :; done) & busy_pid=$!; pids+=("$busy_pid"); fi
+  # shellcheck disable=SC2086
+  (in_ns plant "$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" $plant_args >"$dir/plant.out" 2>"$dir/plant.err") || true
+  [ -n "$busy_pid" ] && kill "$busy_pid" 2>/dev/null || true
+  kill -INT "$ctl" "$rec" 2>/dev/null || true
+  wait "$ctl" || true
+  wait "$rec" || true
+  "$bin/rodr-bag" --quiet report --json "$dir/run.mcap" >"$dir/summary.json" 2>"$dir/report.err" || true
+  python3 - "$dir" "$i" <<'PY'
+import json, sys, os
+d, i = sys.argv[1], int(sys.argv[2])
+def last_json(path):
+    try:
+        lines = [l for l in open(path) if l.startswith("{")]
+        return json.loads(lines[-1]) if lines else {}
+    except OSError:
+        return {}
+s, c, p = last_json(f"{d}/summary.json"), last_json(f"{d}/ctl.out"), last_json(f"{d}/plant.out")
+row = {"run": i,
+       "max_error_last_period_m": s.get("max_error_norm_last_period_m"),
+       "final_error_m": s.get("final_error_norm_m"),
+       "settle_time_s": s.get("settle_time_s"),
+       "max_abs_voltage_v": s.get("max_abs_voltage_v"),
+       "saturated_samples": s.get("saturated_samples"),
+       "saturated_after_1s": s.get("saturated_samples_after_1s"),
+       "samples": s.get("samples"),
+       "plant_watchdog_substeps": p.get("watchdog_substeps"),
+       "plant_late_commands": p.get("late_commands"),
+       "plant_actuation_delay_us": p.get("actuation_delay"),
+       "controller_lateness_us": c.get("lateness"),
+       "controller_state_age_us": c.get("state_age"),
+       "controller_steps": c.get("commanded"),
+       "dir": d}
+if not s:
+    row["error"] = open(f"{d}/report.err").read().strip()[-300:]
+print(json.dumps(row))
+PY
+}
+
+[ "$two" = 1 ] && two_hosts_up
+for i in $(seq 1 "$runs"); do one_run "$i"; done
