@@ -10,6 +10,7 @@ use ros2_client::{
     qos::{Durability, History, Reliability, WhenFull},
     QosProfile,
 };
+use rustdds::discovery::DiscoveredWriterData;
 
 /// `/parameter_events` as ros2-client offers it: reliable, transient local, keep last 1.
 pub const fn parameter_events_qos() -> QosProfile {
@@ -24,7 +25,8 @@ pub const fn rosout_qos() -> QosProfile {
     parameter_events_qos().lifespan(Some(Duration::from_secs(10)))
 }
 
-/// A topic the recorder knows: name, ROS type, the QoS its publishers offer.
+/// A topic the recorder knows: name, ROS type, the QoS its publishers offer and the QoS the
+/// recorder reads it with.
 #[derive(Debug, Clone)]
 pub struct KnownTopic {
     /// ROS name.
@@ -33,42 +35,76 @@ pub struct KnownTopic {
     pub ros_type: &'static str,
     /// What the publishers offer (DESIGN.md topic table; ros2-client for the last two).
     pub qos: QosProfile,
+    /// What the recorder's reader requests: no more than any usual writer offers
+    /// (`/parameter_events` volatile: rclcpp and rclpy offer it volatile).
+    pub reader_qos: QosProfile,
+}
+
+impl KnownTopic {
+    fn new(name: &'static str, ros_type: &'static str, qos: QosProfile) -> Self {
+        KnownTopic {
+            name,
+            ros_type,
+            reader_qos: qos.clone(),
+            qos,
+        }
+    }
 }
 
 /// The topics `rodr-bag record` records by default (DESIGN.md, "Topics").
 pub fn default_topics() -> Vec<KnownTopic> {
+    let mut parameter_events = KnownTopic::new(
+        "/parameter_events",
+        ParameterEvent::ROS_TYPE,
+        parameter_events_qos(),
+    );
+    parameter_events.reader_qos = parameter_events_qos().durability(Durability::Volatile);
     vec![
-        KnownTopic {
-            name: crate::topics::JOINT_STATES,
-            ros_type: JointState::ROS_TYPE,
-            qos: qos::joint_states_qos(),
-        },
-        KnownTopic {
-            name: crate::topics::MOTOR_VOLTAGES,
-            ros_type: Float64MultiArray::ROS_TYPE,
-            qos: qos::motor_voltages_qos(),
-        },
-        KnownTopic {
-            name: crate::topics::CLOCK,
-            ros_type: Clock::ROS_TYPE,
-            qos: qos::clock_qos(),
-        },
-        KnownTopic {
-            name: crate::topics::REFERENCE,
-            ros_type: JointState::ROS_TYPE,
-            qos: qos::reference_qos(),
-        },
-        KnownTopic {
-            name: "/parameter_events",
-            ros_type: ParameterEvent::ROS_TYPE,
-            qos: parameter_events_qos(),
-        },
-        KnownTopic {
-            name: "/rosout",
-            ros_type: Log::ROS_TYPE,
-            qos: rosout_qos(),
-        },
+        KnownTopic::new(
+            crate::topics::JOINT_STATES,
+            JointState::ROS_TYPE,
+            qos::joint_states_qos(),
+        ),
+        KnownTopic::new(
+            crate::topics::MOTOR_VOLTAGES,
+            Float64MultiArray::ROS_TYPE,
+            qos::motor_voltages_qos(),
+        ),
+        KnownTopic::new(crate::topics::CLOCK, Clock::ROS_TYPE, qos::clock_qos()),
+        KnownTopic::new(
+            crate::topics::REFERENCE,
+            JointState::ROS_TYPE,
+            qos::reference_qos(),
+        ),
+        parameter_events,
+        KnownTopic::new("/rosout", Log::ROS_TYPE, rosout_qos()),
     ]
+}
+
+/// ROS name → DDS topic name: `/joint_states` → `rt/joint_states`.
+pub fn dds_topic_name(ros_name: &str) -> String {
+    format!("rt/{}", ros_name.trim_start_matches('/'))
+}
+
+/// Why a reader with `reader` QoS cannot match the discovered writer `w` (DDS's request/offer
+/// rule for reliability and durability), if it cannot.
+pub fn incompatible(reader: &QosProfile, w: &DiscoveredWriterData) -> Option<String> {
+    let d = &w.publication_topic_data;
+    let writer_reliable = matches!(
+        d.reliability,
+        Some(rustdds::policy::Reliability::Reliable { .. })
+    );
+    if is_reliable(reader) && !writer_reliable {
+        return Some("best effort to this reliable reader".to_owned());
+    }
+    let writer_durable = !matches!(
+        d.durability,
+        None | Some(rustdds::policy::Durability::Volatile)
+    );
+    if reader.durability != Durability::Volatile && !writer_durable {
+        return Some("volatile to this transient-local reader".to_owned());
+    }
+    None
 }
 
 /// DDS topic name → ROS name: `rt/joint_states` → `/joint_states`; `None` for services

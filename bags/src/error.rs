@@ -241,6 +241,15 @@ pub enum BagError {
     /// A bad command-line value.
     #[error("{0}")]
     Usage(String),
+    /// The output file exists and overwriting was not asked for.
+    #[error("{}: exists; choose another output or pass --overwrite to replace it", .0.display())]
+    OutputExists(PathBuf),
+    /// `play --wait-for-readers`: the readers did not come.
+    #[error("{0}")]
+    NoReaders(String),
+    /// A recording that holds no message at all.
+    #[error("nothing was recorded: {0}")]
+    NothingRecorded(String),
 }
 
 impl BagError {

@@ -48,6 +48,9 @@ pub const CONTROLLER_NODE: &str = "/rodr_controller";
 pub const PLANT_NODE: &str = "/arm_plant_sim";
 /// The Metadata record describing the recording.
 pub const RECORDING: &str = "recording";
+/// The Metadata record the recorder writes at the end: per topic `messages.<topic>`,
+/// `lost.<topic>`, `before_first.<topic>`, and `errors`.
+pub const RECORDING_END: &str = "recording_end";
 
 /// `/rodr_controller` → `rodr_controller.parameters`.
 pub fn record_name(node_fqn: &str) -> String {

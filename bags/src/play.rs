@@ -10,8 +10,11 @@
 //! - `--clock HZ`: `/clock` (`rosgraph_msgs/msg/Clock`) at HZ on wall-clock deadlines, holding
 //!   the bag time being played (log_time_0 + elapsed·rate), as `ros2 bag play --clock` does; the
 //!   bag's own `/clock` is then not played.
-//! - `--wait-for-readers N`: before the first message, wait until every writer matched N
-//!   readers (plus a short grace: the reader may not have matched the writer yet). After the
+//! - `--wait-for-readers N`: before the first message, wait until the writer of every waited
+//!   topic matched N readers (plus a short grace: the reader may not have matched the writer
+//!   yet). The waited topics are those given with `--topics`, else every played topic but
+//!   [`UNREAD_TOPICS`] (`/rosout`, `/parameter_events`, `/clock`: usually nobody reads them).
+//!   `--start-offset` past the bag's end is refused. After the
 //!   last message the player waits for the readers' acknowledgements before it leaves, so a
 //!   reliable reader gets everything.
 //! - A full reliable send window ([`rodr_ros::RosError::WouldBlock`]) is retried for up to 1 s,
@@ -29,6 +32,10 @@ use serde::Serialize;
 use crate::dds;
 use crate::error::{BagError, Result};
 use crate::reader::Bag;
+
+/// Topics `--wait-for-readers` does not wait on unless named with `--topics`: they usually have
+/// no reader.
+pub const UNREAD_TOPICS: [&str; 3] = ["/rosout", "/parameter_events", crate::topics::CLOCK];
 
 /// How to play.
 #[derive(Debug, Clone)]
@@ -92,8 +99,39 @@ pub struct PlaySummary {
 
 struct Out {
     topic: String,
+    /// Whether `--wait-for-readers` waits on it.
+    waited: bool,
     writer: RawPublisher,
     count: u64,
+}
+
+/// The played topics (bag names), each once.
+fn selected_topics<'b>(bag: &'b Bag, selected: &[usize]) -> Vec<&'b str> {
+    let mut t: Vec<&str> = Vec::new();
+    for &i in selected {
+        let name = bag.channels()[i].topic.as_str();
+        if !t.contains(&name) {
+            t.push(name);
+        }
+    }
+    t
+}
+
+/// The topics `--wait-for-readers` waits on (see the module doc).
+fn waited_topics<'b>(played: &[&'b str], requested: &[String]) -> Vec<&'b str> {
+    if !requested.is_empty() {
+        return played.to_vec();
+    }
+    let read: Vec<&str> = played
+        .iter()
+        .copied()
+        .filter(|t| !UNREAD_TOPICS.contains(t))
+        .collect();
+    if read.is_empty() {
+        played.to_vec()
+    } else {
+        read
+    }
 }
 
 fn check(opts: &PlayOptions) -> Result<()> {
@@ -185,14 +223,26 @@ pub fn play(
         }
         selected.push(i);
     }
-    let topics: Vec<&str> = {
-        let mut t: Vec<&str> = selected
-            .iter()
-            .map(|&i| bag.channels()[i].topic.as_str())
-            .collect();
-        t.dedup();
-        t
-    };
+    let topics = selected_topics(bag, &selected);
+
+    let first_ns = selected
+        .iter()
+        .filter_map(|&i| bag.channels()[i].first_log_time_ns)
+        .min();
+    let last_ns = selected
+        .iter()
+        .filter_map(|&i| bag.channels()[i].last_log_time_ns)
+        .max();
+    if let (Some(first), Some(last)) = (first_ns, last_ns) {
+        let span_s = last.saturating_sub(first) as f64 * 1e-9;
+        if opts.start_offset_s > span_s {
+            return Err(BagError::Usage(format!(
+                "--start-offset {} s is past the end of the bag ({span_s:.3} s of messages to play)",
+                opts.start_offset_s
+            )));
+        }
+    }
+    let waited = waited_topics(&selected_topics(bag, &selected), &opts.topics);
 
     let ctx = rodr_ros::ros_context()?;
     let mut argv: Vec<String> = vec!["--ros-args".into(), "--disable-rosout-logs".into()];
@@ -213,6 +263,7 @@ pub fn play(
             i,
             Out {
                 topic: node.resolve_topic(&c.topic),
+                waited: waited.contains(&c.topic.as_str()),
                 writer,
                 count: 0,
             },
@@ -231,7 +282,7 @@ pub fn play(
             }
             let short: Vec<&Out> = outs
                 .values()
-                .filter(|o| o.writer.matched_readers() < opts.wait_for_readers)
+                .filter(|o| o.waited && o.writer.matched_readers() < opts.wait_for_readers)
                 .collect();
             if short.is_empty() {
                 // The readers may not have matched the writers yet (each side matches on its own).
@@ -240,7 +291,7 @@ pub fn play(
             }
             if Instant::now() >= until {
                 let names: Vec<&str> = short.iter().map(|o| o.topic.as_str()).collect();
-                return Err(BagError::Usage(format!(
+                return Err(BagError::NoReaders(format!(
                     "--wait-for-readers {}: not matched within {} s on {}",
                     opts.wait_for_readers,
                     opts.wait_timeout_s,
@@ -254,14 +305,6 @@ pub fn play(
         sleep_until(Instant::now() + Duration::from_secs_f64(opts.delay_s), stop);
     }
 
-    let first_ns = selected
-        .iter()
-        .filter_map(|&i| bag.channels()[i].first_log_time_ns)
-        .min();
-    let last_ns = selected
-        .iter()
-        .filter_map(|&i| bag.channels()[i].last_log_time_ns)
-        .max();
     let Some(first_ns) = first_ns else {
         log("nothing to play");
         return Ok(PlaySummary {
@@ -381,4 +424,23 @@ pub fn play(
         max_late_s: max_late.as_secs_f64(),
         acknowledged,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn readers_are_awaited_on_the_topics_that_have_them() {
+        let played = ["/joint_states", "/rosout", "/clock", "/parameter_events"];
+        assert_eq!(waited_topics(&played, &[]), ["/joint_states"]);
+        // Named with --topics: waited on, whatever they are.
+        let asked = vec!["/rosout".to_owned(), "/clock".to_owned()];
+        assert_eq!(
+            waited_topics(&["/rosout", "/clock"], &asked),
+            ["/rosout", "/clock"]
+        );
+        // Only such topics in the bag: all of them.
+        assert_eq!(waited_topics(&["/rosout"], &[]), ["/rosout"]);
+    }
 }

@@ -16,8 +16,20 @@
 //!   recorder leaves every flushed chunk readable. SIGINT/SIGTERM ([`std::sync::atomic::AtomicBool`]
 //!   stop flag) finish the file with its summary and statistics.
 //! - Lost messages: RustDDS numbers each writer's samples from 1; a jump in a writer's sequence
-//!   numbers counts the samples missing in between (`lost`), and a first sample heard above 1
-//!   the samples sent before the recorder heard the writer (`before_first`).
+//!   numbers counts the samples missing in between (`lost`; a late sample fills its gap again,
+//!   [`SeqCounter`]), and a first sample heard above 1 the samples sent before the recorder
+//!   heard the writer (`before_first`). Both, with the errors, also go into the bag's
+//!   `recording_end` record ([`params::RECORDING_END`]), which `rodr-bag report` reads.
+//! - Names: `--topics` are resolved as rcl resolves them for a node `/rodr_bag_recorder`
+//!   (`joint_states` is `/joint_states`, `~/x` is `/rodr_bag_recorder/x`). A requested topic
+//!   with no publisher after [`NO_PUBLISHER_WARN`] is warned about; a recording with no message
+//!   at all is an error ([`RecordSummary::nothing_recorded`]).
+//! - QoS: the readers request no more than the topic's writers offer (DDS's request/offer rule):
+//!   `/parameter_events` is read volatile (rclcpp and rclpy offer it volatile, ros2-client
+//!   transient local); a topic whose writers are all best effort (a driver's `SensorDataQoS`
+//!   `/joint_states`) is read again best effort; any other writer a reader cannot match is
+//!   warned about once.
+//! - The output is never replaced unless [`RecordOptions::overwrite`] says so.
 //!
 //! **Start order for a lockstep run**: start the recorder (and the controller) before the
 //! plant, and give the plant `-p wait_for_readers:=2`: it starts sample 0 only when its
@@ -25,7 +37,8 @@
 //! recorder sees every sample. (The plant also waits for a `/motor_voltages` writer, which the
 //! recorder does not have, so the recorder alone never starts it.)
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -38,6 +51,7 @@ use ros2_client::{
     qos::{Durability, Reliability},
     Client, Name, ParameterValue, QosProfile, RmwRequestId, ServiceMapping, ServiceTypeName,
 };
+use rustdds::discovery::DiscoveredWriterData;
 use serde::Serialize;
 
 use crate::dds::{self, KnownTopic};
@@ -51,6 +65,14 @@ pub const READER_DEPTH: usize = 20_000;
 pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
 /// How often a parameter request is sent again while unanswered.
 pub const PARAM_RESEND: Duration = Duration::from_millis(500);
+/// A requested topic with no publisher this long after the start is warned about.
+pub const NO_PUBLISHER_WARN: Duration = Duration::from_secs(5);
+/// At the stop, the recorder takes what arrives until nothing has come for this long ...
+pub const FINAL_QUIET: Duration = Duration::from_millis(200);
+/// ... or this long has passed.
+pub const FINAL_DRAIN: Duration = Duration::from_secs(2);
+/// How often discovery is looked at (new topics, writers' QoS).
+pub const DISCOVERY_PERIOD: Duration = Duration::from_secs(1);
 
 /// What to record.
 #[derive(Debug, Clone)]
@@ -69,6 +91,8 @@ pub struct RecordOptions {
     pub compression: Compression,
     /// Stop after this long (seconds), if given.
     pub max_duration_s: Option<f64>,
+    /// Replace an existing output file (else it is refused).
+    pub overwrite: bool,
 }
 
 impl RecordOptions {
@@ -85,6 +109,7 @@ impl RecordOptions {
             scenario: None,
             compression: Compression::Zstd,
             max_duration_s: None,
+            overwrite: false,
         }
     }
 }
@@ -111,6 +136,61 @@ pub struct RecordSummary {
     pub errors: u64,
     /// Wall time recorded (s).
     pub duration_s: f64,
+    /// Requested topics no publisher was discovered for.
+    pub no_publisher: Vec<String>,
+}
+
+impl RecordSummary {
+    /// Why the recording is empty, if it holds no message at all.
+    pub fn nothing_recorded(&self) -> Option<String> {
+        if self.messages > 0 {
+            return None;
+        }
+        let topics: Vec<&str> = self.topics.keys().map(String::as_str).collect();
+        let mut why = format!("no message arrived on {}", topics.join(", "));
+        if !self.no_publisher.is_empty() {
+            why.push_str(&format!(
+                "; no publisher was seen for {} (check the names with `ros2 topic list` and \
+                 ROS_DOMAIN_ID)",
+                self.no_publisher.join(", ")
+            ));
+        }
+        Some(why)
+    }
+}
+
+/// Per writer of a topic, the highest sequence number seen; counts the numbers skipped
+/// (`lost`) and, at a writer's first sample, those it sent before (`before_first`). A sample
+/// below the highest (delivered late) fills a gap counted before; a repeated one changes
+/// nothing.
+#[derive(Debug, Default, Clone)]
+pub struct SeqCounter {
+    highest: HashMap<[u8; 16], i64>,
+    /// Samples missing.
+    pub lost: u64,
+    /// Samples sent before the first one heard.
+    pub before_first: u64,
+}
+
+impl SeqCounter {
+    /// Notes sample `seq` of `writer` (RustDDS numbers a writer's samples from 1).
+    pub fn see(&mut self, writer: [u8; 16], seq: i64) {
+        let Some(highest) = self.highest.get_mut(&writer) else {
+            self.before_first += u64::try_from(seq - 1).unwrap_or(0);
+            self.highest.insert(writer, seq);
+            return;
+        };
+        if seq > *highest {
+            self.lost += u64::try_from(seq - *highest - 1).unwrap_or(0);
+            *highest = seq;
+        } else if seq < *highest {
+            if self.lost > 0 {
+                self.lost -= 1;
+            } else {
+                self.before_first = self.before_first.saturating_sub(1);
+            }
+        }
+    }
 }
 
 fn now_ns() -> u64 {
@@ -121,12 +201,13 @@ fn now_ns() -> u64 {
 
 struct Recorded {
     topic: String,
+    ros_type: String,
     sub: RawSubscription,
+    reader_qos: QosProfile,
     channel: ChannelId,
     count: u64,
     last_log_ns: u64,
-    lost: u64,
-    before_first: u64,
+    seq: SeqCounter,
 }
 
 /// Reads one node's parameters: `list_parameters`, then `get_parameters`, each request sent
@@ -271,7 +352,13 @@ pub struct Recorder {
     wanted: Vec<String>,
     all: bool,
     fetched: Vec<String>,
-    gaps: HashMap<(usize, [u8; 16]), i64>,
+    /// Explicitly requested topics (`--topics`), resolved.
+    requested: Vec<String>,
+    /// Topics some writer was discovered for.
+    published: HashSet<String>,
+    /// Writers already warned about (incompatible QoS).
+    warned: HashSet<[u8; 16]>,
+    no_publisher_checked: bool,
     errors: u64,
     started: Instant,
     node: RosNode,
@@ -292,29 +379,37 @@ impl std::fmt::Debug for Recorder {
 impl Recorder {
     /// Creates the node, the bag, the `recording` record and the readers of the known topics.
     pub fn start(opts: &RecordOptions) -> Result<Recorder> {
-        let ctx = rodr_ros::ros_context()?;
         let argv: Vec<String> = ["--ros-args", "--disable-rosout-logs"]
             .iter()
             .map(|s| s.to_string())
             .collect();
         let args = ros_args::parse(&argv, "rodr_bag_recorder").map_err(rodr_ros::RosError::from)?;
+        let requested = resolve_topics(&args, &opts.topics)?;
+        let writer_opts = WriterOptions {
+            compression: opts.compression,
+            ..WriterOptions::default()
+        };
+        // Before any DDS: an existing output is refused at once.
+        let writer = if opts.overwrite {
+            BagWriter::create_with(&opts.output, writer_opts)?
+        } else {
+            BagWriter::create_new_with(&opts.output, writer_opts)?
+        };
+        let ctx = rodr_ros::ros_context()?;
         let node = RosNode::new(&ctx, NodeSpec::new("rodr_bag_recorder"), &args)?;
-        let writer = BagWriter::create_with(
-            &opts.output,
-            WriterOptions {
-                compression: opts.compression,
-                ..WriterOptions::default()
-            },
-        )?;
-        let wanted: Vec<String> = if opts.topics.is_empty() {
+        let wanted: Vec<String> = if requested.is_empty() {
             dds::default_topics()
                 .iter()
                 .map(|t| t.name.to_owned())
                 .collect()
         } else {
-            opts.topics.clone()
+            requested.clone()
         };
         let mut rec = Recorder {
+            requested,
+            published: HashSet::new(),
+            warned: HashSet::new(),
+            no_publisher_checked: false,
             node,
             writer: Some(writer),
             path: opts.output.clone(),
@@ -323,7 +418,6 @@ impl Recorder {
             all: opts.all,
             fetches: Vec::new(),
             fetched: Vec::new(),
-            gaps: HashMap::new(),
             errors: 0,
             started: Instant::now(),
         };
@@ -345,7 +439,7 @@ impl Recorder {
         let known = dds::default_topics();
         for t in rec.wanted.clone() {
             if let Some(k) = known.iter().find(|k| k.name == t) {
-                rec.subscribe(k.name, k.ros_type, &k.qos)?;
+                rec.subscribe(k.name, k.ros_type, &k.qos, &k.reader_qos)?;
             }
         }
         for n in &opts.parameter_nodes {
@@ -367,32 +461,109 @@ impl Recorder {
         self.subs.iter().map(|s| s.topic.clone()).collect()
     }
 
-    fn subscribe(&mut self, topic: &str, ros_type: &str, offered: &QosProfile) -> Result<()> {
-        let reader_qos = dds::deep_reader(offered, READER_DEPTH);
+    fn subscribe(
+        &mut self,
+        topic: &str,
+        ros_type: &str,
+        offered: &QosProfile,
+        reader: &QosProfile,
+    ) -> Result<()> {
+        let reader_qos = dds::deep_reader(reader, READER_DEPTH);
         let sub = self.node.raw_subscription(topic, ros_type, &reader_qos)?;
         let yaml = qos::offered_qos_yaml(offered);
         let channel = self.bag()?.add_channel(topic, ros_type, "", &yaml)?;
         self.subs.push(Recorded {
             topic: topic.to_owned(),
+            ros_type: ros_type.to_owned(),
             sub,
+            reader_qos,
             channel,
             count: 0,
             last_log_ns: 0,
-            lost: 0,
-            before_first: 0,
+            seq: SeqCounter::default(),
         });
         Ok(())
     }
 
-    /// Subscribes to wanted (or, with `--all`, any) topics that discovery has found since.
+    /// Looks at the discovered writers of the subscribed topics: notes which topics have one;
+    /// a topic whose writers are all best effort while nothing has arrived on the reliable
+    /// reader is read again best effort; any other writer the reader cannot match is warned
+    /// about once.
+    fn check_writers(&mut self, writers: &[DiscoveredWriterData], log: &mut dyn FnMut(&str)) {
+        for i in 0..self.subs.len() {
+            let dds_name = dds::dds_topic_name(&self.subs[i].topic);
+            let ws: Vec<&DiscoveredWriterData> = writers
+                .iter()
+                .filter(|w| w.publication_topic_data.topic_name == dds_name)
+                .collect();
+            if ws.is_empty() {
+                continue;
+            }
+            self.published.insert(self.subs[i].topic.clone());
+            let s = &self.subs[i];
+            let all_best_effort = ws.iter().all(|w| !writer_reliable(w));
+            if dds::is_reliable(&s.reader_qos) && all_best_effort && s.count == 0 {
+                let best_effort = s.reader_qos.clone().reliability_best_effort();
+                match self
+                    .node
+                    .raw_subscription(&s.topic, &s.ros_type, &best_effort)
+                {
+                    Ok(sub) => {
+                        log(&format!(
+                            "{}: its writers offer best effort: reading it best effort",
+                            s.topic
+                        ));
+                        let s = &mut self.subs[i];
+                        s.sub = sub;
+                        s.reader_qos = best_effort;
+                    }
+                    Err(e) => log(&format!("{}: best-effort reader failed: {e}", s.topic)),
+                }
+                continue;
+            }
+            let s = &self.subs[i];
+            for w in ws {
+                let why = dds::incompatible(&s.reader_qos, w);
+                let gid = w.publication_topic_data.key.to_bytes();
+                if let Some(why) = why.filter(|_| self.warned.insert(gid)) {
+                    log(&format!(
+                        "warning: {}: a writer offers {why}: its samples are not recorded",
+                        s.topic
+                    ));
+                }
+            }
+        }
+    }
+
+    /// Warns (once, after [`NO_PUBLISHER_WARN`]) about requested topics no writer was seen for.
+    fn check_publishers(&mut self, log: &mut dyn FnMut(&str)) {
+        if self.no_publisher_checked || self.started.elapsed() < NO_PUBLISHER_WARN {
+            return;
+        }
+        self.no_publisher_checked = true;
+        for t in &self.requested {
+            if !self.published.contains(t) {
+                log(&format!(
+                    "warning: no publisher of {t} seen in {} s (check the name with `ros2 topic \
+                     list` and ROS_DOMAIN_ID)",
+                    NO_PUBLISHER_WARN.as_secs()
+                ));
+            }
+        }
+    }
+
+    /// Subscribes to wanted (or, with `--all`, any) topics that discovery has found since, and
+    /// checks the writers of the subscribed ones.
     fn discover(&mut self, log: &mut dyn FnMut(&str)) -> Result<()> {
+        let ctx = self.node.context().clone();
+        let writers = ctx.domain_participant().discovered_writers();
+        self.check_writers(&writers, log);
+        self.check_publishers(log);
         let have: Vec<String> = self.topics();
         let missing: Vec<&String> = self.wanted.iter().filter(|w| !have.contains(w)).collect();
         if !self.all && missing.is_empty() {
             return Ok(());
         }
-        let ctx = self.node.context().clone();
-        let writers = ctx.domain_participant().discovered_writers();
         let mut found: BTreeMap<String, (String, QosProfile)> = BTreeMap::new();
         for t in ctx.discovered_topics() {
             let (Some(name), Some(ros_type)) = (
@@ -445,7 +616,7 @@ impl Recorder {
             found.insert(name, (ros_type, q));
         }
         for (name, (ros_type, q)) in found {
-            self.subscribe(&name, &ros_type, &q)?;
+            self.subscribe(&name, &ros_type, &q, &q)?;
             log(&format!(
                 "recording {name} ({ros_type}, {}{})",
                 if matches!(q.reliability, Reliability::Reliable { .. }) {
@@ -461,7 +632,7 @@ impl Recorder {
 
     /// Takes and writes what has arrived; the number of messages written.
     fn drain(&mut self, log: &mut dyn FnMut(&str)) -> usize {
-        let mut batch: Vec<(u64, usize, u64, Vec<u8>)> = Vec::new();
+        let mut batch: Vec<Taken> = Vec::new();
         for (i, s) in self.subs.iter_mut().enumerate() {
             loop {
                 match s.sub.take() {
@@ -478,14 +649,8 @@ impl Recorder {
                             .map(|t| u64::try_from(t.to_nanos()).unwrap_or(0))
                             .filter(|&t| t > 0)
                             .unwrap_or(recv);
-                        let key = (i, info.publisher_gid().to_bytes16());
-                        let seq = info.sequence_number();
-                        match self.gaps.insert(key, seq) {
-                            Some(prev) if seq > prev + 1 => s.lost += (seq - prev - 1) as u64,
-                            Some(_) => {}
-                            // A writer's samples are numbered from 1.
-                            None => s.before_first += seq.saturating_sub(1).max(0) as u64,
-                        }
+                        s.seq
+                            .see(info.publisher_gid().to_bytes16(), info.sequence_number());
                         batch.push((log_ns, i, publish_ns, raw.to_cdr_bytes()));
                     }
                     Ok(None) => break,
@@ -497,22 +662,49 @@ impl Recorder {
                 }
             }
         }
-        // Write in receive-time order (stable: a topic keeps its delivery order).
-        batch.sort_by_key(|b| b.0);
         let n = batch.len();
-        for (log_ns, i, publish_ns, data) in batch {
-            let channel = self.subs[i].channel;
-            self.subs[i].count += 1;
-            let r = match self.writer.as_mut() {
-                Some(w) => w.write_raw(channel, log_ns, publish_ns, &data),
-                None => Ok(()),
-            };
-            if let Err(e) = r {
-                self.errors += 1;
-                log(&format!("writing {} failed: {e}", self.subs[i].topic));
-            }
+        let Some(writer) = self.writer.as_mut() else {
+            return n;
+        };
+        let channels: Vec<ChannelId> = self.subs.iter().map(|s| s.channel).collect();
+        let mut counts: Vec<u64> = self.subs.iter().map(|s| s.count).collect();
+        for (i, e) in write_batch(writer, &channels, &mut counts, batch) {
+            self.errors += 1;
+            log(&format!("writing {} failed: {e}", self.subs[i].topic));
+        }
+        for (s, c) in self.subs.iter_mut().zip(counts) {
+            s.count = c;
         }
         n
+    }
+
+    /// Drains until nothing has come for [`FINAL_QUIET`] (at most [`FINAL_DRAIN`]).
+    fn drain_until_quiet(&mut self, log: &mut dyn FnMut(&str)) {
+        let start = Instant::now();
+        let mut last_data = Instant::now();
+        while start.elapsed() < FINAL_DRAIN && last_data.elapsed() < FINAL_QUIET {
+            if self.drain(log) > 0 {
+                last_data = Instant::now();
+            } else {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+    }
+
+    /// The `recording_end` record: per topic the messages, samples lost and sent before the
+    /// first heard; the errors.
+    fn end_record(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        for s in &self.subs {
+            m.insert(format!("messages.{}", s.topic), s.count.to_string());
+            m.insert(format!("lost.{}", s.topic), s.seq.lost.to_string());
+            m.insert(
+                format!("before_first.{}", s.topic),
+                s.seq.before_first.to_string(),
+            );
+        }
+        m.insert("errors".to_owned(), self.errors.to_string());
+        m
     }
 
     fn poll_params(&mut self, log: &mut dyn FnMut(&str)) -> Result<()> {
@@ -570,7 +762,7 @@ impl Recorder {
                     log(&format!("flushing failed: {e}"));
                 }
             }
-            if last_discovery.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            if last_discovery.is_none_or(|t| t.elapsed() >= DISCOVERY_PERIOD) {
                 last_discovery = Some(Instant::now());
                 self.discover(log)?;
             }
@@ -578,8 +770,9 @@ impl Recorder {
                 std::thread::sleep(Duration::from_millis(1));
             }
         }
-        // What arrived up to the stop.
-        self.drain(log);
+        // What arrived up to the stop, including samples the readers acknowledged but had not
+        // handed over yet.
+        self.drain_until_quiet(log);
         self.poll_params(log)?;
         for f in &self.fetches {
             if !f.done {
@@ -590,6 +783,14 @@ impl Recorder {
             }
         }
         let duration_s = self.started.elapsed().as_secs_f64();
+        let end = self.end_record();
+        if let Err(e) = self.bag()?.add_metadata(params::RECORDING_END, end) {
+            self.errors += 1;
+            log(&format!(
+                "writing the {} record failed: {e}",
+                params::RECORDING_END
+            ));
+        }
         let writer = self.writer.take();
         let messages = match writer {
             Some(w) => w.finish()?.messages,
@@ -603,14 +804,14 @@ impl Recorder {
         let lost = self
             .subs
             .iter()
-            .filter(|s| s.lost > 0)
-            .map(|s| (s.topic.clone(), s.lost))
+            .filter(|s| s.seq.lost > 0)
+            .map(|s| (s.topic.clone(), s.seq.lost))
             .collect();
         let before_first = self
             .subs
             .iter()
-            .filter(|s| s.before_first > 0)
-            .map(|s| (s.topic.clone(), s.before_first))
+            .filter(|s| s.seq.before_first > 0)
+            .map(|s| (s.topic.clone(), s.seq.before_first))
             .collect();
         Ok(RecordSummary {
             bag: self.path.clone(),
@@ -621,6 +822,12 @@ impl Recorder {
             parameters: self.fetched.clone(),
             errors: self.errors,
             duration_s,
+            no_publisher: self
+                .requested
+                .iter()
+                .filter(|t| !self.published.contains(*t))
+                .cloned()
+                .collect(),
         })
     }
 
@@ -636,4 +843,169 @@ pub fn default_topic_names() -> Vec<&'static str> {
         .iter()
         .map(|t: &KnownTopic| t.name)
         .collect()
+}
+
+/// `--topics` resolved as rcl resolves names for the recorder's node; an invalid name is a
+/// usage error.
+fn resolve_topics(args: &ros_args::RosArgs, topics: &[String]) -> Result<Vec<String>> {
+    let mut out: Vec<String> = Vec::new();
+    for t in topics {
+        let full = args.remap_topic(t);
+        Name::parse(&full)
+            .map_err(|e| BagError::Usage(format!("--topics {t}: not a valid topic name: {e}")))?;
+        if !out.contains(&full) {
+            out.push(full);
+        }
+    }
+    Ok(out)
+}
+
+fn writer_reliable(w: &DiscoveredWriterData) -> bool {
+    matches!(
+        w.publication_topic_data.reliability,
+        Some(rustdds::policy::Reliability::Reliable { .. })
+    )
+}
+
+/// One message taken: log time, index of its topic, publish time, CDR bytes.
+type Taken = (u64, usize, u64, Vec<u8>);
+
+/// Writes `batch` in receive-time order (stable: a topic keeps its delivery order); a message
+/// counts for its topic (`counts[i]`) only once written. Returns the failed writes.
+fn write_batch<W: Write + Seek>(
+    writer: &mut BagWriter<W>,
+    channels: &[ChannelId],
+    counts: &mut [u64],
+    mut batch: Vec<Taken>,
+) -> Vec<(usize, BagError)> {
+    batch.sort_by_key(|b| b.0);
+    let mut failed = Vec::new();
+    for (log_ns, i, publish_ns, data) in batch {
+        match writer.write_raw(channels[i], log_ns, publish_ns, &data) {
+            Ok(()) => counts[i] += 1,
+            Err(e) => failed.push((i, e)),
+        }
+    }
+    failed
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    const W: [u8; 16] = [7; 16];
+
+    fn counted(seqs: &[i64]) -> (u64, u64) {
+        let mut c = SeqCounter::default();
+        for &s in seqs {
+            c.see(W, s);
+        }
+        (c.lost, c.before_first)
+    }
+
+    #[test]
+    fn sequence_gaps_count_missing_samples_and_reordering_fills_them() {
+        assert_eq!(counted(&[1, 2, 3]), (0, 0));
+        assert_eq!(counted(&[1, 2, 5]), (2, 0));
+        // Delivered out of order, nothing missing: the older one must not lower the highest.
+        assert_eq!(counted(&[1, 3, 2, 4]), (0, 0));
+        assert_eq!(counted(&[1, 4, 2, 5]), (1, 0));
+        // A repeated sample is no gap and fills none.
+        assert_eq!(counted(&[1, 3, 3, 4]), (1, 0));
+        // The first sample heard is the writer's 10th.
+        assert_eq!(counted(&[10, 11]), (0, 9));
+        // Two writers are counted apart.
+        let mut c = SeqCounter::default();
+        for (w, s) in [([1; 16], 1), ([2; 16], 1), ([1; 16], 2), ([2; 16], 2)] {
+            c.see(w, s);
+        }
+        assert_eq!((c.lost, c.before_first), (0, 0));
+    }
+
+    /// A stream that accepts `left` bytes, then fails every write.
+    struct FailingAfter {
+        left: usize,
+        inner: std::io::Cursor<Vec<u8>>,
+    }
+
+    impl Write for FailingAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if buf.len() > self.left {
+                return Err(std::io::Error::other("disk full"));
+            }
+            self.left -= buf.len();
+            self.inner.write(buf)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for FailingAfter {
+        fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+            self.inner.seek(pos)
+        }
+    }
+
+    #[test]
+    fn a_message_counts_only_once_written() {
+        let stream = FailingAfter {
+            left: 4096,
+            inner: std::io::Cursor::new(Vec::new()),
+        };
+        let opts = WriterOptions {
+            compression: Compression::None,
+            chunk_size: 200,
+            ..WriterOptions::default()
+        };
+        let mut w = BagWriter::new(stream, "failing.mcap", opts).unwrap();
+        let c = w
+            .add_channel_for::<msgs::Clock>("/clock", &qos::offered_qos_yaml(&qos::clock_qos()))
+            .unwrap();
+        let cdr = msgs::to_cdr(&msgs::Clock::default()).unwrap();
+        let batch: Vec<Taken> = (0..100u64).map(|k| (k, 0, k, cdr.clone())).collect();
+        let mut counts = vec![0u64];
+        let failed = write_batch(&mut w, &[c], &mut counts, batch);
+        assert!(!failed.is_empty(), "the stream fills up");
+        assert_eq!(counts[0] + failed.len() as u64, 100);
+        assert_eq!(counts[0], w.message_count());
+    }
+
+    #[test]
+    fn requested_topics_resolve_as_rcl_does() {
+        let argv = vec!["--ros-args".to_owned()];
+        let args = ros_args::parse(&argv, "rodr_bag_recorder").unwrap();
+        let t = |names: &[&str]| {
+            let v: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+            resolve_topics(&args, &v)
+        };
+        assert_eq!(
+            t(&["joint_states", "/motor_voltages", "~/x", "joint_states"]).unwrap(),
+            ["/joint_states", "/motor_voltages", "/rodr_bag_recorder/x"]
+        );
+        assert!(matches!(t(&["bad name"]), Err(BagError::Usage(_))));
+    }
+
+    #[test]
+    fn an_empty_recording_says_why() {
+        let mut s = RecordSummary {
+            bag: PathBuf::from("x.mcap"),
+            messages: 0,
+            topics: BTreeMap::from([("/jointstates".to_owned(), 0)]),
+            lost: BTreeMap::new(),
+            before_first: BTreeMap::new(),
+            parameters: vec![],
+            errors: 0,
+            duration_s: 1.0,
+            no_publisher: vec!["/jointstates".to_owned()],
+        };
+        let why = s.nothing_recorded().unwrap();
+        assert!(
+            why.contains("no publisher was seen for /jointstates"),
+            "{why}"
+        );
+        s.messages = 1;
+        assert_eq!(s.nothing_recorded(), None);
+    }
 }

@@ -19,6 +19,11 @@
 //! the controller's; seed, disturbance (amplitude > 0) and link lengths from the plant's; the
 //! scenario name from the `recording` metadata (else any record's `scenario`), else `recorded`. Missing parameters fall back to
 //! the nodes' defaults with a warning.
+//!
+//! **Lost data** ([`Report::data_loss`]; `rodr-bag report` exits 1 on it): samples the recorder
+//! counted missing or errors it met (its `recording_end` record, [`params::RECORDING_END`]),
+//! and, in lockstep, as many commands as references not recorded (every answer publishes one
+//! of each; a lost command would shift every later pairing by order).
 
 use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
 use nalgebra::Vector2;
@@ -88,6 +93,43 @@ pub struct Report {
     pub pairing: Pairing,
     /// What fell back to defaults or was left out.
     pub warnings: Vec<String>,
+    /// Data the recording lost (see the module doc): the figures may not be the run's.
+    pub data_loss: Vec<String>,
+}
+
+/// What the recorder's `recording_end` record says was lost (samples missing per topic, errors).
+pub fn recorded_losses(bag: &Bag) -> Vec<String> {
+    let Some(end) = bag.metadata_named(params::RECORDING_END) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (k, v) in end {
+        let n: u64 = v.parse().unwrap_or(0);
+        if n == 0 {
+            continue;
+        }
+        if let Some(topic) = k.strip_prefix("lost.") {
+            out.push(format!(
+                "the recorder missed {n} samples of {topic} (sequence gaps)"
+            ));
+        } else if k == "errors" {
+            out.push(format!("the recorder met {n} read or write errors"));
+        }
+    }
+    out
+}
+
+/// Lockstep: every answer publishes one command and one reference.
+fn lockstep_losses(rec: &Recorded) -> Vec<String> {
+    let (v, r) = (rec.voltages.len(), rec.references.len());
+    if v == r {
+        return Vec::new();
+    }
+    vec![format!(
+        "{v} commands but {r} references recorded: every answer publishes one of each, so \
+         messages were lost (or the recording was cut in the middle of an answer) and commands \
+         paired with states by order may be shifted"
+    )]
 }
 
 /// The run's parameters as recorded (or the defaults, with warnings).
@@ -282,6 +324,10 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
         .lockstep()
         .unwrap_or(rec.voltages.len() == rec.states.len());
     let ctl = &rp.controller;
+    let mut data_loss = recorded_losses(bag);
+    if lockstep {
+        data_loss.extend(lockstep_losses(&rec));
+    }
     let (rows, pairing) = if lockstep {
         (lockstep_rows(&rec, ctl, &mut warnings)?, Pairing::Lockstep)
     } else {
@@ -326,5 +372,6 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
         summary: b.finish(wall),
         pairing,
         warnings,
+        data_loss,
     })
 }

@@ -140,6 +140,21 @@ impl BagWriter<BufWriter<File>> {
         let file = File::create(path).map_err(|e| BagError::io(path, e))?;
         Self::new(BufWriter::with_capacity(64 * 1024, file), path, options)
     }
+
+    /// Creates `path`, refusing one that exists ([`BagError::OutputExists`]): a recording never
+    /// replaces another.
+    pub fn create_new_with(path: impl AsRef<Path>, options: WriterOptions) -> Result<Self> {
+        let path = path.as_ref();
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(|e| match e.kind() {
+                std::io::ErrorKind::AlreadyExists => BagError::OutputExists(path.to_path_buf()),
+                _ => BagError::io(path, e),
+            })?;
+        Self::new(BufWriter::with_capacity(64 * 1024, file), path, options)
+    }
 }
 
 impl<W: Write + Seek> BagWriter<W> {

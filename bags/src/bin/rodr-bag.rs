@@ -1,7 +1,8 @@
 //! `rodr-bag`: inspect, export and plot rodr bags (DESIGN.md, `bags`).
 //!
 //! Offline subcommands: `info`, `export --csv`, `plot`, `report`, `replay`; over DDS:
-//! `record`, `play`. Exit status: 0 done, 1 an error (or a replay mismatch), 2 bad arguments.
+//! `record`, `play`. Exit status: 0 done, 1 an error (a replay mismatch, a report on a bag
+//! that lost data, a recording with no message), 2 bad arguments.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -99,7 +100,8 @@ enum Command {
         /// The bag file to write.
         #[arg(short, long)]
         output: PathBuf,
-        /// Topics to record instead of the defaults.
+        /// Topics to record instead of the defaults; relative names are resolved as ROS 2 does
+        /// (`joint_states` is /joint_states). A recording with no message at all exits 1.
         #[arg(long, num_args = 1..)]
         topics: Vec<String>,
         /// Also record every other topic that appears and whose type rodr's msgs knows.
@@ -117,6 +119,9 @@ enum Command {
         /// Stop after this many seconds.
         #[arg(long, value_name = "S")]
         max_duration: Option<f64>,
+        /// Replace the output file if it exists (else an existing file is refused).
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Play a bag over DDS with its recorded timing.
     Play {
@@ -131,7 +136,7 @@ enum Command {
         /// Topics to play (default: all).
         #[arg(long, num_args = 1..)]
         topics: Vec<String>,
-        /// Skip the first S seconds of the bag.
+        /// Skip the first S seconds of the bag (an offset past its end is refused).
         #[arg(long, default_value_t = 0.0, value_name = "S")]
         start_offset: f64,
         /// Publish /clock from the bag time at HZ (default 40 when given without a value).
@@ -140,7 +145,8 @@ enum Command {
         /// Remap a topic: -r old:=new (repeatable).
         #[arg(short = 'r', long = "remap", value_name = "OLD:=NEW")]
         remap: Vec<String>,
-        /// Before the first message, wait until every topic has N matched readers.
+        /// Before the first message, wait until each played topic has N matched readers (the
+        /// --topics given; without --topics every topic but /rosout, /parameter_events, /clock).
         #[arg(long, default_value_t = 0, value_name = "N")]
         wait_for_readers: usize,
         /// How long to wait for them.
@@ -289,6 +295,13 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
             } else {
                 println!("{}", r.summary);
             }
+            if !r.data_loss.is_empty() {
+                for l in &r.data_loss {
+                    eprintln!("rodr-bag: error: data lost: {l}");
+                }
+                eprintln!("rodr-bag: the figures above may not be the run's");
+                return Ok(ExitCode::FAILURE);
+            }
         }
         Command::Record {
             output,
@@ -298,8 +311,10 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
             scenario,
             compression,
             max_duration,
+            overwrite,
         } => {
             let mut opts = RecordOptions::new(output);
+            opts.overwrite = overwrite;
             opts.topics = topics;
             opts.all = all;
             if !parameters_of.is_empty() {
@@ -329,6 +344,9 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
             );
             let summary = rec.run(&stop, max, &mut |line| eprintln!("{line}"))?;
             println!("{}", to_json(&summary)?);
+            if let Some(why) = summary.nothing_recorded() {
+                return Err(BagError::NothingRecorded(why));
+            }
         }
         Command::Play {
             bag,
@@ -402,13 +420,19 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<String, BagError> {
     serde_json::to_string(v).map_err(|e| BagError::MissingData(format!("JSON: {e}")))
 }
 
+/// Exit status of bad arguments (as clap's own usage errors).
+const EXIT_USAGE: u8 = 2;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("rodr-bag: error: {e}");
-            ExitCode::FAILURE
+            match e {
+                BagError::Usage(_) => ExitCode::from(EXIT_USAGE),
+                _ => ExitCode::FAILURE,
+            }
         }
     }
 }
