@@ -120,8 +120,11 @@ row = {"run": i,
        "plant_watchdog_substeps": p.get("watchdog_substeps"),
        "plant_late_commands": p.get("late_commands"),
        "plant_actuation_delay_us": p.get("actuation_delay"),
-       "controller_lateness_us": c.get("lateness"),
+       "plant_publish_lateness_us": p.get("publish_lateness"),
+       "plant_held_periods": p.get("held_periods"),
        "controller_state_age_us": c.get("state_age"),
+       "controller_response_us": c.get("response"),
+       "controller_gaps": c.get("gaps"), "controller_repeated": c.get("repeated_states"),
        "controller_steps": c.get("commanded"),
        "dir": d}
 if not s:

@@ -9,6 +9,7 @@
 //! - [`plant`]: the full state [q, q̇, I_a], integrated by fixed-step RK4 with a zero-order hold.
 //! - [`run_summary`]: the run figures of DESIGN.md, shared by the offline runner and `rodr-bag report`.
 
+pub mod actuation;
 pub mod arm_dynamics;
 pub mod dc_motor;
 pub mod disturbance;

@@ -209,6 +209,23 @@ impl ArmPlant {
         Ok(limited)
     }
 
+    /// Integrates one period with `before` (V_{k-1}) over the first `delay_substeps` substeps
+    /// and `now` (V_k) after them: a lockstep or offline actuation delay
+    /// ([`crate::actuation`]); 0 substeps is [`advance`](Self::advance).
+    pub fn advance_delayed(
+        &mut self,
+        before: &Vector2<f64>,
+        now: &Vector2<f64>,
+        delay_substeps: u32,
+    ) -> Result<(), PlantError> {
+        if delay_substeps == 0 {
+            self.advance(now).map(|_| ())
+        } else {
+            let (before, now) = (*before, *now);
+            self.advance_substeps(|j| if j < delay_substeps { before } else { now })
+        }
+    }
+
     /// Integrates one period σ with the voltage of each substep j (0..substeps) given by
     /// `command_v(j)`, each passed through the limiter: for a driver-like plant that applies a
     /// command from the moment it arrives (to the substep, σ/substeps).

@@ -15,6 +15,7 @@ pub mod offline;
 pub mod params;
 pub mod riccati_gain;
 pub mod rodr;
+pub mod sample_stream;
 pub mod sampling;
 pub mod trajectory;
 

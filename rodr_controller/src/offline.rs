@@ -167,7 +167,7 @@ pub fn run(
             format!("{delay} must lie in [0, σ]"),
         ));
     }
-    let delay_substeps = (delay / sigma * f64::from(substeps)).round() as u32;
+    let delay_substeps = arm_plant_sim::actuation::delay_substeps(delay, sigma, substeps);
     let mut previous_v = nalgebra::Vector2::zeros();
     for k in 0..n {
         let t_s = crate::sampling::sample_time_s(k as i64, sigma);
@@ -194,13 +194,9 @@ pub fn run(
             voltage_v: command.voltage_v,
             error_m,
         });
-        if delay_substeps == 0 {
-            plant.advance(&command.voltage_v).map(|_| ())
-        } else {
-            let (now, before) = (command.voltage_v, previous_v);
-            plant.advance_substeps(|j| if j < delay_substeps { before } else { now })
-        }
-        .map_err(|e| ControllerError::Plant(e.to_string()))?;
+        plant
+            .advance_delayed(&previous_v, &command.voltage_v, delay_substeps)
+            .map_err(|e| ControllerError::Plant(e.to_string()))?;
         previous_v = command.voltage_v;
     }
     Ok(summary.finish(started.elapsed().as_secs_f64()))

@@ -54,6 +54,10 @@ pub struct RodrController {
     samples: u64,
     /// False until a sample was answered (and after [`RodrController::reset_memory`]).
     memory_valid: bool,
+    /// ψ̂ of the last step (held over a gap, see [`RodrController::bridge_gap`]).
+    psi_prev: Vector2<f64>,
+    /// The next step follows a gap: hold ψ̂ instead of estimating it.
+    bridging: bool,
 }
 
 impl RodrController {
@@ -75,6 +79,8 @@ impl RodrController {
             last_t_s: None,
             samples: 0,
             memory_valid: false,
+            psi_prev: Vector2::zeros(),
+            bridging: false,
         })
     }
 
@@ -139,6 +145,14 @@ impl RodrController {
     /// where eq. (24) would otherwise read the whole gap as uncertainty.
     pub fn reset_memory(&mut self) {
         self.memory_valid = false;
+    }
+
+    /// The next sample comes after a gap of more than one σ (a lost or late sample): eq. (24)
+    /// would read the whole gap as one period of uncertainty, so the next step holds the last
+    /// estimate ψ̂ (the lumped uncertainty changes slowly) with the LQ term on the new error,
+    /// and estimation resumes from the sample after it. Before any answer this does nothing.
+    pub fn bridge_gap(&mut self) {
+        self.bridging = self.memory_valid;
     }
 
     /// The desired state at t without stepping (for references of refused samples, plots).
@@ -219,6 +233,9 @@ impl RodrController {
         let (u, psi) = if !self.memory_valid {
             // U_0 = 0 (section 4)
             (Vector2::zeros(), Vector2::zeros())
+        } else if self.bridging {
+            // After a gap: the last ψ̂ held, eq. (34) with it.
+            (-(k_gain * e) - self.psi_prev, self.psi_prev)
         } else {
             // eq. (24): Bψ_{k-1} = E_k − A E_{k-1} − B U_{k-1}; ψ_{k-1} by least squares.
             // With an actuation delay d, the last period saw V_{k-2} over d and V_{k-1} after it.
@@ -262,6 +279,8 @@ impl RodrController {
         // A non-finite memory (an overflow in extreme states) is forgotten: the next sample
         // restarts as sample 0 does, rather than carrying NaN forward.
         self.memory_valid = memory_finite;
+        self.psi_prev = psi;
+        self.bridging = false;
         Ok(Command {
             voltage_v,
             desired,

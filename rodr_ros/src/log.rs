@@ -224,6 +224,28 @@ impl RateLimitedLog {
         }
     }
 
+    /// Like [`log`](Self::log), building the message only when it is written (nothing is
+    /// formatted or allocated for a suppressed one).
+    pub fn log_with(
+        &mut self,
+        logger: &RosLogger,
+        level: LogLevel,
+        key: &str,
+        msg: impl FnOnce() -> String,
+    ) {
+        if !logger.enabled(level) {
+            return;
+        }
+        match self.allow(key) {
+            Some(0) => logger.log(level, &msg()),
+            Some(n) => logger.log(
+                level,
+                &format!("{} ({n} similar messages suppressed)", msg()),
+            ),
+            None => {}
+        }
+    }
+
     /// The message of a read from `topic`, or `None` after logging the read error (at most once
     /// per period).
     pub fn read_ok<M, I, E: std::fmt::Display>(

@@ -7,7 +7,8 @@
 //! after the state: the command carries no stamp), hold it over [t_k, t_k + σ), integrate. If none
 //! comes within `lockstep_timeout_s`, publish state k again and warn; the controller's second
 //! answer then comes too, and one later command byte-identical to the one applied for k is dropped.
-//! No sample is skipped or applied twice. A command that cannot be used (wrong size, NaN) is still
+//! No sample is skipped or applied twice. The actuation contract (`actuation.mode`) is simulated
+//! as the offline runner does: V_{k-1} over [t_k, t_k + d), V_k after it (d = 0, σ or the delay). A command that cannot be used (wrong size, NaN) is still
 //! the answer to k: the limiter makes it 0 V, and the refusal is logged.
 
 use super::params::NodeSettings;
@@ -91,6 +92,12 @@ pub fn run(
     let started = Instant::now();
     let mut last_params = Instant::now();
     let mut done = 0u64;
+    let delay_substeps = arm_plant_sim::actuation::delay_substeps(
+        settings.actuation.lockstep_delay_s(sigma_s),
+        sigma_s,
+        plant.params().integrator.substeps,
+    );
+    let mut previous_v = Vector2::zeros();
     let mut stream = std::pin::pin!(io.commands.async_stream());
     let result: Result<(), String> = smol::block_on(async {
         let mut timer = smol::Timer::after(lockstep_timeout);
@@ -160,9 +167,12 @@ pub fn run(
             if resends_k > 0 {
                 duplicates = (resends_k, msg.data.clone());
             }
+            // The actuation contract: V_{k-1} over the first d of the period, V_k after it.
+            let v = Vector2::new(v[0], v[1]);
             plant
-                .advance(&Vector2::new(v[0], v[1]))
+                .advance_delayed(&previous_v, &v, delay_substeps)
                 .map_err(|e| e.to_string())?;
+            previous_v = v;
             done = k + 1;
             if last_params.elapsed() > Duration::from_millis(50) {
                 last_params = Instant::now();

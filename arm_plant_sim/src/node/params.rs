@@ -24,6 +24,13 @@ pub struct NodeSettings {
     /// If set, every applied command is written here as `k,v1,v2` (lockstep) or `t_s,v1,v2`.
     pub command_log_path: String,
     pub use_sim_time: bool,
+    /// When a command acts (the actuation contract), in both modes.
+    pub actuation: arm_plant_sim::actuation::ActuationMode,
+    /// Real time: each arriving command is held back by an extra delay drawn uniformly from
+    /// this range (an emulated network), s.
+    pub extra_delay_s: [f64; 2],
+    /// Real-time scheduling of the simulation thread.
+    pub realtime: rodr_ros::RealtimeSettings,
 }
 
 fn d2(v: [f64; 2]) -> ParamValue {
@@ -93,7 +100,51 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         ("wait_for_readers".into(), ParamValue::Integer(1)),
         ("duration_s".into(), ParamValue::Double(0.0)),
         ("command_log_path".into(), ParamValue::String(String::new())),
+        (
+            "actuation.mode".into(),
+            ParamValue::String("on_arrival".into()),
+        ),
+        ("actuation.delay_s".into(), ParamValue::Double(0.0)),
+        (
+            "actuation.extra_delay_s".into(),
+            ParamValue::DoubleArray(vec![0.0, 0.0]),
+        ),
     ]
+    .into_iter()
+    .chain(rodr_ros::realtime::declared())
+    .collect()
+}
+
+/// The actuation contract and the emulated extra delay.
+fn actuation(
+    m: &BTreeMap<String, ParamValue>,
+    sigma_s: f64,
+) -> Result<(arm_plant_sim::actuation::ActuationMode, [f64; 2]), String> {
+    let mode = get(m, "actuation.mode")?
+        .as_str()
+        .ok_or("`actuation.mode` must be a string")?;
+    let mode = arm_plant_sim::actuation::ActuationMode::parse(
+        mode,
+        f64_of(m, "actuation.delay_s")?,
+        sigma_s,
+    )
+    .map_err(|e| e.to_string())?;
+    let extra = array2(m, "actuation.extra_delay_s")?;
+    if !(extra
+        .iter()
+        .all(|x| x.is_finite() && (0.0..=1.0).contains(x))
+        && extra[0] <= extra[1])
+    {
+        return Err(format!(
+            "`actuation.extra_delay_s` = {extra:?} must be [min, max] with 0 <= min <= max <= 1 s"
+        ));
+    }
+    for (name, _) in rodr_ros::realtime::declared() {
+        if let Some(Err(e)) = rodr_ros::realtime::check(&name, get(m, &name)?) {
+            return Err(format!("`{name}`: {e}"));
+        }
+    }
+    Ok((mode, extra))
 }
 
 use rodr_ros::param_map::{f64_array, f64_of, f64_vec as vec_of, get};
@@ -214,6 +265,7 @@ pub fn plant_params(
         .ok()
         .filter(|r| (1..=100).contains(r))
         .ok_or_else(|| format!("`wait_for_readers` = {readers} must be in 1..=100"))?;
+    let (actuation, extra_delay_s) = actuation(m, p.sigma_s)?;
     let settings = NodeSettings {
         joint_names,
         command_timeout_s: positive(m, "command_timeout_s")?,
@@ -229,6 +281,9 @@ pub fn plant_params(
             .ok()
             .and_then(ParamValue::as_bool)
             .unwrap_or(false),
+        actuation,
+        extra_delay_s,
+        realtime: rodr_ros::RealtimeSettings::from_params(m),
     };
     Ok((p, settings))
 }

@@ -1,17 +1,24 @@
 //! Real time (`use_sim_time:=false`): the plant plays a motor driver. It integrates paced by the
-//! wall clock (absolute deadlines every σ on the monotonic clock), publishes `/joint_states`
-//! stamped with ROS time every σ, applies each command from its arrival (to the RK4 substep:
-//! the period just elapsed is integrated with the commands at the times they came), and applies
-//! 0 V when no command has come for `command_timeout_s` (the driver's watchdog).
+//! wall clock (absolute deadlines every σ on the monotonic clock) and publishes `/joint_states`
+//! at the end of each period, stamped with that instant's ROS time (the sample instant).
+//!
+//! A receiver thread waits on the `/motor_voltages` reader (mio readiness) and time-stamps each
+//! command on arrival, plus an emulated extra delay drawn from `actuation.extra_delay_s`. The
+//! command then acts when the actuation contract says ([`ActuationMode`]): on arrival, at the
+//! next sample instant, or a fixed delay after the newest sample (late ones on arrival), to the
+//! RK4 substep (σ/substeps): each period is integrated at its end with the commands at the times
+//! they act. A period without a new command holds the previous one; 0 V once the command in force
+//! is older than `command_timeout_s` (the driver's watchdog).
 
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
+use arm_plant_sim::actuation::ActuationMode;
 use arm_plant_sim::ArmPlant;
-use futures::StreamExt;
-use msgs::Time;
+use msgs::{Float64MultiArray, Time};
 use nalgebra::Vector2;
-use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
-use std::collections::VecDeque;
+use rand::{Rng, SeedableRng};
+use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RosLogger, RosNode};
+use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -24,8 +31,11 @@ fn ros_now() -> Time {
     Time::from_nanos(ns)
 }
 
+/// Commands received and not yet taken by the simulation: (when it counts as arrived, V).
+type Arrivals = Mutex<Vec<(Instant, [f64; 2])>>;
+
 struct Shared {
-    arrivals: Mutex<VecDeque<(Instant, [f64; 2])>>,
+    arrivals: Arrivals,
     refused: AtomicU64,
     received: AtomicU64,
     command_timeout_ns: AtomicU64,
@@ -44,7 +54,7 @@ pub fn run(
         commands,
     } = io;
     let shared = Arc::new(Shared {
-        arrivals: Mutex::new(VecDeque::with_capacity(1024)),
+        arrivals: Mutex::new(Vec::with_capacity(1024)),
         refused: AtomicU64::new(0),
         received: AtomicU64::new(0),
         command_timeout_ns: AtomicU64::new((settings.command_timeout_s * 1e9) as u64),
@@ -53,6 +63,19 @@ pub fn run(
     // A controller that dies stays matched for RustDDS's lease; renew a writer whose window stays full.
     let stuck_after = ((0.2 / plant.params().sigma_s) as u32).max(10);
     let states = Arc::new(rodr_ros::RenewablePublisher::new(states, stuck_after));
+    let seed = plant.params().disturbance.seed ^ 0x5eed_de1a;
+    let receiver = {
+        let (shared, stop, logger, extra) = (
+            shared.clone(),
+            stop.clone(),
+            logger.clone(),
+            settings.extra_delay_s,
+        );
+        std::thread::Builder::new()
+            .name("plant-commands".into())
+            .spawn(move || receive_loop(commands, &shared, extra, seed, &stop, &logger))
+            .map_err(|e| format!("cannot start the command thread: {e}"))?
+    };
     let sim = {
         let (shared, stop, logger, settings, states) = (
             shared.clone(),
@@ -63,54 +86,171 @@ pub fn run(
         );
         std::thread::Builder::new()
             .name("plant-sim".into())
-            .spawn(move || sim_loop(plant, &states, &shared, &settings, &stop, &logger))
+            .spawn(move || {
+                for r in settings.realtime.apply_to_current_thread() {
+                    match r {
+                        Ok(done) => logger.info(&format!("simulation thread: {done}")),
+                        Err(warning) => logger.warn(&warning),
+                    }
+                }
+                sim_loop(plant, &states, &shared, &settings, &stop, &logger)
+            })
             .map_err(|e| format!("cannot start the simulation thread: {e}"))?
     };
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
-    let mut stream = std::pin::pin!(commands.async_stream());
-    smol::block_on(async {
-        let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
-        loop {
-            if stop.load(Ordering::Relaxed) || sim.is_finished() {
-                break;
+    while !stop.load(Ordering::Relaxed) && !sim.is_finished() && !receiver.is_finished() {
+        std::thread::sleep(Duration::from_millis(20));
+        rodr_ros::renewable::renew_if_stuck(
+            node,
+            &states,
+            "/joint_states",
+            &rodr_ros::qos::joint_states_qos(),
+        );
+        for (name, value) in node.poll_param_updates() {
+            if name == "command_timeout_s" {
+                if let Some(s) = value.as_f64() {
+                    shared
+                        .command_timeout_ns
+                        .store((s * 1e9) as u64, Ordering::Relaxed);
+                }
             }
-            futures::select! {
-                r = stream.select_next_some() => match r {
-                    Ok((msg, _)) => {
-                        let now = Instant::now();
-                        shared.received.fetch_add(1, Ordering::Relaxed);
-                        match command_voltages(&msg) {
-                            Ok(v) => {
-                                if let Ok(mut q) = shared.arrivals.lock() {
-                                    if q.len() >= 1024 { q.pop_front(); }
-                                    q.push_back((now, v));
-                                }
-                            }
-                            Err(reason) => {
-                                shared.refused.fetch_add(1, Ordering::Relaxed);
-                                limiter.log(&logger, LogLevel::Warn, "bad-command", &format!("refused a command: {reason}"));
-                            }
+            logger.info(&format!("{name} = {value:?}"));
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let received = receiver
+        .join()
+        .map_err(|_| "the command thread panicked".to_string())?;
+    sim.join()
+        .map_err(|_| "the simulation thread panicked".to_string())??;
+    received
+}
+
+/// Takes commands as they arrive and queues them with their (emulated) arrival time.
+fn receive_loop(
+    mut commands: ros2_client::Subscription<Float64MultiArray>,
+    shared: &Shared,
+    extra_delay_s: [f64; 2],
+    seed: u64,
+    stop: &AtomicBool,
+    logger: &RosLogger,
+) -> Result<(), String> {
+    let mut poll = Poll::new().map_err(|e| format!("cannot create a poll: {e}"))?;
+    poll.registry()
+        .register(&mut commands, Token(0), Interest::READABLE)
+        .map_err(|e| format!("cannot wait on /motor_voltages: {e}"))?;
+    let mut events = Events::with_capacity(4);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
+    while !stop.load(Ordering::Relaxed) {
+        match poll.poll(&mut events, Some(Duration::from_millis(20))) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(format!("waiting on /motor_voltages failed: {e}")),
+        }
+        loop {
+            let r = match commands.take() {
+                Ok(None) => break,
+                Ok(Some(m)) => Ok(m),
+                Err(e) => Err(e),
+            };
+            let Some(msg) = limiter.read_ok(logger, "/motor_voltages", r) else {
+                break;
+            };
+            let now = Instant::now();
+            shared.received.fetch_add(1, Ordering::Relaxed);
+            match command_voltages(&msg) {
+                Ok(v) => {
+                    let extra = if extra_delay_s[1] > 0.0 {
+                        rng.gen_range(extra_delay_s[0]..=extra_delay_s[1])
+                    } else {
+                        0.0
+                    };
+                    if let Ok(mut q) = shared.arrivals.lock() {
+                        if q.len() >= 1024 {
+                            q.remove(0);
                         }
+                        q.push((now + Duration::from_secs_f64(extra), v));
                     }
-                    Err(e) => limiter.log(&logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
-                },
-                _ = tick.next() => {
-                    rodr_ros::renewable::renew_if_stuck(node, &states, "/joint_states", &rodr_ros::qos::joint_states_qos());
-                    for (name, value) in node.poll_param_updates() {
-                        if name == "command_timeout_s" {
-                            if let Some(s) = value.as_f64() {
-                                shared.command_timeout_ns.store((s * 1e9) as u64, Ordering::Relaxed);
-                            }
-                        }
-                        logger.info(&format!("{name} = {value:?}"));
-                    }
+                }
+                Err(reason) => {
+                    shared.refused.fetch_add(1, Ordering::Relaxed);
+                    limiter.log_with(logger, LogLevel::Warn, "bad-command", || {
+                        format!("refused a command: {reason}")
+                    });
                 }
             }
         }
-    });
-    stop.store(true, Ordering::Relaxed);
-    sim.join()
-        .map_err(|_| "the simulation thread panicked".to_string())?
+    }
+    Ok(())
+}
+
+/// The commands of the run in the order they act, and what the contract made of them.
+struct Actuator {
+    mode: ActuationMode,
+    start: Instant,
+    sigma_ns: i64,
+    /// Commands that have arrived, with the instant they act (sorted by it).
+    pending: Vec<(Instant, [f64; 2])>,
+    /// The command in force and since when.
+    current: Option<(Instant, [f64; 2])>,
+    late: u64,
+    /// Sample instant → the command acts, µs.
+    delay: MicrosHistogram,
+    log: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl Actuator {
+    /// The newest sample instant at or before `at` (samples are published every σ from start).
+    fn sample_before(&self, at: Instant) -> Instant {
+        let since =
+            i64::try_from(at.saturating_duration_since(self.start).as_nanos()).unwrap_or(i64::MAX);
+        let k = since.div_euclid(self.sigma_ns);
+        self.start + Duration::from_nanos((k * self.sigma_ns).unsigned_abs())
+    }
+
+    /// Queues commands that arrived, each at the instant it acts.
+    fn arrived(&mut self, arrivals: &mut Vec<(Instant, [f64; 2])>) {
+        arrivals.sort_by_key(|a| a.0);
+        for &(at, v) in arrivals.iter() {
+            let sample = self.sample_before(at);
+            let since = i64::try_from((at - sample).as_nanos()).unwrap_or(i64::MAX);
+            if self.mode.is_late(since) {
+                self.late += 1;
+            }
+            let after = self.mode.acts_after_sample_ns(since, self.sigma_ns);
+            self.delay.record((after.max(0) / 1000) as u64);
+            let acts = sample + Duration::from_nanos(after.unsigned_abs());
+            let i = self.pending.partition_point(|p| p.0 <= acts);
+            self.pending.insert(i, (acts, v));
+        }
+        arrivals.clear();
+    }
+
+    /// The command in force at `t` (taking every pending one that acts by then).
+    fn at(&mut self, t: Instant) -> Option<(Instant, [f64; 2])> {
+        let n = self.pending.partition_point(|p| p.0 <= t);
+        if n > 0 {
+            let (acts, v) = self.pending[n - 1];
+            if let Some(w) = self.log.as_mut() {
+                for (a, v) in &self.pending[..n] {
+                    let _ = writeln!(w, "{},{},{}", (*a - self.start).as_secs_f64(), v[0], v[1]);
+                }
+            }
+            self.pending.drain(..n);
+            self.current = Some((acts, v));
+        }
+        self.current
+    }
+}
+
+#[derive(Debug)]
+struct SimStats {
+    /// Period end (the sample instant) → the joint state is handed to DDS, µs.
+    publish_lateness: MicrosHistogram,
+    watchdog_substeps: u64,
+    held_periods: u64,
+    late_periods: u64,
+    publish_failures: u64,
 }
 
 fn sim_loop(
@@ -119,28 +259,42 @@ fn sim_loop(
     shared: &Shared,
     settings: &NodeSettings,
     stop: &AtomicBool,
-    logger: &rodr_ros::RosLogger,
+    logger: &RosLogger,
 ) -> Result<(), String> {
     let sigma_s = plant.params().sigma_s;
     let sigma = Duration::from_secs_f64(sigma_s);
-    let substeps = plant.params().integrator.substeps;
-    let h = sigma / substeps;
+    let h = sigma / plant.params().integrator.substeps;
     let samples: u64 = if settings.duration_s > 0.0 {
         (settings.duration_s / sigma_s).round() as u64
     } else {
         u64::MAX
     };
-    let mut log = match settings.command_log_path.as_str() {
+    let log = match settings.command_log_path.as_str() {
         "" => None,
         path => Some(std::io::BufWriter::new(
             std::fs::File::create(path)
                 .map_err(|e| format!("cannot create command_log_path {path}: {e}"))?,
         )),
     };
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let start = Instant::now();
-    let mut current: Option<(Instant, [f64; 2])> = None;
-    let (mut watchdog_substeps, mut late_periods, mut publish_failures) = (0u64, 0u64, 0u64);
+    let mut act = Actuator {
+        mode: settings.actuation,
+        start,
+        sigma_ns: i64::try_from(sigma.as_nanos()).unwrap_or(i64::MAX).max(1),
+        pending: Vec::with_capacity(1024),
+        current: None,
+        late: 0,
+        delay: MicrosHistogram::new(100_000),
+        log,
+    };
+    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
+    let mut stats = SimStats {
+        publish_lateness: MicrosHistogram::new(100_000),
+        watchdog_substeps: 0,
+        held_periods: 0,
+        late_periods: 0,
+        publish_failures: 0,
+    };
     let mut in_watchdog = false;
     let mut k: u64 = 0;
     let mut arrivals: Vec<(Instant, [f64; 2])> = Vec::with_capacity(1024);
@@ -151,33 +305,24 @@ fn sim_loop(
         if now < deadline {
             std::thread::sleep(deadline - now);
         } else if now - deadline > sigma {
-            late_periods += 1;
+            stats.late_periods += 1;
         }
-        // The commands that arrived by the end of this period (later ones wait for the next).
-        arrivals.clear();
-        if let Ok(mut q) = shared.arrivals.lock() {
-            while q.front().is_some_and(|(at, _)| *at <= deadline) {
-                if let Some(a) = q.pop_front() {
-                    arrivals.push(a);
-                }
-            }
+        take_arrivals(shared, deadline, &mut arrivals);
+        if arrivals.is_empty() {
+            stats.held_periods += 1;
         }
+        act.arrived(&mut arrivals);
         let timeout = Duration::from_nanos(shared.command_timeout_ns.load(Ordering::Relaxed));
-        let mut next = 0usize;
         let mut watchdog_now = false;
         plant
             .advance_substeps(|j| {
                 let t_j = period_start + h * j;
-                while next < arrivals.len() && arrivals[next].0 <= t_j {
-                    current = Some(arrivals[next]);
-                    next += 1;
-                }
-                match current {
-                    Some((at, v)) if t_j.saturating_duration_since(at) <= timeout => {
+                match act.at(t_j) {
+                    Some((since, v)) if t_j.saturating_duration_since(since) <= timeout => {
                         Vector2::new(v[0], v[1])
                     }
                     Some(_) => {
-                        watchdog_substeps += 1;
+                        stats.watchdog_substeps += 1;
                         watchdog_now = true;
                         Vector2::zeros()
                     }
@@ -185,20 +330,7 @@ fn sim_loop(
                 }
             })
             .map_err(|e| e.to_string())?;
-        // Commands that came after the last substep began act from the next period on.
-        if let Some(last) = arrivals.get(next..).and_then(|rest| rest.last()) {
-            current = Some(*last);
-        }
-        if let (Some(w), Some(&(at, v))) = (log.as_mut(), arrivals.last()) {
-            let _ = writeln!(
-                w,
-                "{},{},{}",
-                at.duration_since(start).as_secs_f64(),
-                v[0],
-                v[1]
-            );
-        }
-        if watchdog_now && !in_watchdog && current.is_some() {
+        if watchdog_now && !in_watchdog {
             logger.warn(&format!(
                 "no command for {} s: applying 0 V (watchdog)",
                 timeout.as_secs_f64()
@@ -215,7 +347,7 @@ fn sim_loop(
             .publish(joint_state(&plant, stamp, &settings.joint_names))
             .is_err()
         {
-            publish_failures += 1;
+            stats.publish_failures += 1;
             limiter.log(
                 logger,
                 LogLevel::Warn,
@@ -223,19 +355,44 @@ fn sim_loop(
                 "publishing /joint_states failed (send window full)",
             );
         }
+        stats
+            .publish_lateness
+            .record(deadline.elapsed().as_micros() as u64);
         k += 1;
     }
-    if let Some(mut w) = log {
+    if let Some(w) = act.log.as_mut() {
         let _ = w.flush();
     }
     let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {watchdog_substeps}, \"late_periods\": {late_periods}, \"publish_failures\": {publish_failures}, \"writer_renewals\": {}}}",
+        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"actuation\": \"{}\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {}, \"held_periods\": {}, \"late_commands\": {}, \"actuation_delay\": {}, \"late_periods\": {}, \"publish_lateness\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
+        act.mode.name(),
         start.elapsed().as_secs_f64(),
         shared.received.load(Ordering::Relaxed),
         shared.refused.load(Ordering::Relaxed),
+        stats.watchdog_substeps,
+        stats.held_periods,
+        act.late,
+        act.delay.json(),
+        stats.late_periods,
+        stats.publish_lateness.json(),
+        stats.publish_failures,
         states.renewals()
     );
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");
     Ok(())
+}
+
+/// Moves the commands that count as arrived by `deadline` into `out` (later ones wait).
+fn take_arrivals(shared: &Shared, deadline: Instant, out: &mut Vec<(Instant, [f64; 2])>) {
+    if let Ok(mut q) = shared.arrivals.lock() {
+        let mut i = 0;
+        while i < q.len() {
+            if q[i].0 <= deadline {
+                out.push(q.swap_remove(i));
+            } else {
+                i += 1;
+            }
+        }
+    }
 }

@@ -163,6 +163,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         .get("use_sim_time")
         .and_then(ParamValue::as_bool)
         .unwrap_or(false);
+    let sched = rodr_ros::RealtimeSettings::from_params(start_map);
 
     let (mut node, stop) = start.create()?;
     let io = Io {
@@ -190,7 +191,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let result = if use_sim_time {
         lockstep::run(&mut node, &io, controller, &stop)
     } else {
-        realtime::run(&mut node, io, controller, stop.clone())
+        realtime::run(&mut node, io, controller, stop.clone(), sched)
     };
     node.logger().info("shutting down");
     result.map_err(|e| (1, e))

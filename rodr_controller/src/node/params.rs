@@ -23,6 +23,9 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "uncertainty_feedback",
     "actuation_delay_s",
     "use_sim_time",
+    "realtime.priority",
+    "realtime.cpu",
+    "realtime.lock_memory",
 ];
 
 fn d2(v: [f64; 2]) -> ParamValue {
@@ -90,6 +93,9 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             ParamValue::Double(p.actuation_delay_s),
         ),
     ]
+    .into_iter()
+    .chain(rodr_ros::realtime::declared())
+    .collect()
 }
 
 /// The trajectory the `trajectory.*` parameters describe.
@@ -150,6 +156,11 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         actuation_delay_s: f64_of(m, "actuation_delay_s")?,
     };
     p.validate().map_err(|e| e.to_string())?;
+    for (name, _) in rodr_ros::realtime::declared() {
+        if let Some(Err(e)) = rodr_ros::realtime::check(&name, get(m, &name)?) {
+            return Err(format!("`{name}`: {e}"));
+        }
+    }
     Ok(p)
 }
 

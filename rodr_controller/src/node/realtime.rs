@@ -1,24 +1,26 @@
-//! Real time (`use_sim_time:=false`, for hardware): a control thread on absolute deadlines every σ
-//! (monotonic clock) uses the newest joint state. A state older than `state_timeout_s` (its stamp
-//! against ROS time, the system clock) commands 0 V with a rate-limited error until fresh data
-//! returns; the controller then restarts its time-delay memory (the gap is not uncertainty).
-//! The trajectory's time starts at 0 with the first fresh state. The deadline grid is phase-locked
-//! to the arrivals of the joint states (moved at most 20 µs a tick toward waking 100 µs after each
-//! arrival): without it the state used is anywhere up to σ old, which the law cannot afford. The thread never waits on the
-//! network (non-blocking publishes, failures counted) and the control math does not allocate.
+//! Real time (`use_sim_time:=false`, for hardware): the control thread itself waits on the
+//! `/joint_states` reader (mio readiness, no async hop) and steps the law once per new sample,
+//! as soon as it arrives, at the time of its stamp ([`SampleStream`]): t = stamp − the first
+//! stamp, so q_d is the path at the instant the arm was sampled. A repeated or early sample is
+//! not stepped (no windup on a frozen state); after a gap the law holds its last uncertainty
+//! estimate instead of reading the gap as uncertainty ([`RodrController::bridge_gap`]). A
+//! timer runs only as the watchdog: while the newest state is older than `state_timeout_s`
+//! (by its stamp against ROS time, or by its receipt) the thread commands 0 V every σ, and the
+//! law's memory restarts when data returns. References are stamped with the instant their q_d is
+//! for. The thread never waits on the network (non-blocking publishes, failures counted) and the
+//! control math does not allocate.
 
-use super::{
-    apply_change, changes_from_updates, reference_message, voltage_message, Change, Io, JointMap,
-    MeasuredState,
-};
-use futures::StreamExt;
+use super::{apply_change, changes_from_updates, reference_message, voltage_message, Change, Io};
+use super::{JointMap, MeasuredState};
 use msgs::{Float64MultiArray, JointState, Time};
+use rodr_controller::sample_stream::{Arrival, SampleStream};
 use rodr_controller::{RodrController, Sample};
-use rodr_ros::MicrosHistogram;
-use rodr_ros::{qos, LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use rodr_ros::{qos, LogLevel, MicrosHistogram, RateLimitedLog, RealtimeSettings};
+use rodr_ros::{RenewablePublisher, RosLogger, RosNode};
+use rustdds::mio1::{Events, Interest, Poll, Token};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 fn ros_now_ns() -> i64 {
@@ -31,22 +33,15 @@ fn ros_now_ns() -> i64 {
 /// clock runs ahead would otherwise never look stale, and later true stamps would look backwards).
 const MAX_FUTURE_NS: i64 = 50_000_000;
 
-/// Phase lock target: wake this long after a new joint state arrives, ns.
-const PHASE_LEAD_NS: i64 = 100_000;
-/// Largest phase correction per tick, ns.
-const PHASE_STEP_NS: i64 = 20_000;
-
-struct Shared {
-    /// The newest accepted state and when it was received (monotonic).
-    latest: Mutex<Option<(MeasuredState, Instant)>>,
-    refused: AtomicU64,
-}
+type Voltages = RenewablePublisher<Float64MultiArray>;
+type References = RenewablePublisher<JointState>;
 
 pub fn run(
     node: &mut RosNode,
     io: Io,
     ctl: RodrController,
     stop: Arc<AtomicBool>,
+    sched: RealtimeSettings,
 ) -> Result<(), String> {
     let Io {
         states,
@@ -57,245 +52,380 @@ pub fn run(
     let stuck_after = ((0.2 / ctl.params().sigma_s) as u32).max(10);
     let voltages = Arc::new(RenewablePublisher::new(voltages, stuck_after));
     let reference = Arc::new(RenewablePublisher::new(reference, stuck_after));
-    let shared = Arc::new(Shared {
-        latest: Mutex::new(None),
-        refused: AtomicU64::new(0),
-    });
     let (tx, rx) = mpsc::channel::<Change>();
-    let map = JointMap::new(&ctl.params().joint_names);
     let logger = node.logger().clone();
     let control = {
-        let (shared, stop, logger) = (shared.clone(), stop.clone(), logger.clone());
+        let (stop, logger) = (stop.clone(), logger.clone());
         let (voltages, reference) = (voltages.clone(), reference.clone());
         std::thread::Builder::new()
             .name("rodr-control".into())
-            .spawn(move || control_loop(ctl, &voltages, &reference, &shared, &rx, &stop, &logger))
+            .spawn(move || {
+                for r in sched.apply_to_current_thread() {
+                    match r {
+                        Ok(done) => logger.info(&format!("control thread: {done}")),
+                        Err(warning) => logger.warn(&warning),
+                    }
+                }
+                let mut l = ControlLoop::new(ctl, &voltages, &reference, &logger);
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    l.run(states, &rx, &stop)
+                }));
+                l.stop_motors();
+                r.unwrap_or_else(|_| Err("it panicked".to_string()))
+            })
             .map_err(|e| format!("cannot start the control thread: {e}"))?
     };
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
-    let mut stream = std::pin::pin!(states.async_stream());
-    smol::block_on(async {
-        let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                break;
-            }
-            futures::select! {
-                r = stream.select_next_some() => {
-                    let Some(msg) = limiter.read_ok(&logger, "/joint_states", r) else { continue };
-                    match map.extract(&msg) {
-                        Ok(s) if s.stamp_ns > ros_now_ns().saturating_add(MAX_FUTURE_NS) => {
-                            shared.refused.fetch_add(1, Ordering::Relaxed);
-                            limiter.log(&logger, LogLevel::Warn, "future", &format!(
-                                "refused a joint state: stamp {} ns is {:.1} ms ahead of this clock (synchronise the driver's clock)",
-                                s.stamp_ns, (s.stamp_ns - ros_now_ns()) as f64 * 1e-6));
-                        }
-                        Ok(s) => {
-                            if let Ok(mut latest) = shared.latest.lock() {
-                                match *latest {
-                                    Some((prev, _)) if s.stamp_ns < prev.stamp_ns => {
-                                        shared.refused.fetch_add(1, Ordering::Relaxed);
-                                        limiter.log(&logger, LogLevel::Warn, "backwards", &format!(
-                                            "refused a joint state: stamp {} ns is before the previous {} ns", s.stamp_ns, prev.stamp_ns));
-                                    }
-                                    _ => *latest = Some((s, Instant::now())),
-                                }
-                            }
-                        }
-                        Err(reason) => {
-                            shared.refused.fetch_add(1, Ordering::Relaxed);
-                            limiter.log(&logger, LogLevel::Warn, "refused", &format!("refused a joint state: {reason}"));
-                        }
-                    }
-                }
-                _ = tick.next() => {
-                    let updates = node.poll_param_updates();
-                    for change in changes_from_updates(node.params(), &updates) {
-                        let _ = tx.send(change);
-                    }
-                    rodr_ros::renewable::renew_if_stuck(node, &voltages, "/motor_voltages", &qos::motor_voltages_qos());
-                    rodr_ros::renewable::renew_if_stuck(node, &reference, "/rodr_controller/reference", &qos::reference_qos());
-                }
-            }
+    while !stop.load(Ordering::Relaxed) && !control.is_finished() {
+        std::thread::sleep(Duration::from_millis(20));
+        let updates = node.poll_param_updates();
+        for change in changes_from_updates(node.params(), &updates) {
+            let _ = tx.send(change);
         }
-    });
-    drop(tx);
-    control
-        .join()
-        .map_err(|_| "the control thread panicked".to_string())
+        rodr_ros::renewable::renew_if_stuck(
+            node,
+            &voltages,
+            "/motor_voltages",
+            &qos::motor_voltages_qos(),
+        );
+        rodr_ros::renewable::renew_if_stuck(
+            node,
+            &reference,
+            "/rodr_controller/reference",
+            &qos::reference_qos(),
+        );
+    }
+    let asked_to_stop = stop.load(Ordering::Relaxed);
+    stop.store(true, Ordering::Relaxed);
+    match control.join() {
+        Err(_) => Err("the control thread panicked".to_string()),
+        Ok(Err(e)) => Err(format!("the control thread failed: {e}")),
+        Ok(Ok(())) if !asked_to_stop => Err("the control thread ended unexpectedly".to_string()),
+        Ok(Ok(())) => Ok(()),
+    }
 }
 
 fn zero_voltage() -> Float64MultiArray {
     Float64MultiArray::motor_voltages(&[0.0, 0.0])
 }
 
-fn control_loop(
-    mut ctl: RodrController,
-    voltages: &RenewablePublisher<Float64MultiArray>,
-    reference: &RenewablePublisher<JointState>,
-    shared: &Shared,
-    changes: &Receiver<Change>,
-    stop: &AtomicBool,
-    logger: &RosLogger,
-) {
-    let sigma_s = ctl.params().sigma_s;
-    let sigma = Duration::from_secs_f64(sigma_s);
-    let names = ctl.params().joint_names.clone();
-    let mut state_timeout_s = ctl.params().state_timeout_s;
-    let mut lateness = MicrosHistogram::new(100_000);
-    let mut state_age = MicrosHistogram::new(100_000);
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
-    let (mut ticks, mut overruns, mut missed, mut publish_failures, mut stale_ticks, mut commanded) =
-        (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
-    let mut first_tick: Option<(u64, i64)> = None;
-    let mut stale = false;
-    let mut last_t_s = 0.0;
-    let start = Instant::now();
-    let mut tick: u64 = 0;
-    let zero = zero_voltage();
-    // Phase lock: the deadline grid start + k·σ + phase is moved, at most PHASE_STEP_NS a tick,
-    // toward waking PHASE_LEAD_NS after each new joint state arrives, so the state used is fresh
-    // (its age is the delay the time-delay estimate has to live with).
-    let sigma_ns = i64::try_from(sigma.as_nanos()).unwrap_or(i64::MAX).max(1);
-    let mut phase_ns: i64 = 0;
-    let mut last_used_stamp: Option<i64> = None;
-    while !stop.load(Ordering::Relaxed) {
-        let base = start + sigma.mul_f64(tick as f64);
-        let deadline = if phase_ns >= 0 {
-            base + Duration::from_nanos(phase_ns.unsigned_abs())
-        } else {
-            base.checked_sub(Duration::from_nanos(phase_ns.unsigned_abs()))
-                .unwrap_or(start)
-        };
-        let now = Instant::now();
-        if now < deadline {
-            std::thread::sleep(deadline - now);
+/// The loop's counters and histograms, printed as one JSON line at exit.
+#[derive(Debug)]
+struct Stats {
+    received: u64,
+    commanded: u64,
+    refused: u64,
+    repeated: u64,
+    gaps: u64,
+    missed_samples: u64,
+    stale_commands: u64,
+    publish_failures: u64,
+    /// Sample stamp → the law is stepped (DDS hop + wake-up), µs.
+    state_age: MicrosHistogram,
+    /// Sample stamp → the command is handed to DDS, µs.
+    response: MicrosHistogram,
+}
+
+impl Stats {
+    fn new() -> Self {
+        Stats {
+            received: 0,
+            commanded: 0,
+            refused: 0,
+            repeated: 0,
+            gaps: 0,
+            missed_samples: 0,
+            stale_commands: 0,
+            publish_failures: 0,
+            state_age: MicrosHistogram::new(100_000),
+            response: MicrosHistogram::new(100_000),
         }
-        let woke = Instant::now();
-        let late = woke.saturating_duration_since(deadline);
-        lateness.record(late.as_micros() as u64);
-        ticks += 1;
-        if late > sigma {
-            overruns += 1;
-            let skip = (late.as_secs_f64() / sigma_s).floor() as u64;
-            missed += skip;
-            limiter.log(
-                logger,
-                LogLevel::Warn,
-                "overrun",
-                &format!(
-                    "control tick {tick} started {} µs late: skipping {skip} periods",
-                    late.as_micros()
-                ),
-            );
-            tick += skip;
+    }
+
+    fn json(&self, renewals: u64) -> String {
+        format!(
+            "{{\"node\": \"rodr_controller\", \"mode\": \"realtime\", \"received\": {}, \"commanded\": {}, \"refused_states\": {}, \"repeated_states\": {}, \"gaps\": {}, \"missed_samples\": {}, \"stale_commands\": {}, \"publish_failures\": {}, \"writer_renewals\": {renewals}, \"state_age\": {}, \"response\": {}}}",
+            self.received,
+            self.commanded,
+            self.refused,
+            self.repeated,
+            self.gaps,
+            self.missed_samples,
+            self.stale_commands,
+            self.publish_failures,
+            self.state_age.json(),
+            self.response.json()
+        )
+    }
+}
+
+struct ControlLoop<'a> {
+    ctl: RodrController,
+    map: JointMap,
+    stream: SampleStream,
+    sigma: Duration,
+    state_timeout_s: f64,
+    voltages: &'a Voltages,
+    reference: &'a References,
+    names: Vec<String>,
+    logger: &'a RosLogger,
+    limiter: RateLimitedLog,
+    stats: Stats,
+    /// When the newest stepped sample was received.
+    last_fresh: Option<Instant>,
+    stale: bool,
+    last_zero: Option<Instant>,
+    last_t_s: f64,
+}
+
+impl<'a> ControlLoop<'a> {
+    fn new(
+        ctl: RodrController,
+        voltages: &'a Voltages,
+        reference: &'a References,
+        logger: &'a RosLogger,
+    ) -> Self {
+        let p = ctl.params();
+        let sigma_ns = rodr_controller::sampling::sigma_ns(p.sigma_s);
+        ControlLoop {
+            map: JointMap::new(&p.joint_names),
+            stream: SampleStream::new(sigma_ns, MAX_FUTURE_NS),
+            sigma: Duration::from_secs_f64(p.sigma_s),
+            state_timeout_s: p.state_timeout_s,
+            names: p.joint_names.clone(),
+            voltages,
+            reference,
+            logger,
+            limiter: RateLimitedLog::new(Duration::from_secs(2)),
+            stats: Stats::new(),
+            last_fresh: None,
+            stale: false,
+            last_zero: None,
+            last_t_s: 0.0,
+            ctl,
         }
-        let latest = shared.latest.lock().ok().and_then(|l| *l);
-        if let Some((s, received)) = latest {
-            if last_used_stamp != Some(s.stamp_ns) && received <= woke {
-                let lag_ns = i64::try_from((woke - received).as_nanos()).unwrap_or(i64::MAX);
-                let error =
-                    (PHASE_LEAD_NS - lag_ns + sigma_ns / 2).rem_euclid(sigma_ns) - sigma_ns / 2;
-                phase_ns += (error / 8).clamp(-PHASE_STEP_NS, PHASE_STEP_NS);
+    }
+
+    fn run(
+        &mut self,
+        mut states: ros2_client::Subscription<JointState>,
+        changes: &Receiver<Change>,
+        stop: &AtomicBool,
+    ) -> Result<(), String> {
+        let mut poll = Poll::new().map_err(|e| format!("cannot create a poll: {e}"))?;
+        poll.registry()
+            .register(&mut states, Token(0), Interest::READABLE)
+            .map_err(|e| format!("cannot wait on /joint_states: {e}"))?;
+        let mut events = Events::with_capacity(4);
+        while !stop.load(Ordering::Relaxed) {
+            match poll.poll(&mut events, Some(self.sigma)) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(format!("waiting on /joint_states failed: {e}")),
             }
-            last_used_stamp = Some(s.stamp_ns);
-        }
-        let mut publish = |msg: Float64MultiArray| {
-            if voltages.publish(msg).is_err() {
-                publish_failures += 1;
+            match self.newest_sample(&states) {
+                Some(s) => self.on_sample(&s),
+                None => self.watchdog(),
             }
-        };
-        match latest {
-            None => {
-                limiter.log(
-                    logger,
-                    LogLevel::Info,
-                    "waiting",
-                    "waiting for /joint_states",
+            while let Ok(change) = changes.try_recv() {
+                let said = apply_change(
+                    &mut self.ctl,
+                    &change,
+                    self.last_t_s,
+                    &mut self.state_timeout_s,
                 );
+                self.logger.info(&said);
             }
-            Some((s, received)) => {
-                // Stale if old by its stamp or by when it came (whichever is older).
-                let age_ns = ros_now_ns()
-                    .saturating_sub(s.stamp_ns)
-                    .max(i64::try_from(received.elapsed().as_nanos()).unwrap_or(i64::MAX));
-                if age_ns as f64 * 1e-9 > state_timeout_s {
-                    stale_ticks += 1;
-                    if !stale {
-                        stale = true;
-                        ctl.reset_memory();
-                        logger.error(&format!(
-                            "newest joint state is {:.1} ms old (> state_timeout_s = {} s): commanding 0 V", age_ns as f64 * 1e-6, state_timeout_s));
-                    } else {
-                        limiter.log(
-                            logger,
-                            LogLevel::Error,
-                            "stale",
-                            &format!(
-                                "still no fresh joint state ({:.1} ms old): commanding 0 V",
-                                age_ns as f64 * 1e-6
-                            ),
-                        );
-                    }
-                    publish(zero.clone());
-                } else {
-                    if stale {
-                        stale = false;
-                        logger.info("fresh joint states again: control resumes");
-                    }
-                    let (k0, origin_ns) = *first_tick.get_or_insert((tick, ros_now_ns()));
-                    let t_s = (tick - k0) as f64 * sigma_s;
-                    last_t_s = t_s;
-                    state_age.record((age_ns.max(0) / 1000) as u64);
-                    match ctl.step(&Sample {
-                        t_s,
-                        q_rad: s.q_rad.into(),
-                        qdot_radps: s.qdot_radps.into(),
-                    }) {
-                        Ok(cmd) => {
-                            commanded += 1;
-                            publish(voltage_message(&cmd));
-                            // Stamped with the instant q_d is evaluated for (ground truth).
-                            let stamp = Time::from_nanos(origin_ns + (t_s * 1e9).round() as i64);
-                            if reference
-                                .publish(reference_message(&cmd, stamp, &names))
-                                .is_err()
-                            {
-                                publish_failures += 1;
-                            }
-                        }
-                        Err(e) => {
-                            publish(zero.clone());
-                            limiter.log(
-                                logger,
-                                LogLevel::Error,
-                                "step",
-                                &format!("controller refused the sample: {e}; commanding 0 V"),
-                            );
-                        }
-                    }
+        }
+        Ok(())
+    }
+
+    /// Takes everything the reader holds; the newest usable sample, if any (older ones are
+    /// superseded: the law steps on the newest and bridges the gap).
+    fn newest_sample(
+        &mut self,
+        states: &ros2_client::Subscription<JointState>,
+    ) -> Option<MeasuredState> {
+        let mut newest = None;
+        loop {
+            let r = match states.take() {
+                Ok(None) => break,
+                Ok(Some(m)) => Ok(m),
+                Err(e) => Err(e),
+            };
+            let Some(msg) = self.limiter.read_ok(self.logger, "/joint_states", r) else {
+                break;
+            };
+            self.stats.received += 1;
+            match self.map.extract(&msg) {
+                Ok(s) => newest = Some(s),
+                Err(reason) => {
+                    self.stats.refused += 1;
+                    self.limiter
+                        .log_with(self.logger, LogLevel::Warn, "refused", || {
+                            format!("refused a joint state: {reason}")
+                        });
                 }
             }
         }
-        while let Ok(change) = changes.try_recv() {
-            logger.info(&apply_change(
-                &mut ctl,
-                &change,
-                last_t_s,
-                &mut state_timeout_s,
-            ));
-        }
-        tick += 1;
+        newest
     }
-    // Leave the motors at 0 V rather than at the last command until the driver's watchdog.
-    let _ = voltages.publish(zero);
-    let summary = format!(
-        "{{\"node\": \"rodr_controller\", \"mode\": \"realtime\", \"ticks\": {ticks}, \"commanded\": {commanded}, \"stale_ticks\": {stale_ticks}, \"overruns\": {overruns}, \"missed_periods\": {missed}, \"publish_failures\": {publish_failures}, \"refused_states\": {}, \"writer_renewals\": {}, \"lateness\": {}, \"state_age\": {}}}",
-        shared.refused.load(Ordering::Relaxed),
-        voltages.renewals() + reference.renewals(),
-        lateness.json(),
-        state_age.json()
-    );
-    logger.info(&format!("loop statistics: {summary}"));
-    println!("{summary}");
+
+    fn on_sample(&mut self, s: &MeasuredState) {
+        let now_ns = ros_now_ns();
+        let t_s = match self.stream.accept(s.stamp_ns, now_ns) {
+            Arrival::Step { t_s, periods } => {
+                if periods > 1 {
+                    self.stats.gaps += 1;
+                    self.stats.missed_samples += (periods - 1) as u64;
+                    self.ctl.bridge_gap();
+                }
+                t_s
+            }
+            Arrival::TooSoon { dt_ns } => return self.on_too_soon(dt_ns),
+            Arrival::Backwards { previous_ns } => {
+                self.stats.refused += 1;
+                return self.limiter.log_with(self.logger, LogLevel::Warn, "backwards", || {
+                    format!(
+                        "refused a joint state: stamp {} ns is before the previous {previous_ns} ns",
+                        s.stamp_ns
+                    )
+                });
+            }
+            Arrival::Future { ahead_ns } => {
+                self.stats.refused += 1;
+                return self.limiter.log_with(self.logger, LogLevel::Warn, "future", || {
+                    format!(
+                        "refused a joint state: stamp {} ns is {:.1} ms ahead of this clock (synchronise the driver's clock)",
+                        s.stamp_ns,
+                        ahead_ns as f64 * 1e-6
+                    )
+                });
+            }
+        };
+        let age_ns = now_ns.saturating_sub(s.stamp_ns);
+        if age_ns as f64 * 1e-9 > self.state_timeout_s {
+            // Too old to act on: the watchdog's business.
+            return self.command_zero(age_ns);
+        }
+        self.last_fresh = Some(Instant::now());
+        if self.stale {
+            self.stale = false;
+            self.logger
+                .info("fresh joint states again: control resumes");
+        }
+        self.stats.state_age.record((age_ns.max(0) / 1000) as u64);
+        self.step(t_s, s);
+    }
+
+    fn on_too_soon(&mut self, dt_ns: i64) {
+        self.stats.repeated += 1;
+        let sigma_s = self.sigma.as_secs_f64();
+        self.limiter.log_with(self.logger, LogLevel::Warn, "too-soon", || {
+            if dt_ns == 0 {
+                "a joint state with the same stamp again: not stepped (the driver holds the last command)".to_string()
+            } else {
+                format!(
+                    "a joint state {:.3} ms after the previous, under half of σ = {sigma_s} s: not stepped (is the driver faster than 1/σ?)",
+                    dt_ns as f64 * 1e-6
+                )
+            }
+        });
+    }
+
+    fn step(&mut self, t_s: f64, s: &MeasuredState) {
+        self.last_t_s = t_s;
+        let sample = Sample {
+            t_s,
+            q_rad: s.q_rad.into(),
+            qdot_radps: s.qdot_radps.into(),
+        };
+        match self.ctl.step(&sample) {
+            Ok(cmd) => {
+                self.stats.commanded += 1;
+                self.publish(voltage_message(&cmd));
+                let stamp = Time::from_nanos(self.stream.stamp_of(t_s));
+                let response_ns = ros_now_ns().saturating_sub(s.stamp_ns);
+                self.stats
+                    .response
+                    .record((response_ns.max(0) / 1000) as u64);
+                if self
+                    .reference
+                    .publish(reference_message(&cmd, stamp, &self.names))
+                    .is_err()
+                {
+                    self.stats.publish_failures += 1;
+                }
+            }
+            Err(e) => {
+                self.publish(zero_voltage());
+                self.limiter
+                    .log_with(self.logger, LogLevel::Error, "step", || {
+                        format!("controller refused the sample: {e}; commanding 0 V")
+                    });
+            }
+        }
+    }
+
+    fn publish(&mut self, msg: Float64MultiArray) {
+        if self.voltages.publish(msg).is_err() {
+            self.stats.publish_failures += 1;
+        }
+    }
+
+    /// No new sample this wake-up: 0 V every σ once the newest is older than the timeout.
+    fn watchdog(&mut self) {
+        let Some(fresh) = self.last_fresh else {
+            self.limiter.log(
+                self.logger,
+                LogLevel::Info,
+                "waiting",
+                "waiting for /joint_states",
+            );
+            return;
+        };
+        let age = fresh.elapsed();
+        if age.as_secs_f64() > self.state_timeout_s {
+            self.command_zero(i64::try_from(age.as_nanos()).unwrap_or(i64::MAX));
+        }
+    }
+
+    fn command_zero(&mut self, age_ns: i64) {
+        if self.last_zero.is_some_and(|at| at.elapsed() < self.sigma) {
+            return;
+        }
+        self.last_zero = Some(Instant::now());
+        self.stats.stale_commands += 1;
+        let timeout_s = self.state_timeout_s;
+        if !self.stale {
+            self.stale = true;
+            self.ctl.reset_memory();
+            self.logger.error(&format!(
+                "newest joint state is {:.1} ms old (> state_timeout_s = {timeout_s} s): commanding 0 V",
+                age_ns as f64 * 1e-6
+            ));
+        } else {
+            self.limiter
+                .log_with(self.logger, LogLevel::Error, "stale", || {
+                    format!(
+                        "still no fresh joint state ({:.1} ms old): commanding 0 V",
+                        age_ns as f64 * 1e-6
+                    )
+                });
+        }
+        self.publish(zero_voltage());
+    }
+
+    /// Leaves the motors at 0 V rather than at the last command until the driver's watchdog,
+    /// and prints the statistics.
+    fn stop_motors(&mut self) {
+        for _ in 0..3 {
+            self.publish(zero_voltage());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let summary = self
+            .stats
+            .json(self.voltages.renewals() + self.reference.renewals());
+        self.logger.info(&format!("loop statistics: {summary}"));
+        println!("{summary}");
+    }
 }

@@ -1,0 +1,120 @@
+//! When a command acts: the actuation contract between the controller and a driver (README,
+//! "the driver contract").
+//!
+//! Sample k is taken at t_k; the command answering it arrives some time later. A driver applies
+//! it
+//! - `on_arrival`: from the moment it arrives (the delay is whatever the network gives);
+//! - `next_tick`: at the next sample instant t_{k+1}, as a ros2_control hardware `write()` at
+//!   the next cycle does (a delay of exactly σ, whatever the network gives below σ);
+//! - `fixed_delay` d: at t_k + d if it arrived by then, else on arrival (late).
+//!
+//! A fixed delay is what the controller's delay-aware law can rely on (`actuation_delay_s` = d,
+//! or σ for `next_tick`). A period in which no command arrives keeps the previous command (the
+//! driver holds it) until the driver's watchdog. In lockstep there is no network: V_{k-1} acts
+//! over [t_k, t_k + d) and V_k after it, with d = 0, σ or the fixed delay.
+
+use crate::error::PlantError;
+
+/// The actuation mode of a driver (or of the simulated plant).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActuationMode {
+    OnArrival,
+    NextTick,
+    FixedDelay { delay_s: f64 },
+}
+
+impl ActuationMode {
+    /// From the parameter values `actuation.mode` and `actuation.delay_s`, checked against σ.
+    pub fn parse(mode: &str, delay_s: f64, sigma_s: f64) -> Result<Self, PlantError> {
+        let m = match mode {
+            "on_arrival" => ActuationMode::OnArrival,
+            "next_tick" => ActuationMode::NextTick,
+            "fixed_delay" => ActuationMode::FixedDelay { delay_s },
+            other => {
+                return Err(PlantError::InvalidParameter {
+                    name: "actuation.mode".into(),
+                    reason: format!(
+                        "\"{other}\": use \"on_arrival\", \"next_tick\" or \"fixed_delay\""
+                    ),
+                })
+            }
+        };
+        if !(delay_s.is_finite() && (0.0..=sigma_s).contains(&delay_s)) {
+            return Err(PlantError::InvalidParameter {
+                name: "actuation.delay_s".into(),
+                reason: format!("{delay_s} must lie in [0, σ = {sigma_s}] s"),
+            });
+        }
+        Ok(m)
+    }
+
+    /// The parameter value of the mode.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ActuationMode::OnArrival => "on_arrival",
+            ActuationMode::NextTick => "next_tick",
+            ActuationMode::FixedDelay { .. } => "fixed_delay",
+        }
+    }
+
+    /// Lockstep (no network): the delay from sample k to the moment V_k acts, s.
+    pub fn lockstep_delay_s(&self, sigma_s: f64) -> f64 {
+        match self {
+            ActuationMode::OnArrival => 0.0,
+            ActuationMode::NextTick => sigma_s,
+            ActuationMode::FixedDelay { delay_s } => *delay_s,
+        }
+    }
+
+    /// Real time: a command that arrived `since_sample_ns` after the newest sample instant acts
+    /// this long after that instant, ns (`since_sample_ns` in [0, σ)).
+    pub fn acts_after_sample_ns(&self, since_sample_ns: i64, sigma_ns: i64) -> i64 {
+        match self {
+            ActuationMode::OnArrival => since_sample_ns,
+            ActuationMode::NextTick => sigma_ns,
+            ActuationMode::FixedDelay { delay_s } => {
+                since_sample_ns.max((delay_s * 1e9).round() as i64)
+            }
+        }
+    }
+
+    /// Real time: whether a command that arrived `since_sample_ns` after the newest sample
+    /// instant is late for this mode (only a fixed delay can be missed).
+    pub fn is_late(&self, since_sample_ns: i64) -> bool {
+        match self {
+            ActuationMode::FixedDelay { delay_s } => {
+                since_sample_ns > (delay_s * 1e9).round() as i64
+            }
+            _ => false,
+        }
+    }
+}
+
+/// The substeps (of `substeps` per σ) of a lockstep period under the previous command.
+pub fn delay_substeps(delay_s: f64, sigma_s: f64, substeps: u32) -> u32 {
+    ((delay_s / sigma_s * f64::from(substeps)).round() as u32).min(substeps)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn modes_act_when_their_contract_says() {
+        let sigma_ns = 1_000_000;
+        let fixed = ActuationMode::parse("fixed_delay", 0.0006, 0.001).unwrap();
+        assert_eq!(fixed.acts_after_sample_ns(300_000, sigma_ns), 600_000);
+        assert_eq!(fixed.acts_after_sample_ns(700_000, sigma_ns), 700_000);
+        assert!(!fixed.is_late(600_000) && fixed.is_late(600_001));
+        let next = ActuationMode::parse("next_tick", 0.0, 0.001).unwrap();
+        assert_eq!(next.acts_after_sample_ns(300_000, sigma_ns), sigma_ns);
+        assert_eq!(next.lockstep_delay_s(0.001), 0.001);
+        let now = ActuationMode::parse("on_arrival", 0.0, 0.001).unwrap();
+        assert_eq!(now.acts_after_sample_ns(300_000, sigma_ns), 300_000);
+        assert_eq!(delay_substeps(0.0006, 0.001, 10), 6);
+        assert!(ActuationMode::parse("soon", 0.0, 0.001).is_err());
+        assert!(ActuationMode::parse("fixed_delay", 0.002, 0.001).is_err());
+        assert!(ActuationMode::parse("fixed_delay", f64::NAN, 0.001).is_err());
+    }
+}

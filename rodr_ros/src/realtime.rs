@@ -1,0 +1,178 @@
+//! Real-time scheduling of a node's loop thread, as ros2_control's controller manager offers it:
+//! `realtime.priority` (SCHED_FIFO 1-99, 0 = the normal scheduler), `realtime.cpu` (pin the
+//! thread to one CPU, -1 = any) and `realtime.lock_memory` (mlockall: no page faults later).
+//!
+//! Each request that the system refuses becomes a warning saying what to grant; the node goes on
+//! with what it got.
+
+use crate::ParamValue;
+use std::collections::BTreeMap;
+
+/// What a node asks for its real-time thread.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RealtimeSettings {
+    /// SCHED_FIFO priority 1-99; 0 = off.
+    pub priority: u8,
+    /// The CPU to pin the thread to; None = any.
+    pub cpu: Option<usize>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE).
+    pub lock_memory: bool,
+}
+
+/// The three parameters with their defaults (off).
+pub fn declared() -> Vec<(String, ParamValue)> {
+    vec![
+        ("realtime.priority".into(), ParamValue::Integer(0)),
+        ("realtime.cpu".into(), ParamValue::Integer(-1)),
+        ("realtime.lock_memory".into(), ParamValue::Bool(false)),
+    ]
+}
+
+/// Checks one of the three parameters' values (`None`: not one of them).
+pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
+    let r = match (name, value) {
+        ("realtime.priority", ParamValue::Integer(p)) if (0..=99).contains(p) => Ok(()),
+        ("realtime.priority", v) => Err(format!(
+            "{v:?}: an integer 0 (off) or a SCHED_FIFO priority 1-99"
+        )),
+        ("realtime.cpu", ParamValue::Integer(c)) if *c >= -1 && *c < 1024 => Ok(()),
+        ("realtime.cpu", v) => Err(format!("{v:?}: a CPU index >= 0, or -1 for any")),
+        ("realtime.lock_memory", ParamValue::Bool(_)) => Ok(()),
+        ("realtime.lock_memory", v) => Err(format!("{v:?}: true or false")),
+        _ => return None,
+    };
+    Some(r)
+}
+
+impl RealtimeSettings {
+    /// From a node's accepted parameters (missing ones are off).
+    pub fn from_params(params: &BTreeMap<String, ParamValue>) -> Self {
+        let int = |n: &str| params.get(n).and_then(ParamValue::as_i64);
+        RealtimeSettings {
+            priority: int("realtime.priority")
+                .and_then(|p| u8::try_from(p).ok())
+                .unwrap_or(0)
+                .min(99),
+            cpu: int("realtime.cpu").and_then(|c| usize::try_from(c).ok()),
+            lock_memory: params
+                .get("realtime.lock_memory")
+                .and_then(ParamValue::as_bool)
+                .unwrap_or(false),
+        }
+    }
+
+    /// Applies the settings to the calling thread (and, for `lock_memory`, the process).
+    /// Returns one line per request: what was applied, or a warning with what to grant.
+    /// The thread's timer slack is always set to 1 ns (the default 50 µs makes every sleep of
+    /// a periodic loop that much late).
+    pub fn apply_to_current_thread(&self) -> Vec<Result<String, String>> {
+        let mut out = vec![nix::sys::prctl::set_timerslack(1)
+            .map(|()| "timer slack 1 ns".to_string())
+            .map_err(|e| format!("cannot set the timer slack ({e}): sleeps may wake ~50 µs late"))];
+        if self.lock_memory {
+            out.push(lock_memory());
+        }
+        if let Some(cpu) = self.cpu {
+            out.push(pin_to(cpu));
+        }
+        if self.priority > 0 {
+            out.push(set_fifo(self.priority));
+        }
+        out
+    }
+}
+
+fn lock_memory() -> Result<String, String> {
+    use nix::sys::mman::{mlockall, MlockAllFlags};
+    mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE)
+        .map(|()| "memory locked (mlockall)".to_string())
+        .map_err(|e| {
+            format!(
+                "realtime.lock_memory: mlockall failed ({e}); grant CAP_IPC_LOCK or raise \
+                 `ulimit -l` (docker: --cap-add IPC_LOCK --ulimit memlock=-1)"
+            )
+        })
+}
+
+fn pin_to(cpu: usize) -> Result<String, String> {
+    use nix::sched::{sched_setaffinity, CpuSet};
+    use nix::unistd::Pid;
+    let mut set = CpuSet::new();
+    set.set(cpu)
+        .map_err(|e| format!("realtime.cpu: CPU {cpu} cannot be named here ({e})"))?;
+    sched_setaffinity(Pid::from_raw(0), &set)
+        .map(|()| format!("thread pinned to CPU {cpu}"))
+        .map_err(|e| {
+            format!(
+                "realtime.cpu: cannot pin to CPU {cpu} ({e}); this machine has {} CPU(s) in \
+                 this process's set",
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            )
+        })
+}
+
+fn set_fifo(priority: u8) -> Result<String, String> {
+    use thread_priority::unix::{
+        set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
+        ThreadSchedulePolicy,
+    };
+    use thread_priority::ThreadPriority;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::from_posix(thread_priority::ScheduleParams {
+            sched_priority: i32::from(priority),
+        }),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map(|()| format!("SCHED_FIFO priority {priority}"))
+    .map_err(|e| {
+        format!(
+            "realtime.priority {priority}: SCHED_FIFO refused ({e:?}); grant CAP_SYS_NICE, or \
+             raise `ulimit -r` to {priority} (/etc/security/limits.conf rtprio), or docker \
+             --cap-add SYS_NICE --ulimit rtprio={priority}; running on the normal scheduler"
+        )
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_are_checked() {
+        assert_eq!(
+            check("realtime.priority", &ParamValue::Integer(80)),
+            Some(Ok(()))
+        );
+        assert!(matches!(
+            check("realtime.priority", &ParamValue::Integer(100)),
+            Some(Err(_))
+        ));
+        assert!(matches!(
+            check("realtime.cpu", &ParamValue::Integer(-2)),
+            Some(Err(_))
+        ));
+        assert!(matches!(
+            check("realtime.lock_memory", &ParamValue::Integer(1)),
+            Some(Err(_))
+        ));
+        assert_eq!(check("sigma_s", &ParamValue::Double(0.001)), None);
+        let m: BTreeMap<String, ParamValue> = declared().into_iter().collect();
+        assert_eq!(
+            RealtimeSettings::from_params(&m),
+            RealtimeSettings::default()
+        );
+    }
+
+    #[test]
+    fn a_cpu_that_does_not_exist_is_a_warning_not_a_panic() {
+        let r = RealtimeSettings {
+            cpu: Some(1000),
+            ..RealtimeSettings::default()
+        }
+        .apply_to_current_thread();
+        assert_eq!(r.len(), 2);
+        assert!(r[1].as_ref().unwrap_err().contains("realtime.cpu"), "{r:?}");
+    }
+}
