@@ -294,3 +294,102 @@ fn a_real_time_bag_pairs_each_state_with_the_next_command() {
     .to_string()
     .contains("lockstep"));
 }
+
+fn rodr_bag(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_rodr-bag"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_lost_command_is_reported_as_lost_data() {
+    let d = tempfile::tempdir().unwrap();
+    let good = d.path().join("run.mcap");
+    lockstep::write(&good, &sim1(0.5), &Synth::default());
+    let ok = report(
+        &Bag::open(&good).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert!(ok.data_loss.is_empty(), "{:?}", ok.data_loss);
+    // One /motor_voltages sample lost: every later command would pair with the wrong state.
+    let lost = d.path().join("lost-command.mcap");
+    lockstep::copy_bag_keeping(&good, &lost, |topic, i, data| {
+        (topic != "/motor_voltages" || i != 200).then_some(data)
+    });
+    let r = report(
+        &Bag::open(&lost).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert!(
+        r.data_loss
+            .iter()
+            .any(|l| l.contains("499 commands but 500 references")),
+        "{:?}",
+        r.data_loss
+    );
+    let (code, out, err) = rodr_bag(&["--quiet", "report", lost.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(err.contains("data lost"), "{err}");
+    assert!(
+        out.contains("end-point error"),
+        "the summary is still printed: {out}"
+    );
+    let (code, _, err) = rodr_bag(&["--quiet", "report", good.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn the_recorders_counted_losses_are_reported() {
+    let d = tempfile::tempdir().unwrap();
+    let good = d.path().join("run.mcap");
+    lockstep::write(&good, &sim1(0.5), &Synth::default());
+    // The recorder's end record, as `rodr-bag record` writes it, with a gap on /clock.
+    let path = d.path().join("with-end.mcap");
+    let end = bags::writer::metadata_map([
+        ("lost./clock", "3"),
+        ("lost./joint_states", "0"),
+        ("errors", "0"),
+    ]);
+    lockstep::copy_bag_adding(&good, &path, bags::params::RECORDING_END, end);
+    let r = report(
+        &Bag::open(&path).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert_eq!(
+        r.data_loss,
+        ["the recorder missed 3 samples of /clock (sequence gaps)"]
+    );
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let d = tempfile::tempdir().unwrap();
+    let good = d.path().join("run.mcap");
+    lockstep::write(&good, &sim1(0.1), &Synth::default());
+    let (code, _, err) = rodr_bag(&["play", good.to_str().unwrap(), "--rate", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--rate 0"), "{err}");
+    let out = d.path().join("x.mcap");
+    let (code, _, err) = rodr_bag(&[
+        "record",
+        "-o",
+        out.to_str().unwrap(),
+        "--max-duration",
+        "-1",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    let (code, _, _) = rodr_bag(&["report"]);
+    assert_eq!(code, Some(2), "clap's own usage errors");
+}

@@ -213,6 +213,29 @@ pub fn write(path: &Path, scenario: &Scenario, synth: &Synth) -> Vec<[f64; 2]> {
 /// Copies a bag (channels, messages, metadata); `alter(topic, index on the topic, cdr)` may
 /// change a message's bytes.
 pub fn copy_bag(src: &Path, dst: &Path, mut alter: impl FnMut(&str, u64, Vec<u8>) -> Vec<u8>) {
+    copy_bag_keeping(src, dst, |topic, i, data| Some(alter(topic, i, data)));
+}
+
+/// [`copy_bag`] with one more Metadata record.
+pub fn copy_bag_adding(src: &Path, dst: &Path, name: &str, entries: BTreeMap<String, String>) {
+    copy(src, dst, Some((name, entries)), |_, _, data| Some(data));
+}
+
+/// [`copy_bag`] where `alter` returning `None` leaves the message out (a lost message).
+pub fn copy_bag_keeping(
+    src: &Path,
+    dst: &Path,
+    alter: impl FnMut(&str, u64, Vec<u8>) -> Option<Vec<u8>>,
+) {
+    copy(src, dst, None, alter);
+}
+
+fn copy(
+    src: &Path,
+    dst: &Path,
+    extra: Option<(&str, BTreeMap<String, String>)>,
+    mut alter: impl FnMut(&str, u64, Vec<u8>) -> Option<Vec<u8>>,
+) {
     let bag = Bag::open(src).unwrap();
     let mut w = BagWriter::create(dst).unwrap();
     let mut ids = Vec::new();
@@ -230,14 +253,19 @@ pub fn copy_bag(src: &Path, dst: &Path, mut alter: impl FnMut(&str, u64, Vec<u8>
     for m in bag.metadata() {
         w.add_metadata(&m.name, m.entries.clone()).unwrap();
     }
+    if let Some((name, entries)) = extra {
+        w.add_metadata(name, entries).unwrap();
+    }
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     for m in bag.messages() {
         let m = m.unwrap();
         let n = counts.entry(m.topic.to_string()).or_insert(0);
         let data = alter(&m.topic, *n, m.data.clone());
         *n += 1;
-        w.write_raw(ids[m.channel], m.log_time_ns, m.publish_time_ns, &data)
-            .unwrap();
+        if let Some(data) = data {
+            w.write_raw(ids[m.channel], m.log_time_ns, m.publish_time_ns, &data)
+                .unwrap();
+        }
     }
     w.finish().unwrap();
 }
