@@ -20,6 +20,6 @@ pub mod sampling;
 pub mod trajectory;
 
 pub use error::ControllerError;
-pub use params::{ControllerParams, LqWeights, UncertaintyFeedback};
+pub use params::{ControllerParams, LqDesign, LqWeights, UncertaintyFeedback};
 pub use rodr::{Command, RodrController, Sample};
 pub use trajectory::{DesiredState, TrajectorySpec};

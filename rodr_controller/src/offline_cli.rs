@@ -28,6 +28,10 @@ struct Args {
     /// input as the two commands that acted in it).
     #[arg(long)]
     compensate_delay: bool,
+    /// The model the LQ gain is designed on: paper, or delay_augmented (knows the delay; use
+    /// with --compensate-delay).
+    #[arg(long, default_value = "paper")]
+    lq_design: String,
     /// Turn the disturbance off.
     #[arg(long)]
     no_disturbance: bool,
@@ -72,6 +76,11 @@ fn run(args: &Args) -> Result<(), String> {
     if args.compensate_delay {
         scenario.controller.actuation_delay_s = args.actuation_delay;
     }
+    scenario.controller.lq_design = match args.lq_design.as_str() {
+        "paper" => rodr_controller::LqDesign::Paper,
+        "delay_augmented" => rodr_controller::LqDesign::DelayAugmented,
+        other => return Err(format!("--lq-design {other}: use paper or delay_augmented")),
+    };
     if args.no_disturbance {
         scenario = scenario.without_disturbance();
     }

@@ -41,6 +41,19 @@ pub enum UncertaintyFeedback {
     Unclipped,
 }
 
+/// The model the LQ gain (eq. 31-32) is designed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LqDesign {
+    /// The paper's: eq. (18)'s A, B (the command acts at once).
+    #[default]
+    Paper,
+    /// E_k augmented with the previous command's LQ part W_{k-1}: with δ = actuation_delay_s/σ,
+    /// E_{k+1} = A E_k + (1−δ) B W_k + δ B W_{k-1}, so the gain knows that part of its command
+    /// acts only in the next period (δ = 1: one whole sample late, a `next_tick` driver).
+    DelayAugmented,
+}
+
 /// All controller parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -64,6 +77,8 @@ pub struct ControllerParams {
     /// estimate then books the last period's input as V_{k-2} over d and V_{k-1} over σ − d
     /// instead of V_{k-1} over the whole period (the paper's d = 0). For real-time loops.
     pub actuation_delay_s: f64,
+    /// The model the LQ gain is designed on.
+    pub lq_design: LqDesign,
 }
 
 impl Default for ControllerParams {
@@ -79,6 +94,7 @@ impl Default for ControllerParams {
             state_timeout_s: 0.05,
             uncertainty_feedback: UncertaintyFeedback::Applied,
             actuation_delay_s: 0.0,
+            lq_design: LqDesign::Paper,
         }
     }
 }

@@ -3,26 +3,27 @@
 //! point and no further work is done.
 
 use crate::error::{invalid, ControllerError};
-use nalgebra::{Complex, Matrix2, Matrix2x4, Matrix4, Matrix4x2};
+use nalgebra::{Complex, Matrix2, Matrix4, Matrix4x2, SMatrix};
 
 /// Relative change of p_k below which the recursion counts as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 1e-14;
 
-/// The time-varying LQ gain.
+/// The time-varying LQ gain of an N-state, 2-input model (N = 4: the paper's E_k; N = 6: E_k
+/// augmented with the previous command, for a known actuation delay).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RiccatiGain {
-    a: Matrix4<f64>,
-    b: Matrix4x2<f64>,
-    q: Matrix4<f64>,
+pub struct RiccatiGain<const N: usize = 4> {
+    a: SMatrix<f64, N, N>,
+    b: SMatrix<f64, N, 2>,
+    q: SMatrix<f64, N, N>,
     r: Matrix2<f64>,
     /// p_{k-1} before the next advance, p_k after it.
-    p: Matrix4<f64>,
-    k: Matrix2x4<f64>,
+    p: SMatrix<f64, N, N>,
+    k: SMatrix<f64, 2, N>,
     steps: u64,
     converged: bool,
 }
 
-impl RiccatiGain {
+impl RiccatiGain<4> {
     /// A recursion at p_{-1} = 0 with weights Q = diag(q_diag), R = diag(r_diag) (eq. 30).
     pub fn new(
         a: Matrix4<f64>,
@@ -42,20 +43,44 @@ impl RiccatiGain {
                 format!("{v}: R must be positive definite (every entry finite and > 0)"),
             ));
         }
-        Ok(Self {
+        Ok(Self::with_weights(
             a,
             b,
-            q: Matrix4::from_diagonal(&q_diag.into()),
-            r: Matrix2::from_diagonal(&r_diag.into()),
-            p: Matrix4::zeros(),
-            k: Matrix2x4::zeros(),
+            Matrix4::from_diagonal(&q_diag.into()),
+            Matrix2::from_diagonal(&r_diag.into()),
+        ))
+    }
+
+    /// Eigenvalues of A − BK.
+    pub fn closed_loop_eigenvalues(&self) -> [Complex<f64>; 4] {
+        let ev = self.closed_loop().complex_eigenvalues();
+        [ev[0], ev[1], ev[2], ev[3]]
+    }
+}
+
+impl<const N: usize> RiccatiGain<N> {
+    /// A recursion at p_{-1} = 0 with weights Q (positive semidefinite) and R (positive
+    /// definite), already checked by the caller.
+    pub fn with_weights(
+        a: SMatrix<f64, N, N>,
+        b: SMatrix<f64, N, 2>,
+        q: SMatrix<f64, N, N>,
+        r: Matrix2<f64>,
+    ) -> Self {
+        Self {
+            a,
+            b,
+            q,
+            r,
+            p: SMatrix::zeros(),
+            k: SMatrix::zeros(),
             steps: 0,
             converged: false,
-        })
+        }
     }
 
     /// K_k for the next sample: advances (32) once from p_{k-1} to p_k, then K_k from (31).
-    pub fn advance(&mut self) -> &Matrix2x4<f64> {
+    pub fn advance(&mut self) -> &SMatrix<f64, 2, N> {
         if self.converged {
             return &self.k;
         }
@@ -81,12 +106,12 @@ impl RiccatiGain {
     }
 
     /// The gain of the last advance.
-    pub fn gain(&self) -> &Matrix2x4<f64> {
+    pub fn gain(&self) -> &SMatrix<f64, 2, N> {
         &self.k
     }
 
     /// p_k of the last advance.
-    pub fn p(&self) -> &Matrix4<f64> {
+    pub fn p(&self) -> &SMatrix<f64, N, N> {
         &self.p
     }
 
@@ -122,14 +147,8 @@ impl RiccatiGain {
     }
 
     /// A − BK for the last gain, the closed loop of eq. (35).
-    pub fn closed_loop(&self) -> Matrix4<f64> {
+    pub fn closed_loop(&self) -> SMatrix<f64, N, N> {
         self.a - self.b * self.k
-    }
-
-    /// Eigenvalues of A − BK.
-    pub fn closed_loop_eigenvalues(&self) -> [Complex<f64>; 4] {
-        let ev = self.closed_loop().complex_eigenvalues();
-        [ev[0], ev[1], ev[2], ev[3]]
     }
 }
 

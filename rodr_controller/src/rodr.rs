@@ -6,10 +6,10 @@
 
 use crate::error::ControllerError;
 use crate::nominal_model::NominalModel;
-use crate::params::{ControllerParams, UncertaintyFeedback};
+use crate::params::{ControllerParams, LqDesign, UncertaintyFeedback};
 use crate::riccati_gain::RiccatiGain;
 use crate::trajectory::{DesiredState, ReferenceGenerator, TrajectorySpec};
-use nalgebra::{Vector2, Vector4};
+use nalgebra::{Matrix2, SMatrix, Vector2, Vector4, Vector6};
 
 /// One sample of the measured joint state, in joint-name order.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +41,8 @@ pub struct RodrController {
     params: ControllerParams,
     model: NominalModel,
     riccati: RiccatiGain,
+    /// `lq_design: delay_augmented`: the gain on [E_k; W_{k-1}].
+    augmented: Option<RiccatiGain<6>>,
     reference: ReferenceGenerator,
     /// E_{k-1}.
     e_prev: Vector4<f64>,
@@ -58,6 +60,8 @@ pub struct RodrController {
     psi_prev: Vector2<f64>,
     /// The next step follows a gap: hold ψ̂ instead of estimating it.
     bridging: bool,
+    /// W_{k-1} = U_{k-1} + ψ̂_{k-2}: the LQ part of the last command (the augmented design).
+    w_prev: Vector2<f64>,
 }
 
 impl RodrController {
@@ -67,10 +71,15 @@ impl RodrController {
         let model = NominalModel::new(&params.nominal, params.sigma_s)?;
         let riccati = RiccatiGain::new(model.a, model.b, params.lq.q_diag, params.lq.r_diag)?;
         let reference = ReferenceGenerator::new(params.trajectory.clone())?;
+        let augmented = match params.lq_design {
+            LqDesign::Paper => None,
+            LqDesign::DelayAugmented => Some(augmented_gain(&model, &params)),
+        };
         Ok(Self {
             params,
             model,
             riccati,
+            augmented,
             reference,
             e_prev: Vector4::zeros(),
             u_prev: Vector2::zeros(),
@@ -81,6 +90,7 @@ impl RodrController {
             memory_valid: false,
             psi_prev: Vector2::zeros(),
             bridging: false,
+            w_prev: Vector2::zeros(),
         })
     }
 
@@ -228,14 +238,14 @@ impl RodrController {
         let v_d =
             self.model
                 .desired_voltage(&desired.q_rad, &desired.qdot_radps, &desired.qddot_radps2);
-        // eq. (31)-(32), one recursion step per sample
-        let k_gain = *self.riccati.advance();
+        // eq. (31)-(32), one recursion step per sample: the LQ term U_1 = −K_k E_k (eq. 29).
+        let u_lq = self.lq_term(&e);
         let (u, psi) = if !self.memory_valid {
             // U_0 = 0 (section 4)
             (Vector2::zeros(), Vector2::zeros())
         } else if self.bridging {
             // After a gap: the last ψ̂ held, eq. (34) with it.
-            (-(k_gain * e) - self.psi_prev, self.psi_prev)
+            (u_lq - self.psi_prev, self.psi_prev)
         } else {
             // eq. (24): Bψ_{k-1} = E_k − A E_{k-1} − B U_{k-1}; ψ_{k-1} by least squares.
             // With an actuation delay d, the last period saw V_{k-2} over d and V_{k-1} after it.
@@ -244,7 +254,7 @@ impl RodrController {
             let b_psi = e - self.model.a * self.e_prev - self.model.b * u_last;
             let psi = self.model.b_pinv * b_psi;
             // eq. (29) U_1 = −K_k E_k; eq. (25) U_2 = −ψ_{k-1}; together eq. (34) solved for U_k.
-            (-(k_gain * e) - psi, psi)
+            (u_lq - psi, psi)
         };
         // An overflow (states far outside anything physical) restarts the law as at sample 0
         // rather than sending the limiter a NaN.
@@ -281,6 +291,11 @@ impl RodrController {
         self.memory_valid = memory_finite;
         self.psi_prev = psi;
         self.bridging = false;
+        self.w_prev = if memory_finite {
+            u_fed_back + psi
+        } else {
+            Vector2::zeros()
+        };
         Ok(Command {
             voltage_v,
             desired,
@@ -289,6 +304,39 @@ impl RodrController {
             gain_converged: self.riccati.is_converged(),
         })
     }
+}
+
+impl RodrController {
+    /// U_1 = −K_k E_k (eq. 29), or −K_k [E_k; W_{k-1}] with the delay-augmented gain.
+    fn lq_term(&mut self, e: &Vector4<f64>) -> Vector2<f64> {
+        let k_gain = *self.riccati.advance();
+        match self.augmented.as_mut() {
+            None => -(k_gain * e),
+            Some(aug) => {
+                let z = Vector6::new(e[0], e[1], e[2], e[3], self.w_prev[0], self.w_prev[1]);
+                -(*aug.advance() * z)
+            }
+        }
+    }
+}
+
+/// The LQ recursion on the model augmented with the previous command (`LqDesign::DelayAugmented`):
+/// z_k = [E_k; W_{k-1}], z_{k+1} = [A, δB; 0, 0] z_k + [(1−δ)B; I] W_k, Q_z = diag(Q, 0), R.
+fn augmented_gain(model: &NominalModel, params: &ControllerParams) -> RiccatiGain<6> {
+    let delta = params.actuation_delay_s / params.sigma_s;
+    let mut a = SMatrix::<f64, 6, 6>::zeros();
+    a.fixed_view_mut::<4, 4>(0, 0).copy_from(&model.a);
+    a.fixed_view_mut::<4, 2>(0, 4).copy_from(&(model.b * delta));
+    let mut b = SMatrix::<f64, 6, 2>::zeros();
+    b.fixed_view_mut::<4, 2>(0, 0)
+        .copy_from(&(model.b * (1.0 - delta)));
+    b.fixed_view_mut::<2, 2>(4, 0)
+        .copy_from(&Matrix2::identity());
+    let mut q = SMatrix::<f64, 6, 6>::zeros();
+    for (i, w) in params.lq.q_diag.iter().enumerate() {
+        q[(i, i)] = *w;
+    }
+    RiccatiGain::with_weights(a, b, q, Matrix2::from_diagonal(&params.lq.r_diag.into()))
 }
 
 /// Clips to ±limit; a non-finite entry becomes 0 V (never sent to a motor).

@@ -22,6 +22,7 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "nominal.gear_ratio",
     "uncertainty_feedback",
     "actuation_delay_s",
+    "lq.design",
     "use_sim_time",
     "realtime.priority",
     "realtime.cpu",
@@ -92,6 +93,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             "actuation_delay_s".into(),
             ParamValue::Double(p.actuation_delay_s),
         ),
+        ("lq.design".into(), ParamValue::String("paper".into())),
     ]
     .into_iter()
     .chain(rodr_ros::realtime::declared())
@@ -154,6 +156,11 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         state_timeout_s: f64_of(m, "state_timeout_s")?,
         uncertainty_feedback: feedback,
         actuation_delay_s: f64_of(m, "actuation_delay_s")?,
+        lq_design: match get(m, "lq.design")?.as_str() {
+            Some("paper") => rodr_controller::LqDesign::Paper,
+            Some("delay_augmented") => rodr_controller::LqDesign::DelayAugmented,
+            _ => return Err("`lq.design` must be \"paper\" or \"delay_augmented\"".into()),
+        },
     };
     p.validate().map_err(|e| e.to_string())?;
     for (name, _) in rodr_ros::realtime::declared() {
