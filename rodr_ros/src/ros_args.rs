@@ -18,7 +18,7 @@
 //!
 //! **Values** are typed as YAML scalars (YAML 1.2 core schema): `1.5` and `.inf` double, `3`
 //! integer, `true`/`false` bool, `[1.0, 2.0]` an array, quoted text a string, anything else a
-//! string. An array of integers and doubles mixed is a double array; `[]` is an empty double
+//! string (also `null` and `~` after `-p x:=`, as rcl). An array of integers and doubles mixed is a double array; `[]` is an empty double
 //! array, which [`ParamValue::coerce_to`] turns into any declared array type. Unlike rcl (YAML 1.1),
 //! `yes`/`no`/`on`/`off` parse as strings; [`ParamValue::coerce_to`] accepts them for a declared
 //! bool. A shell removes quotes, so `-p 'x:=[1.0, 2.0]'` and `-p x:="[1.0, 2.0]"` typed in a shell
@@ -28,14 +28,19 @@
 //! **Params files** (rcl's format): top-level keys are node names, `/ns/node`, nested maps of
 //! namespaces (`/ns: node: ros__parameters:`), or wildcards (`/**`, `/**/node`, `/ns/*`; `*` is
 //! one name token, `**` any number). A key without a leading `/` is taken as absolute, as rcl
-//! does (`node` is `/node`). Order of application: for each file in command-line order, first
-//! the matching wildcard sections, then the sections naming the node exactly (each in file
-//! order); then the `-p` overrides in command-line order. The node's name and namespace used
-//! for matching are the remapped ones (`-r __node:=`, `-r __ns:=`), wherever they appear.
+//! does (`node` is `/node`). Order of application: for each file in command-line order, the
+//! matching sections (wildcards or the node's name) in the order they appear in the file, a
+//! later one overriding an earlier one (rclcpp merges them so); then the `-p` overrides in
+//! command-line order. The node's name and namespace used for matching are the remapped ones
+//! (`-r __node:=`, `-r __ns:=`), wherever they appear. Parameter names are tokens separated by
+//! `.`; in a params file a token may hold `/` (rclcpp's
+//! `qos_overrides./joint_states.subscription.reliability`, nested keys under `ros__parameters`),
+//! after `-p` only after its first character (rcl's lexer).
 //!
 //! **Node-targeted rules** (`node:from:=to`, `node:name:=value`) apply when `node` is the
-//! node's name: for `__node`/`__ns` the default name, for topic remaps and parameters the
-//! remapped one (as rcl). When several rules match the same name, the first one wins (rcl).
+//! node's name: for `__node` the default name, for `__ns`, topic remaps and parameters the
+//! remapped one (rclcpp remaps the name first, then the namespace with the new name). When
+//! several rules match the same name, the first one wins (rcl).
 
 use std::{
     collections::BTreeMap,
@@ -208,6 +213,10 @@ impl ParamValue {
     pub fn parse_value(text: &str) -> Result<ParamValue, String> {
         if text.trim().is_empty() {
             return Err("empty value (write '' for an empty string)".to_string());
+        }
+        // YAML's null words are plain text to rcl.
+        if matches!(text.trim(), "~" | "null" | "Null" | "NULL") {
+            return Ok(ParamValue::String(text.to_string()));
         }
         let v: Value = serde_yaml::from_str(text).map_err(|e| format!("not YAML: {e}"))?;
         ParamValue::from_yaml(&v)
@@ -556,10 +565,20 @@ fn is_valid_namespace(s: &str) -> bool {
         || (s.starts_with('/') && !s.ends_with('/') && s[1..].split('/').all(is_valid_node_name))
 }
 
+fn is_param_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_' || c == '/'
+}
+
+/// A `-p` name: tokens of letters, digits, `_` and `/` (not first) separated by `.`.
 fn is_valid_param_name(s: &str) -> bool {
-    !s.is_empty()
-        && s.split('.')
-            .all(|t| !t.is_empty() && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+    s.split('.')
+        .all(|t| !t.starts_with('/') && !t.is_empty() && t.chars().all(is_param_char))
+}
+
+/// A params-file name (nested keys joined with `.`): tokens may also start with `/`.
+fn is_valid_file_param_name(s: &str) -> bool {
+    s.split('.')
+        .all(|t| !t.is_empty() && t.chars().all(is_param_char))
 }
 
 fn is_valid_topic_name(s: &str) -> bool {
@@ -712,6 +731,8 @@ pub fn parse_ns(
 
     // Remaps first: the node name and namespace decide which params-file sections apply.
     let mut topic_rules = Vec::new();
+    // (target node, namespace): matched once the node's name is known.
+    let mut ns_rules: Vec<(Option<String>, String)> = Vec::new();
     for (flag, arg) in &remap_rules {
         let rule = split_rule(flag, arg)?;
         let bad = |reason: String| RosArgsError::MalformedRule {
@@ -739,9 +760,7 @@ pub fn parse_ns(
                         rule.rhs
                     )));
                 }
-                if targets_us && out.namespace.is_none() {
-                    out.namespace = Some(rule.rhs);
-                }
+                ns_rules.push((rule.node, rule.rhs));
             }
             lhs => {
                 if lhs.starts_with("rosservice://") {
@@ -763,6 +782,10 @@ pub fn parse_ns(
         }
     }
     let me = out.effective_node_name().to_string();
+    out.namespace = ns_rules
+        .into_iter()
+        .find(|(n, _)| n.as_deref().is_none_or(|n| n == me))
+        .map(|(_, ns)| ns);
     out.remaps = topic_rules
         .into_iter()
         .filter(|(n, _, _)| n.as_deref().is_none_or(|n| n == me))
@@ -785,8 +808,8 @@ pub fn parse_ns(
                 flag: flag.clone(),
                 arg: arg.clone(),
                 reason: format!(
-                    "'{}' is not a valid parameter name (tokens of letters, digits and '_' \
-                     separated by '.')",
+                    "'{}' is not a valid parameter name (tokens of letters, digits, '_' and '/' \
+                     (not first) separated by '.')",
                     rule.lhs
                 ),
             });
@@ -910,12 +933,11 @@ fn load_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, ParamValue)>,
         return Err(shape("no node sections".to_string()));
     }
 
-    let (wild, exact): (Vec<_>, Vec<_>) = sections
+    let mut out = Vec::new();
+    for (_, params) in sections
         .into_iter()
         .filter(|(pattern, _)| node_pattern_matches(pattern, fqn))
-        .partition(|(pattern, _)| pattern.contains('*'));
-    let mut out = Vec::new();
-    for (_, params) in wild.into_iter().chain(exact) {
+    {
         flatten(path, "", params, &mut out)?;
     }
     Ok(out)
@@ -949,7 +971,7 @@ fn flatten(
             name: name.clone(),
             reason,
         };
-        if !is_valid_param_name(&name) {
+        if !is_valid_file_param_name(&name) {
             return Err(bad("not a valid parameter name".to_string()));
         }
         match v {

@@ -220,10 +220,6 @@ fn bad_param_forms() {
         RosArgsError::InvalidValue { .. }
     ));
     assert!(matches!(
-        err(&["--ros-args", "-p", "x:=~"]),
-        RosArgsError::InvalidValue { .. }
-    ));
-    assert!(matches!(
         err(&["--ros-args", "-p", "x:=18446744073709551615"]),
         RosArgsError::InvalidValue { .. }
     ));
@@ -423,11 +419,10 @@ fn params_file_basic_nested_and_types() {
 }
 
 #[test]
-fn params_file_order_wildcard_then_node_then_cli() {
-    // The node section comes first in the file but still wins over the wildcard.
+fn params_file_sections_then_cli() {
     let f = file(
-        "/ctl:\n  ros__parameters:\n    a: node\n    b: node\n\
-         /**:\n  ros__parameters:\n    a: wild\n    b: wild\n    c: wild\n\
+        "/**:\n  ros__parameters:\n    a: wild\n    b: wild\n    c: wild\n\
+         /ctl:\n  ros__parameters:\n    a: node\n    b: node\n\
          other:\n  ros__parameters:\n    d: other\n",
     );
     let a = p(&["--ros-args", "-p", "b:=cli", "--params-file", &path(&f)]);
@@ -687,4 +682,67 @@ fn default_namespace() {
         parse_ns(&[], "ctl", "arm"),
         Err(RosArgsError::InvalidNamespace(_))
     ));
+}
+
+#[test]
+fn params_file_names_may_hold_slashes() {
+    // rclcpp's QoS overrides, as a launch setup sharing one file across nodes writes them.
+    let f = file(
+        "/**:\n  ros__parameters:\n    qos_overrides:\n      /joint_states:\n        \
+         subscription:\n          reliability: best_effort\n          depth: 5\n\
+         ctl:\n  ros__parameters:\n    sigma_s: 0.001\n",
+    );
+    let a = p(&["--ros-args", "--params-file", &path(&f)]);
+    assert_eq!(
+        a.param("qos_overrides./joint_states.subscription.reliability"),
+        Some(&ParamValue::String("best_effort".into()))
+    );
+    assert_eq!(
+        a.param("qos_overrides./joint_states.subscription.depth"),
+        Some(&ParamValue::Integer(5))
+    );
+    assert_eq!(a.param("sigma_s"), Some(&ParamValue::Double(0.001)));
+    // After -p, rcl's lexer takes '/' inside a token, not at its start.
+    let a = p(&["--ros-args", "-p", "a/b.c:=1"]);
+    assert_eq!(a.param("a/b.c"), Some(&ParamValue::Integer(1)));
+    assert!(matches!(
+        err(&["--ros-args", "-p", "qos_overrides./x.depth:=1"]),
+        RosArgsError::MalformedRule { .. }
+    ));
+}
+
+#[test]
+fn params_file_sections_apply_in_order_of_appearance() {
+    // rclcpp merges every matching section in file order: the later one wins.
+    let f = file(
+        "/ctl:\n  ros__parameters:\n    a: node\n\
+         /**:\n  ros__parameters:\n    a: wild\n    b: wild\n\
+         ctl:\n  ros__parameters:\n    b: node again\n",
+    );
+    let a = p(&["--ros-args", "--params-file", &path(&f)]);
+    assert_eq!(a.param("a"), Some(&ParamValue::String("wild".into())));
+    assert_eq!(a.param("b"), Some(&ParamValue::String("node again".into())));
+}
+
+#[test]
+fn null_words_after_p_are_strings() {
+    let a = p(&["--ros-args", "-p", "x:=null", "-p", "y:=~"]);
+    assert_eq!(a.param("x"), Some(&ParamValue::String("null".into())));
+    assert_eq!(a.param("y"), Some(&ParamValue::String("~".into())));
+}
+
+#[test]
+fn node_targeted_namespace_remap_uses_the_remapped_name() {
+    // rclcpp remaps the name first, then the namespace with the new name.
+    let a = p(&[
+        "--ros-args",
+        "-r",
+        "mine:__ns:=/arm",
+        "-r",
+        "ctl:__ns:=/default_name",
+        "-r",
+        "__node:=mine",
+    ]);
+    assert_eq!(a.effective_node_name(), "mine");
+    assert_eq!(a.effective_namespace(), "/arm");
 }
