@@ -8,29 +8,72 @@
 # trajectory, voltage_limit_v, state_timeout_s); see launch_scripts/params/hardware-example.yaml.
 # Uses the host network (a driver is another process or machine); ROS_DOMAIN_ID and
 # ROS_LOCALHOST_ONLY / ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment.
+# --record DIR: rodr-bag records into DIR/<time>-hardware.mcap (its log beside it); the
+# controller starts only once the recorder runs, and if the recorder dies the controller is
+# stopped and the script exits 1. Ctrl-C stops both cleanly (exit 130; SIGTERM 143); a process
+# that does not stop within 10 s (RODR_STOP_GRACE_S) is killed.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"
 bin="${RODR_BIN:-$root/target/release}"
+script=hardware.sh
+# shellcheck source=launch_scripts/procs.sh
+. "$here/procs.sh"
 params=""; record=""; extra=()
 while [ $# -gt 0 ]; do
+  case "$1" in
+    --params-file|--record) need_value "$1" $# ;;
+  esac
   case "$1" in
     --params-file) params="$2"; shift 2 ;;
     --record) record="$2"; shift 2 ;;
     --) shift; extra=("$@"); break ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "hardware.sh: unknown option $1" >&2; exit 2 ;;
+    -h|--help) usage_from_header "$0"; exit 0 ;;
+    *) echo "hardware.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$params" ] || { echo "hardware.sh: --params-file FILE is required" >&2; exit 2; }
 [ -f "$params" ] || { echo "hardware.sh: $params not found" >&2; exit 2; }
 [ -x "$bin/rodr_controller" ] || { echo "hardware.sh: build first: cargo build --release --workspace" >&2; exit 2; }
-rec_pid=""
-cleanup() { [ -n "$rec_pid" ] && kill -INT "$rec_pid" 2>/dev/null && wait "$rec_pid" 2>/dev/null; true; }
-trap cleanup EXIT
+
 if [ -n "$record" ]; then
   mkdir -p "$record"
-  "$bin/rodr-bag" --quiet record -o "$record/$(date +%Y%m%d-%H%M%S)-hardware.mcap" &
-  rec_pid=$!
+  name="$(date +%Y%m%d-%H%M%S)-hardware"
+  start recorder "$record" "$bin/rodr-bag" --quiet record -o "$record/$name.mcap"
+  # The recorder says "recording ..." once its readers exist.
+  until grep -q '^recording ' "$record/recorder.err" 2>/dev/null; do
+    if ! alive 0; then
+      set +e; wait "${pids[0]}"; status=$?; set -e
+      pids[0]=""
+      echo "hardware.sh: the recorder exited with status $status before it started; its last log lines:" >&2
+      tail -n 15 "$record/recorder.err" >&2 || true
+      exit 1
+    fi
+    sleep 0.1
+  done
+  echo "hardware.sh: recording to $record/$name.mcap (log: $record/recorder.err)"
 fi
-"$bin/rodr_controller" --ros-args --params-file "$params" -p use_sim_time:=false "${extra[@]}"
+logs="$(mktemp -d)"
+start controller "$logs" "$bin/rodr_controller" --ros-args --params-file "$params" -p use_sim_time:=false "${extra[@]}"
+ctl=$(( ${#pids[@]} - 1 ))
+tail -f --pid="$$" "$logs/controller.err" >&2 &
+tailer=$!
+# Until the controller ends; a recorder that dies stops it.
+while alive "$ctl"; do
+  if [ -n "$record" ] && ! alive 0; then
+    set +e; wait "${pids[0]}"; status=$?; set -e
+    pids[0]=""
+    echo "hardware.sh: the recorder exited with status $status; stopping the controller. Its last log lines:" >&2
+    tail -n 15 "$record/recorder.err" >&2 || true
+    stop "$ctl"
+    kill "$tailer" 2>/dev/null || true
+    exit 1
+  fi
+  sleep 0.2
+done
+set +e; wait "${pids[$ctl]}"; ctl_status=$?; set -e
+pids[$ctl]=""
+kill "$tailer" 2>/dev/null || true
+cat "$logs/controller.out"
+if [ -n "$record" ]; then stop 0; fi
+exit "$ctl_status"

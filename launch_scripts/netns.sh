@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Runs a command in a private network namespace that has only loopback, so no DDS packet can leave
-# this machine. Usage: .ci/netns.sh COMMAND [ARGS...]   (needs root, or unprivileged user namespaces)
+# this machine.
+#
+#   launch_scripts/netns.sh COMMAND [ARGS...]   (needs root, or unprivileged user namespaces)
+#
+# e.g. launch_scripts/netns.sh cargo test --release --offline -p bags (build outside it first:
+# cargo cannot reach the registry from inside).
 set -euo pipefail
+if [ $# -eq 0 ] || [ "$1" = -h ] || [ "$1" = --help ]; then
+  awk 'NR == 1 { next } /^#/ { sub(/^# ?/, ""); print; next } { exit }' "$0"
+  [ $# -eq 0 ] && exit 2
+  exit 0
+fi
 if [ "${RODR_IN_NETNS:-}" = 1 ]; then exec "$@"; fi
 if [ "$(id -u)" -eq 0 ]; then UNSHARE=(unshare -n); else UNSHARE=(unshare -rn); fi
 if ! "${UNSHARE[@]}" true 2>/dev/null; then

@@ -9,8 +9,12 @@
 # By default everything runs inside a private network namespace with only loopback (DDS cannot
 # leave the machine) and with localhost-only discovery. --host-network keeps the host's network
 # namespace (so ROS 2 tools on this machine can see the run; discovery stays on loopback), --lan
-# also lets DDS use the LAN. ROS_DOMAIN_ID is used if set, else one of the run's own.
+# also lets DDS use the LAN. ROS_DOMAIN_ID is used if set, else one of the run's own (1-101, in the
+# range ROS recommends on Linux).
 # If a process dies, the others are stopped, the script says which one died and why, and exits 1.
+# If the recorder lost samples (its summary or `rodr-bag report` says so), the figures are still
+# written and the script exits 1. Ctrl-C stops the run cleanly (the bag is finished) and exits 130,
+# SIGTERM 143; a process that does not stop within 10 s (RODR_STOP_GRACE_S) is killed.
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -24,8 +28,13 @@ out="$root/bags"
 lan=0
 host_network=0
 
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
+script=paper_sim.sh
+# shellcheck source=launch_scripts/procs.sh
+. "$here/procs.sh"
 while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario|--duration|--seed|--params-file|--out) need_value "$1" $# ;;
+  esac
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
     --duration) duration="$2"; shift 2 ;;
@@ -35,7 +44,7 @@ while [ $# -gt 0 ]; do
     --out) out="$2"; shift 2 ;;
     --lan) lan=1; host_network=1; shift ;;
     --host-network) host_network=1; shift ;;
-    -h|--help) usage; exit 0 ;;
+    -h|--help) usage_from_header "$0"; exit 0 ;;
     *) echo "paper_sim.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -67,7 +76,7 @@ if [ -n "$params_file" ] && [ ! -f "$params_file" ]; then
   echo "paper_sim.sh: params file $params_file not found" >&2; exit 2
 fi
 
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + $$ % 100 ))}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 1 + $$ % 101 ))}"
 if [ "$lan" = 0 ]; then export ROS_LOCALHOST_ONLY=1; fi
 
 run="$out/$(date +%Y%m%d-%H%M%S)-$scenario"
@@ -86,38 +95,17 @@ plant_args=("${common[@]}" -p wait_for_readers:=2)
 [ -n "$duration" ] && plant_args+=(-p "duration_s:=$duration")
 [ -n "$seed" ] && plant_args+=(-p "disturbance.seed:=$seed")
 
-pids=(); names=()
-cleanup() {
-  for i in "${!pids[@]}"; do
-    kill -TERM "${pids[$i]}" 2>/dev/null || true
-  done
-  for i in "${!pids[@]}"; do
-    for _ in $(seq 50); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "${pids[$i]}" 2>/dev/null || true
-    wait "${pids[$i]}" 2>/dev/null || true
-  done
-  pids=(); names=()
-}
-trap 'cleanup; echo "paper_sim.sh: interrupted" >&2; exit 130' INT TERM
-trap 'cleanup' EXIT
-
-start() { # name, then the command
-  local name="$1"; shift
-  "$@" >"$run/logs/$name.out" 2>"$run/logs/$name.err" &
-  pids+=("$!"); names+=("$name")
-}
-died() { # index: report the process that ended and stop everything
-  local i="$1" status="$2"
-  echo "paper_sim.sh: ${names[$i]} exited with status $status before the run ended; its last log lines:" >&2
-  tail -n 15 "$run/logs/${names[$i]}.err" >&2 || true
-  cleanup
+died() { # index, status: report the process that ended and stop everything
+  echo "$script: ${names[$1]} exited with status $2 before the run ended; its last log lines:" >&2
+  last_lines "$1"
+  stop_all
   exit 1
 }
 
 echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep))"
-start recorder "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario"
-start controller "$bin/rodr_controller" "${ctl_args[@]}"
-start plant "$bin/arm_plant_sim" "${plant_args[@]}"
+start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario"
+start controller "$run/logs" "$bin/rodr_controller" "${ctl_args[@]}"
+start plant "$run/logs" "$bin/arm_plant_sim" "${plant_args[@]}"
 plant_index=2
 
 # Wait for the plant to finish its duration; any earlier exit of another process is a failure.
@@ -125,31 +113,42 @@ while kill -0 "${pids[$plant_index]}" 2>/dev/null; do
   for i in 0 1; do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
       set +e; wait "${pids[$i]}"; status=$?; set -e
+      pids[$i]=""
       died "$i" "$status"
     fi
   done
   sleep 0.2
 done
 set +e; wait "${pids[$plant_index]}"; plant_status=$?; set -e
+pids[$plant_index]=""
 if [ "$plant_status" != 0 ]; then died "$plant_index" "$plant_status"; fi
 
-# Stop the controller and the recorder cleanly (SIGINT finalizes the bag).
+# Stop the controller, then the recorder (one SIGTERM each: the recorder finishes the bag).
 for i in 1 0; do
-  kill -INT "${pids[$i]}" 2>/dev/null || true
-  set +e
-  for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
-  wait "${pids[$i]}"; status=$?
-  set -e
-  if [ "$status" != 0 ]; then
-    echo "paper_sim.sh: ${names[$i]} exited with status $status when stopped; its last log lines:" >&2
-    tail -n 15 "$run/logs/${names[$i]}.err" >&2 || true
+  stop "$i"
+  if [ "$stop_status" != 0 ]; then
+    echo "$script: ${names[$i]} exited with status $stop_status when stopped; its last log lines:" >&2
+    last_lines "$i"
     exit 1
   fi
 done
-pids=(); names=()
 
-"$bin/rodr-bag" --quiet report "$bag" | tee "$run/summary.txt"
-"$bin/rodr-bag" --quiet report --json "$bag" > "$run/summary.json"
+# Lost data: the recorder's own count (sequence gaps, errors), then the report's checks.
+lost=""
+rec_json="$(tail -n 1 "$run/logs/recorder.out")"
+case "$rec_json" in
+  *'"lost":{}'*'"errors":0,'*) ;;
+  *) lost="the recorder reports lost samples or errors: $rec_json" ;;
+esac
+set +e
+"$bin/rodr-bag" --quiet report "$bag" 2>"$run/logs/report.err" | tee "$run/summary.txt"
+report_status=${PIPESTATUS[0]}
+set -e
+cat "$run/logs/report.err" >&2
+if [ "$report_status" != 0 ]; then
+  lost="${lost:+$lost; }rodr-bag report exited with status $report_status"
+fi
+"$bin/rodr-bag" --quiet report --json "$bag" > "$run/summary.json" 2>/dev/null || true
 "$bin/rodr-bag" --quiet plot "$bag" -o "$run" > "$run/logs/plot.out"
 echo
 echo "plant:      $(tail -n 1 "$run/logs/plant.out")"
@@ -157,3 +156,7 @@ echo "controller: $(tail -n 1 "$run/logs/controller.out")"
 echo "bag:        $bag"
 echo "summary:    $run/summary.json"
 echo "figures:    $(cd "$run" && ls fig*.png | tr '\n' ' ')"
+if [ -n "$lost" ]; then
+  echo "$script: the bag lost data, the figures may not be the run's: $lost" >&2
+  exit 1
+fi

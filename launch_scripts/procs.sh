@@ -1,0 +1,63 @@
+# Process handling shared by paper_sim.sh and hardware.sh (sourced, not run).
+#
+# Each child runs in a session of its own (setsid), so a Ctrl-C at the terminal reaches the
+# script only; the script then sends each child exactly one SIGTERM (a clean stop for rodr's
+# processes, as SIGINT; a second signal makes them exit at once, without finishing the bag), and
+# SIGKILL if it has not exited RODR_STOP_GRACE_S seconds (default 10) later. SIGTERM, not SIGINT:
+# a shell starts background commands with SIGINT ignored. Set `script` (the name used in
+# messages) before sourcing.
+grace_s="${RODR_STOP_GRACE_S:-10}"
+pids=(); names=(); outs=()
+
+usage_from_header() { # file: prints the comment block at the top (after the #! line)
+  awk 'NR == 1 { next } /^#/ { sub(/^# ?/, ""); print; next } { exit }' "$1"
+}
+
+need_value() { # option, number of arguments left
+  if [ "$2" -lt 2 ]; then
+    echo "$script: $1 needs a value (see --help)" >&2
+    exit 2
+  fi
+}
+
+start() { # name, log dir, command...: stdout and stderr to <dir>/<name>.out, .err
+  local name="$1" dir="$2"; shift 2
+  setsid "$@" >"$dir/$name.out" 2>"$dir/$name.err" </dev/null &
+  pids+=("$!"); names+=("$name"); outs+=("$dir/$name")
+}
+
+alive() { kill -0 "${pids[$1]}" 2>/dev/null; }
+
+last_lines() { # index: the child's last stderr lines, for a message
+  tail -n 15 "${outs[$1]}.err" >&2 || true
+}
+
+stop() { # index: one SIGTERM, up to grace_s for the exit, then SIGKILL; sets stop_status
+  local i="$1" waited=0
+  stop_status=0
+  [ -n "${pids[$i]:-}" ] || return 0
+  kill -TERM "${pids[$i]}" 2>/dev/null || true
+  while alive "$i" && [ "$waited" -lt $((grace_s * 10)) ]; do sleep 0.1; waited=$((waited + 1)); done
+  if alive "$i"; then
+    echo "$script: ${names[$i]} did not stop within $grace_s s of SIGTERM: killed" >&2
+    kill -KILL "${pids[$i]}" 2>/dev/null || true
+  fi
+  wait "${pids[$i]}" 2>/dev/null || stop_status=$?
+  pids[$i]=""
+}
+
+stop_all() { # the children still running, the last started first
+  local i
+  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do stop "$i"; done
+}
+
+on_signal() { # exit status: stop everything once (further signals are ignored meanwhile), exit
+  trap '' INT TERM
+  stop_all
+  echo "$script: interrupted" >&2
+  exit "$1"
+}
+
+trap 'on_signal 130' INT
+trap 'on_signal 143' TERM
+trap 'stop_all' EXIT
