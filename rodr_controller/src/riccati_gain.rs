@@ -58,6 +58,39 @@ impl RiccatiGain<4> {
     }
 }
 
+impl RiccatiGain<6> {
+    /// The recursion on the model augmented with the previous command's LQ part, for a command
+    /// that acts a fraction δ = d/σ of a period late (`LqDesign::DelayAugmented`):
+    /// z_k = [E_k; W_{k-1}], z_{k+1} = [A, δB; 0, 0] z_k + [(1−δ)B; I] W_k, Q_z = diag(Q, 0, 0),
+    /// R as in eq. (30). δ = 0 gives the paper's gain with a zero block.
+    pub fn delay_augmented(
+        a4: &Matrix4<f64>,
+        b4: &Matrix4x2<f64>,
+        weights: &crate::params::LqWeights,
+        delta: f64,
+    ) -> Self {
+        let mut a = SMatrix::<f64, 6, 6>::zeros();
+        a.fixed_view_mut::<4, 4>(0, 0).copy_from(a4);
+        a.fixed_view_mut::<4, 2>(0, 4).copy_from(&(b4 * delta));
+        let mut b = SMatrix::<f64, 6, 2>::zeros();
+        b.fixed_view_mut::<4, 2>(0, 0)
+            .copy_from(&(b4 * (1.0 - delta)));
+        b.fixed_view_mut::<2, 2>(4, 0)
+            .copy_from(&Matrix2::identity());
+        let mut q = SMatrix::<f64, 6, 6>::zeros();
+        for (i, w) in weights.q_diag.iter().enumerate() {
+            q[(i, i)] = *w;
+        }
+        Self::with_weights(a, b, q, Matrix2::from_diagonal(&weights.r_diag.into()))
+    }
+
+    /// Eigenvalues of the augmented closed loop A_z − B_z K.
+    pub fn closed_loop_eigenvalues(&self) -> [Complex<f64>; 6] {
+        let ev = self.closed_loop().complex_eigenvalues();
+        std::array::from_fn(|i| ev[i])
+    }
+}
+
 impl<const N: usize> RiccatiGain<N> {
     /// A recursion at p_{-1} = 0 with weights Q (positive semidefinite) and R (positive
     /// definite), already checked by the caller.

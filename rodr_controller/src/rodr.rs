@@ -9,7 +9,7 @@ use crate::nominal_model::NominalModel;
 use crate::params::{ControllerParams, LqDesign, UncertaintyFeedback};
 use crate::riccati_gain::RiccatiGain;
 use crate::trajectory::{DesiredState, ReferenceGenerator, TrajectorySpec};
-use nalgebra::{Matrix2, SMatrix, Vector2, Vector4, Vector6};
+use nalgebra::{Vector2, Vector4, Vector6};
 
 /// One sample of the measured joint state, in joint-name order.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,7 +73,12 @@ impl RodrController {
         let reference = ReferenceGenerator::new(params.trajectory.clone())?;
         let augmented = match params.lq_design {
             LqDesign::Paper => None,
-            LqDesign::DelayAugmented => Some(augmented_gain(&model, &params)),
+            LqDesign::DelayAugmented => Some(RiccatiGain::delay_augmented(
+                &model.a,
+                &model.b,
+                &params.lq,
+                params.actuation_delay_s / params.sigma_s,
+            )),
         };
         Ok(Self {
             params,
@@ -318,25 +323,6 @@ impl RodrController {
             }
         }
     }
-}
-
-/// The LQ recursion on the model augmented with the previous command (`LqDesign::DelayAugmented`):
-/// z_k = [E_k; W_{k-1}], z_{k+1} = [A, δB; 0, 0] z_k + [(1−δ)B; I] W_k, Q_z = diag(Q, 0), R.
-fn augmented_gain(model: &NominalModel, params: &ControllerParams) -> RiccatiGain<6> {
-    let delta = params.actuation_delay_s / params.sigma_s;
-    let mut a = SMatrix::<f64, 6, 6>::zeros();
-    a.fixed_view_mut::<4, 4>(0, 0).copy_from(&model.a);
-    a.fixed_view_mut::<4, 2>(0, 4).copy_from(&(model.b * delta));
-    let mut b = SMatrix::<f64, 6, 2>::zeros();
-    b.fixed_view_mut::<4, 2>(0, 0)
-        .copy_from(&(model.b * (1.0 - delta)));
-    b.fixed_view_mut::<2, 2>(4, 0)
-        .copy_from(&Matrix2::identity());
-    let mut q = SMatrix::<f64, 6, 6>::zeros();
-    for (i, w) in params.lq.q_diag.iter().enumerate() {
-        q[(i, i)] = *w;
-    }
-    RiccatiGain::with_weights(a, b, q, Matrix2::from_diagonal(&params.lq.r_diag.into()))
 }
 
 /// Clips to ±limit; a non-finite entry becomes 0 V (never sent to a motor).

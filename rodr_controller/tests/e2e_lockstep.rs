@@ -31,9 +31,35 @@ fn run_pair_against_offline(
     duration_s: f64,
     plant_params: &[&str],
 ) -> (serde_json::Value, serde_json::Value) {
+    let scenario = offline::scenario("paper-sim1")
+        .unwrap()
+        .with_duration(duration_s);
+    run_contract_against_offline(test, domain, &scenario, plant_params, &[])
+}
+
+/// As [`run_pair_against_offline`] for any scenario of paper-sim1's plant, with parameters for
+/// both nodes (the plant's actuation contract, the controller's delay model).
+fn run_contract_against_offline(
+    test: &str,
+    domain: u32,
+    scenario: &offline::Scenario,
+    plant_params: &[&str],
+    controller_params: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
+    let duration_s = scenario.duration_s;
     let dir = scratch(test);
     let log = dir.join("commands.csv");
-    let mut ctl = sim_time_controller(domain, &dir);
+    let mut ctl_args = vec!["--ros-args", "-p", "use_sim_time:=true"];
+    for p in controller_params {
+        ctl_args.extend(["-p", p]);
+    }
+    let mut ctl = Proc::spawn(
+        "controller",
+        &bin("rodr_controller"),
+        &ctl_args,
+        domain,
+        &dir,
+    );
     let log_arg = format!("command_log_path:={}", log.display());
     let duration_arg = format!("duration_s:={duration_s:?}");
     let mut args = vec![
@@ -56,12 +82,9 @@ fn run_pair_against_offline(
     let ctl_stats = ctl.last_json();
     let received = parse_log(&std::fs::read_to_string(&log).unwrap());
     let mut expected = Vec::new();
-    offline::run(
-        &offline::scenario("paper-sim1")
-            .unwrap()
-            .with_duration(duration_s),
-        |r| expected.push((r.k, r.voltage_v[0], r.voltage_v[1])),
-    )
+    offline::run(scenario, |r| {
+        expected.push((r.k, r.voltage_v[0], r.voltage_v[1]))
+    })
     .unwrap();
     assert_eq!(received.len(), expected.len(), "one command per sample");
     for (got, want) in received.iter().zip(&expected) {
@@ -126,4 +149,56 @@ fn resends_and_duplicate_drops_keep_the_run_bit_identical() {
     assert!(ctl_stats["resent"].as_u64().unwrap() > 0, "{ctl_stats}");
     // Every resend's second answer is dropped, but for the few still in flight at the end.
     assert!(dropped <= resends && resends - dropped <= 5, "{stats}");
+}
+
+#[test]
+fn each_actuation_contract_in_lockstep_matches_the_offline_run_with_it() {
+    // The plant's `actuation.mode` in lockstep is the offline runner's actuation delay (V_{k-1}
+    // over the first d of each period), and the controller's delay model (actuation_delay_s,
+    // lq.design) is the library's: the pair gives the offline voltages bit for bit.
+    if !dds_allowed("each_actuation_contract_in_lockstep_matches_the_offline_run_with_it") {
+        return;
+    }
+    let cases: [(&str, f64, &[&str], &[&str]); 2] = [
+        (
+            "next-tick",
+            0.001,
+            &["actuation.mode:=next_tick"],
+            &["actuation_delay_s:=0.001", "lq.design:=delay_augmented"],
+        ),
+        (
+            "fixed-delay",
+            0.0006,
+            &["actuation.mode:=fixed_delay", "actuation.delay_s:=0.0006"],
+            &["actuation_delay_s:=0.0006"],
+        ),
+    ];
+    for (i, (name, delay_s, plant, controller)) in cases.into_iter().enumerate() {
+        let mut scenario = offline::scenario("paper-sim1")
+            .unwrap()
+            .with_duration(3.0)
+            .with_actuation_delay(delay_s);
+        scenario.controller.actuation_delay_s = delay_s;
+        if controller.contains(&"lq.design:=delay_augmented") {
+            scenario.controller.lq_design = rodr_controller::LqDesign::DelayAugmented;
+        }
+        let (stats, ctl_stats) = run_contract_against_offline(
+            &format!("lockstep-{name}"),
+            64 + i as u32,
+            &scenario,
+            plant,
+            controller,
+        );
+        assert_eq!(stats["samples"], 3_000, "{name}");
+        assert_eq!(ctl_stats["answered"].as_u64().unwrap(), 3_000, "{name}");
+        // And the contract matters: the same run without the delay differs.
+        let mut plain = Vec::new();
+        offline::run(&scenario.clone().with_actuation_delay(0.0), |r| {
+            plain.push(r.voltage_v[0])
+        })
+        .unwrap();
+        let mut delayed = Vec::new();
+        offline::run(&scenario, |r| delayed.push(r.voltage_v[0])).unwrap();
+        assert_ne!(plain, delayed, "{name}: the delay changes nothing?");
+    }
 }
