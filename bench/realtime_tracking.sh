@@ -12,10 +12,11 @@
 #                 veth pair (198.18.0.1 and .2, the benchmarking range; nothing leaves them), with
 #                 P per mille random packet loss in each direction (nftables)
 #   --ctl, --plant  extra `-p name:=value` words for the controller's / plant's --ros-args
+#   --chrt PRIO   run both nodes' every thread (DDS's included) under SCHED_FIFO PRIO
 # Without --two-hosts everything runs in one loopback-only namespace (launch_scripts/netns.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-runs=3 dur=60 busy=0 two=0 loss=5 ctl_args="" plant_args="" out=""
+runs=3 dur=60 busy=0 two=0 loss=5 ctl_args="" plant_args="" out="" chrt=()
 orig=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -27,7 +28,8 @@ while [ $# -gt 0 ]; do
     --ctl) ctl_args="$2"; shift 2 ;;
     --plant) plant_args="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --chrt) chrt=(chrt -f "$2"); shift 2 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "realtime_tracking.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -88,12 +90,12 @@ one_run() {
   in_ns ctl "$bin/rodr-bag" --quiet record -o "$dir/run.mcap" --scenario realtime >"$dir/rec.out" 2>"$dir/rec.err" &
   local rec=$!; pids+=("$rec")
   # shellcheck disable=SC2086
-  in_ns ctl "$bin/rodr_controller" --ros-args $ctl_args >"$dir/ctl.out" 2>"$dir/ctl.err" &
+  in_ns ctl "${chrt[@]}" "$bin/rodr_controller" --ros-args $ctl_args >"$dir/ctl.out" 2>"$dir/ctl.err" &
   local ctl=$!; pids+=("$ctl")
   local busy_pid=""
   if [ "$busy" = 1 ]; then (while :; do :; done) & busy_pid=$!; pids+=("$busy_pid"); fi
   # shellcheck disable=SC2086
-  (in_ns plant "$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" $plant_args >"$dir/plant.out" 2>"$dir/plant.err") || true
+  (in_ns plant "${chrt[@]}" "$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" $plant_args >"$dir/plant.out" 2>"$dir/plant.err") || true
   [ -n "$busy_pid" ] && kill "$busy_pid" 2>/dev/null || true
   kill -INT "$ctl" "$rec" 2>/dev/null || true
   wait "$ctl" || true

@@ -87,10 +87,14 @@ sim_time=true; [ "$realtime" = 1 ] && sim_time=false
 common=(--ros-args --params-file "$scenario_params")
 [ -n "$params_file" ] && common+=(--params-file "$params_file")
 common+=(-p "use_sim_time:=$sim_time")
+# Real time: the measured best configuration (actuation contract, delay-aware law, SCHED_FIFO) of
+# params/realtime.yaml, after the scenario's file and before the user's (bench/realtime_tracking.sh).
+if [ "$realtime" = 1 ]; then
+  rt=(--params-file "$root/launch_scripts/params/realtime.yaml")
+  [ -n "$params_file" ] && rt+=(--params-file "$params_file")
+  common=(--ros-args --params-file "$scenario_params" "${rt[@]}" -p "use_sim_time:=$sim_time")
+fi
 ctl_args=("${common[@]}")
-# Real time over DDS: about 0.3-0.8 ms pass from a sample to its command acting (bench/realtime_1khz.sh);
-# tell the time-delay estimate (0 in lockstep: the paper's law, bit-identical to the offline run).
-[ "$realtime" = 1 ] && ctl_args+=(-p "actuation_delay_s:=${RODR_ACTUATION_DELAY_S:-0.0008}")
 plant_args=("${common[@]}" -p wait_for_readers:=2)
 [ -n "$duration" ] && plant_args+=(-p "duration_s:=$duration")
 [ -n "$seed" ] && plant_args+=(-p "disturbance.seed:=$seed")

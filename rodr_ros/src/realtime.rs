@@ -17,6 +17,9 @@ pub struct RealtimeSettings {
     pub cpu: Option<usize>,
     /// mlockall(MCL_CURRENT | MCL_FUTURE).
     pub lock_memory: bool,
+    /// Busy-wait this long before an expected event instead of sleeping through it (a sleep on
+    /// this machine wakes ~80 µs late), µs; 0 = off. Costs up to spin/σ of a core.
+    pub spin_us: u32,
 }
 
 /// The three parameters with their defaults (off).
@@ -25,6 +28,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         ("realtime.priority".into(), ParamValue::Integer(0)),
         ("realtime.cpu".into(), ParamValue::Integer(-1)),
         ("realtime.lock_memory".into(), ParamValue::Bool(false)),
+        ("realtime.spin_us".into(), ParamValue::Integer(0)),
     ]
 }
 
@@ -39,6 +43,8 @@ pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
         ("realtime.cpu", v) => Err(format!("{v:?}: a CPU index >= 0, or -1 for any")),
         ("realtime.lock_memory", ParamValue::Bool(_)) => Ok(()),
         ("realtime.lock_memory", v) => Err(format!("{v:?}: true or false")),
+        ("realtime.spin_us", ParamValue::Integer(us)) if (0..=100_000).contains(us) => Ok(()),
+        ("realtime.spin_us", v) => Err(format!("{v:?}: microseconds 0 (off) to 100000")),
         _ => return None,
     };
     Some(r)
@@ -58,27 +64,58 @@ impl RealtimeSettings {
                 .get("realtime.lock_memory")
                 .and_then(ParamValue::as_bool)
                 .unwrap_or(false),
+            spin_us: int("realtime.spin_us")
+                .and_then(|u| u32::try_from(u).ok())
+                .unwrap_or(0),
         }
     }
 
-    /// Applies the settings to the calling thread (and, for `lock_memory`, the process).
-    /// Returns one line per request: what was applied, or a warning with what to grant.
-    /// The thread's timer slack is always set to 1 ns (the default 50 µs makes every sleep of
-    /// a periodic loop that much late).
-    pub fn apply_to_current_thread(&self) -> Vec<Result<String, String>> {
-        let mut out = vec![nix::sys::prctl::set_timerslack(1)
-            .map(|()| "timer slack 1 ns".to_string())
-            .map_err(|e| format!("cannot set the timer slack ({e}): sleeps may wake ~50 µs late"))];
+    /// Before any DDS entity exists, on the main thread: locks memory and sets SCHED_FIFO, so
+    /// every thread started later inherits the priority: RustDDS's event-loop threads carry
+    /// each sample too, and a busy CPU starves them otherwise (measured: with a busy loop on one
+    /// core, FIFO on the control threads alone 3.3e-2 m, on every thread 3.6e-4 m).
+    pub fn apply_to_process(&self) -> Vec<Result<String, String>> {
+        let mut out = Vec::new();
         if self.lock_memory {
             out.push(lock_memory());
         }
+        if self.priority > 0 {
+            out.push(set_fifo(self.priority).map(|s| format!("{s} for every thread")));
+        }
+        out
+    }
+
+    /// On the loop thread itself: 1 ns timer slack (the default 50 µs makes every sleep of a
+    /// periodic loop that much late) and the CPU pin.
+    pub fn apply_to_loop_thread(&self) -> Vec<Result<String, String>> {
+        let mut out = vec![nix::sys::prctl::set_timerslack(1)
+            .map(|()| "timer slack 1 ns".to_string())
+            .map_err(|e| format!("cannot set the timer slack ({e}): sleeps may wake ~50 µs late"))];
         if let Some(cpu) = self.cpu {
             out.push(pin_to(cpu));
         }
-        if self.priority > 0 {
-            out.push(set_fifo(self.priority));
-        }
         out
+    }
+}
+
+impl RealtimeSettings {
+    /// The busy-wait margin.
+    pub fn spin(&self) -> std::time::Duration {
+        std::time::Duration::from_micros(u64::from(self.spin_us))
+    }
+}
+
+/// Waits until `deadline`: sleeps until `spin` before it, then busy-waits.
+pub fn wait_until(deadline: std::time::Instant, spin: std::time::Duration) {
+    let now = std::time::Instant::now();
+    if now >= deadline {
+        return;
+    }
+    if let Some(sleep_to) = deadline.checked_sub(spin).filter(|t| *t > now) {
+        std::thread::sleep(sleep_to - now);
+    }
+    while std::time::Instant::now() < deadline {
+        std::hint::spin_loop();
     }
 }
 
@@ -171,7 +208,7 @@ mod tests {
             cpu: Some(1000),
             ..RealtimeSettings::default()
         }
-        .apply_to_current_thread();
+        .apply_to_loop_thread();
         assert_eq!(r.len(), 2);
         assert!(r[1].as_ref().unwrap_err().contains("realtime.cpu"), "{r:?}");
     }

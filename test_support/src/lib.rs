@@ -3,6 +3,8 @@
 //! of each test's own, inside the loopback-only network namespace (`launch_scripts/netns.sh`).
 #![allow(clippy::unwrap_used)] // test support: a failed unwrap is a failed test
 
+pub mod two_hosts;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};

@@ -1,8 +1,8 @@
 //! The `arm_plant_sim` node: a thin shell around [`ArmPlant`]. It plays the part a hardware driver
 //! plays (ros2_control's hardware side): publishes `/joint_states`, takes `/motor_voltages`.
 //! Lockstep (`use_sim_time:=true`): the plant owns time and publishes `/clock`. Real time: paced by
-//! the wall clock, every command applied from the moment it arrives, 0 V after
-//! `command_timeout_s` without one (the watchdog a driver has).
+//! the wall clock, every command applied when the actuation contract says (`actuation.mode`),
+//! 0 V after `command_timeout_s` without one (the watchdog a driver has).
 
 mod lockstep;
 pub mod params;
@@ -33,7 +33,17 @@ TIME
                        /joint_states at t_k = k·σ and waits for the one command answering it
                        (resends after lockstep_timeout_s); duration_s > 0 ends the run with status 0
   use_sim_time:=false  real time: integrates paced by the wall clock, publishes every σ, applies each
-                       command from its arrival, 0 V after command_timeout_s without a command
+                       command as actuation.mode says, holds it while no new one comes, 0 V after
+                       command_timeout_s without a command
+
+ACTUATION (both modes; lockstep simulates the delay exactly as the offline runner does)
+  actuation.mode        on_arrival (default) | next_tick (at the next sample instant, a delay of σ)
+                        | fixed_delay (actuation.delay_s after the sample; late ones on arrival)
+  actuation.delay_s     0       fixed_delay's delay d, 0 ≤ d ≤ σ
+  actuation.extra_delay_s [0, 0]  real time: hold each arriving command a further delay drawn
+                        uniformly from [min, max] s (an emulated network; seeded by disturbance.seed)
+  realtime.priority 0 (SCHED_FIFO 1-99, every thread) · realtime.cpu -1 · realtime.lock_memory false
+  realtime.spin_us 0 (busy-wait this long before each period's end)
 
 PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_s)
   sigma_s 0.001 · link.mass_kg [15, 6] · link.length_m [1, 1] · link.com_m [0.5, 0.5]
@@ -99,7 +109,15 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         params::plant_params(start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
     let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
 
+    // Real-time scheduling before any DDS thread exists, so that they inherit it.
+    let scheduling = settings.realtime.apply_to_process();
     let (mut node, stop) = start.create()?;
+    for r in scheduling {
+        match r {
+            Ok(done) => node.logger().info(&format!("real time: {done}")),
+            Err(warning) => node.logger().warn(&warning),
+        }
+    }
     let io = Io {
         states: node
             .publisher::<JointState>("/joint_states", &qos::joint_states_qos())

@@ -87,7 +87,7 @@ pub fn run(
         std::thread::Builder::new()
             .name("plant-sim".into())
             .spawn(move || {
-                for r in settings.realtime.apply_to_current_thread() {
+                for r in settings.realtime.apply_to_loop_thread() {
                     match r {
                         Ok(done) => logger.info(&format!("simulation thread: {done}")),
                         Err(warning) => logger.warn(&warning),
@@ -264,6 +264,7 @@ fn sim_loop(
     let sigma_s = plant.params().sigma_s;
     let sigma = Duration::from_secs_f64(sigma_s);
     let h = sigma / plant.params().integrator.substeps;
+    let spin = settings.realtime.spin();
     let samples: u64 = if settings.duration_s > 0.0 {
         (settings.duration_s / sigma_s).round() as u64
     } else {
@@ -301,12 +302,10 @@ fn sim_loop(
     while k < samples && !stop.load(Ordering::Relaxed) {
         let period_start = start + sigma.mul_f64(k as f64);
         let deadline = period_start + sigma;
-        let now = Instant::now();
-        if now < deadline {
-            std::thread::sleep(deadline - now);
-        } else if now - deadline > sigma {
+        if Instant::now().saturating_duration_since(deadline) > sigma {
             stats.late_periods += 1;
         }
+        rodr_ros::realtime::wait_until(deadline, spin);
         take_arrivals(shared, deadline, &mut arrivals);
         if arrivals.is_empty() {
             stats.held_periods += 1;

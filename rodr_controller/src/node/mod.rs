@@ -33,10 +33,12 @@ TOPICS (remap with -r /joint_states:=/my_arm/joint_states)
 
 TIME
   use_sim_time:=true   lockstep with a simulator: one command per joint state, t_k = round(stamp/σ)·σ
-  use_sim_time:=false  real time (hardware): a command every σ on the monotonic clock from the newest
-                       joint state; 0 V while the newest state is older than state_timeout_s
+  use_sim_time:=false  real time (hardware): one command per new joint state, as soon as it arrives,
+                       at t = stamp − the first stamp (repeats not stepped, gaps bridged); 0 V every
+                       σ while the newest state is older than state_timeout_s
 
-PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names)
+PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names,
+            uncertainty_feedback, actuation_delay_s, realtime.*, use_sim_time)
   sigma_s                   double    0.001   sampling period σ, s
   lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
   voltage_limit_v           double    40      the command is clipped to ±this
@@ -52,7 +54,14 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
   state_timeout_s           double    0.05    real time: older joint states command 0 V
   uncertainty_feedback      string    applied   which U_{k-1} the time-delay estimate uses
   actuation_delay_s         double    0       known sample-to-actuation delay d (0 ≤ d ≤ σ) that the
-                                              time-delay estimate accounts for (real time)
+                                              time-delay estimate accounts for (real time): the
+                                              driver's fixed delay, or σ for a next_tick driver
+  lq.design                 string    paper   paper | delay_augmented (the LQ gain on the model
+                                              augmented with the previous command, for d near σ)
+  realtime.priority         int       0       SCHED_FIFO 1-99 for every thread (0 = off)
+  realtime.cpu              int       -1      pin the control thread to this CPU (-1 = any)
+  realtime.lock_memory      bool      false   mlockall
+  realtime.spin_us          int       0       busy-wait this long before a sample is due
   use_sim_time              bool      false
 
 ENVIRONMENT
@@ -165,7 +174,15 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         .unwrap_or(false);
     let sched = rodr_ros::RealtimeSettings::from_params(start_map);
 
+    // Real-time scheduling before any DDS thread exists, so that they inherit it.
+    let scheduling = sched.apply_to_process();
     let (mut node, stop) = start.create()?;
+    for r in scheduling {
+        match r {
+            Ok(done) => node.logger().info(&format!("real time: {done}")),
+            Err(warning) => node.logger().warn(&warning),
+        }
+    }
     let io = Io {
         states: node
             .subscription::<JointState>("/joint_states", &qos::joint_states_qos())

@@ -60,13 +60,13 @@ pub fn run(
         std::thread::Builder::new()
             .name("rodr-control".into())
             .spawn(move || {
-                for r in sched.apply_to_current_thread() {
+                for r in sched.apply_to_loop_thread() {
                     match r {
                         Ok(done) => logger.info(&format!("control thread: {done}")),
                         Err(warning) => logger.warn(&warning),
                     }
                 }
-                let mut l = ControlLoop::new(ctl, &voltages, &reference, &logger);
+                let mut l = ControlLoop::new(ctl, &voltages, &reference, &logger, sched.spin());
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     l.run(states, &rx, &stop)
                 }));
@@ -175,6 +175,9 @@ struct ControlLoop<'a> {
     stale: bool,
     last_zero: Option<Instant>,
     last_t_s: f64,
+    /// When the next sample is due (σ after the last one came), for the busy-wait.
+    expected: Option<Instant>,
+    spin: Duration,
 }
 
 impl<'a> ControlLoop<'a> {
@@ -183,6 +186,7 @@ impl<'a> ControlLoop<'a> {
         voltages: &'a Voltages,
         reference: &'a References,
         logger: &'a RosLogger,
+        spin: Duration,
     ) -> Self {
         let p = ctl.params();
         let sigma_ns = rodr_controller::sampling::sigma_ns(p.sigma_s);
@@ -201,6 +205,8 @@ impl<'a> ControlLoop<'a> {
             stale: false,
             last_zero: None,
             last_t_s: 0.0,
+            expected: None,
+            spin,
             ctl,
         }
     }
@@ -217,12 +223,31 @@ impl<'a> ControlLoop<'a> {
             .map_err(|e| format!("cannot wait on /joint_states: {e}"))?;
         let mut events = Events::with_capacity(4);
         while !stop.load(Ordering::Relaxed) {
-            match poll.poll(&mut events, Some(self.sigma)) {
+            // With realtime.spin_us, sleep only until shortly before the next sample is due.
+            let spin_from = self
+                .expected
+                .filter(|_| !self.spin.is_zero())
+                .and_then(|e| e.checked_sub(self.spin));
+            let timeout = spin_from.map_or(self.sigma, |t| {
+                t.saturating_duration_since(Instant::now()).min(self.sigma)
+            });
+            match poll.poll(&mut events, Some(timeout)) {
                 Ok(()) => {}
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(format!("waiting on /joint_states failed: {e}")),
             }
-            match self.newest_sample(&states) {
+            let mut newest = self.newest_sample(&states);
+            if let (None, Some(from)) = (newest, spin_from) {
+                let until = from + 2 * self.spin;
+                while newest.is_none() && Instant::now() >= from && Instant::now() < until {
+                    std::hint::spin_loop();
+                    newest = self.newest_sample(&states);
+                }
+                if newest.is_none() && Instant::now() >= until {
+                    self.expected = None;
+                }
+            }
+            match newest {
                 Some(s) => self.on_sample(&s),
                 None => self.watchdog(),
             }
@@ -307,7 +332,9 @@ impl<'a> ControlLoop<'a> {
             // Too old to act on: the watchdog's business.
             return self.command_zero(age_ns);
         }
-        self.last_fresh = Some(Instant::now());
+        let received = Instant::now();
+        self.last_fresh = Some(received);
+        self.expected = Some(received + self.sigma);
         if self.stale {
             self.stale = false;
             self.logger

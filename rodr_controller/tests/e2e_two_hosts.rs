@@ -1,0 +1,73 @@
+//! The real-time pair on two "hosts": the plant and the controller in two network namespaces
+//! joined by a veth pair with 0.5 % random packet loss each way, DDS over that link only, the
+//! actuation contract `next_tick` with the delay-augmented law. Checks that the controller
+//! drives the plant across the link (behaviour, not timing: tracking figures are benchmarked in
+//! `bench/realtime_tracking.sh --two-hosts`).
+
+#![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
+
+mod support;
+
+use std::time::Duration;
+use support::*;
+use test_support::two_hosts::TwoHosts;
+
+#[test]
+fn the_pair_drives_the_plant_across_a_lossy_link() {
+    if !dds_allowed("the_pair_drives_the_plant_across_a_lossy_link") {
+        return;
+    }
+    let hosts = TwoHosts::new("e2e", 5).expect("two network namespaces and a veth pair (root)");
+    let dir = scratch("two-hosts");
+    let domain = 71;
+    let mut ctl = TwoHosts::spawn(
+        &hosts.controller,
+        "controller",
+        &bin("rodr_controller"),
+        &[
+            "--ros-args",
+            "-p",
+            "actuation_delay_s:=0.001",
+            "-p",
+            "lq.design:=delay_augmented",
+        ],
+        domain,
+        &dir,
+    );
+    let mut plant = TwoHosts::spawn(
+        &hosts.plant,
+        "plant",
+        &bin("arm_plant_sim"),
+        &[
+            "--ros-args",
+            "-p",
+            "duration_s:=8.0",
+            "-p",
+            "actuation.mode:=next_tick",
+        ],
+        domain,
+        &dir,
+    );
+    let status = plant.wait_watching(Duration::from_secs(120), &[&ctl]);
+    assert!(status.success(), "plant: {}", plant.stderr());
+    let p = plant.last_json();
+    stop(&mut ctl);
+    let c = ctl.last_json();
+    let samples = p["samples"].as_u64().unwrap();
+    let received = p["commands_received"].as_u64().unwrap();
+    let commanded = c["commanded"].as_u64().unwrap();
+    // Discovery over the link takes a moment; after it, a command for nearly every sample.
+    assert_eq!(samples, 8000, "{p}");
+    assert!(
+        received > samples / 2,
+        "the plant got {received} commands in {samples} samples: {p}"
+    );
+    assert!(commanded > samples / 2, "{c}");
+    assert_eq!(p["actuation"], "next_tick");
+    assert!(
+        TwoHosts::dropped(&hosts.plant) + TwoHosts::dropped(&hosts.controller) > 0,
+        "the loss rule dropped nothing"
+    );
+    // Every voltage the controller sent was finite and within its limit.
+    assert_eq!(c["refused_states"], 0, "{c}");
+}
