@@ -33,6 +33,9 @@ use crate::dds;
 use crate::error::{BagError, Result};
 use crate::reader::Bag;
 
+/// How long the writers stay after the last message has been acknowledged.
+pub const LINGER_AFTER_LAST: Duration = Duration::from_millis(800);
+
 /// Topics `--wait-for-readers` does not wait on unless named with `--topics`: they usually have
 /// no reader.
 pub const UNREAD_TOPICS: [&str; 3] = ["/rosout", "/parameter_events", crate::topics::CLOCK];
@@ -406,6 +409,11 @@ pub fn play(
         .values()
         .filter(|o| o.count > 0)
         .all(|o| o.writer.wait_for_acknowledgments(Duration::from_secs(3)));
+    if outs.values().any(|o| o.count > 0) {
+        // A writer that leaves at once can still lose its last sample at a reader that has
+        // acknowledged it (seen here with RustDDS); stay a moment, as the plant does.
+        std::thread::sleep(LINGER_AFTER_LAST);
+    }
     let mut published = BTreeMap::new();
     for o in outs.values() {
         *published.entry(o.topic.clone()).or_insert(0) += o.count;

@@ -345,7 +345,7 @@ fn cli_info_export_plot_and_refusals() {
         .args(["--rate", "0"])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2), "a bad value is a usage error");
     assert!(String::from_utf8_lossy(&o.stderr).contains("--rate 0"));
     // The synthetic bag has no recorded parameters: report says so and still reports.
     let o = rodr_bag().args(["-q", "report"]).arg(&p).output().unwrap();
