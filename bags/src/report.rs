@@ -22,8 +22,8 @@
 //!
 //! **Lost data** ([`Report::data_loss`]; `rodr-bag report` exits 1 on it): samples the recorder
 //! counted missing or errors it met (its `recording_end` record, [`params::RECORDING_END`]),
-//! and, in lockstep, as many commands as references not recorded (every answer publishes one
-//! of each; a lost command would shift every later pairing by order).
+//! and, in lockstep, fewer commands than references recorded (every answer publishes one of
+//! each; a lost command would shift every later pairing by order).
 
 use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
 use nalgebra::Vector2;
@@ -119,15 +119,16 @@ pub fn recorded_losses(bag: &Bag) -> Vec<String> {
     out
 }
 
-/// Lockstep: every answer publishes one command and one reference.
+/// Lockstep: every answer publishes one command and one reference (the controller may add a
+/// 0 V command when it stops), so fewer commands than references means commands were lost.
 fn lockstep_losses(rec: &Recorded) -> Vec<String> {
     let (v, r) = (rec.voltages.len(), rec.references.len());
-    if v == r {
+    if v >= r {
         return Vec::new();
     }
     vec![format!(
         "{v} commands but {r} references recorded: every answer publishes one of each, so \
-         messages were lost (or the recording was cut in the middle of an answer) and commands \
+         commands were lost (or the recording was cut in the middle of an answer) and commands \
          paired with states by order may be shifted"
     )]
 }
