@@ -5,7 +5,8 @@
 //! It does what the lockstep node does (`rodr_controller/src/node/lockstep.rs`): a usable state
 //! with a new stamp is computed at t_k = k·σ, k = round(stamp/σ); the same stamp again is
 //! answered with the same command; unusable or older states get no answer. Answers pair with
-//! states by order (see [`crate::recorded`]).
+//! states by order (see [`crate::recorded`]). One 0 V command after the last answer is the
+//! node's stop command, not an answer.
 //!
 //! Parameter changes: the recorded `/parameter_events` of the controller node (those sent after
 //! the recorded parameters were read) are applied as the node applies them: the trajectory from
@@ -364,7 +365,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
         }
     }
     progress(total, total);
-    if out.divergence.is_none() && (out.answers as usize) < rec.voltages.len() {
+    if out.divergence.is_none() && has_unexplained_commands(out.answers as usize, &rec) {
         let n = out.answers as usize;
         out.divergence = Some(Divergence {
             sample: rules.last_k().map_or(0, |k| k + 1),
@@ -381,6 +382,16 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
     }
     out.unused_events = pending.len() as u64;
     Ok(out)
+}
+
+/// Commands after the last answer, other than the one 0 V command the lockstep node sends
+/// when it stops.
+fn has_unexplained_commands(answers: usize, rec: &Recorded) -> bool {
+    match rec.voltages.len().checked_sub(answers) {
+        None | Some(0) => false,
+        Some(1) => rec.voltages[answers].msg.data.iter().any(|v| *v != 0.0),
+        Some(_) => true,
+    }
 }
 
 fn divergence(

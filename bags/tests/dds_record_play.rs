@@ -183,15 +183,13 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         100.0 * (cpu1 - cpu0) / wall
     );
 
-    // Exactly one state and one command per sample, nothing lost, both nodes' parameters.
-    for t in [
-        "/joint_states",
-        "/motor_voltages",
-        "/rodr_controller/reference",
-        "/clock",
-    ] {
+    // Exactly one state and one command per sample (and the controller's 0 V when it stops, if
+    // it arrived before the controller left), nothing lost, both nodes' parameters.
+    for t in ["/joint_states", "/rodr_controller/reference", "/clock"] {
         assert_eq!(summary["topics"][t], 10_000, "{t}: {summary}");
     }
+    let commands = summary["topics"]["/motor_voltages"].as_u64().unwrap();
+    assert!(commands == 10_000 || commands == 10_001, "{summary}");
     assert_eq!(summary["lost"], json!({}), "{summary}");
     assert_eq!(summary["errors"], 0);
     assert_eq!(
@@ -212,6 +210,12 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         b.metadata_named("recording").unwrap()["scenario"],
         "paper-sim1"
     );
+    if commands == 10_001 {
+        let v = b
+            .read_topic::<Float64MultiArray>("/motor_voltages")
+            .unwrap();
+        assert_eq!(v[10_000].1.data, [0.0, 0.0], "the stop command");
+    }
     // The stamps are the samples, in order.
     let states = b.read_topic::<JointState>("/joint_states").unwrap();
     for (k, (_, s)) in states.iter().enumerate() {
