@@ -301,3 +301,51 @@ fn play_waits_only_on_topics_with_readers_and_refuses_an_offset_past_the_end() {
 fn dds_rosout() -> QosProfile {
     bags::dds::rosout_qos()
 }
+
+#[test]
+fn record_warns_about_a_writer_it_cannot_match() {
+    let Some(dir) = dds_scratch(
+        "record_warns_about_a_writer_it_cannot_match",
+        "record-mixed",
+    ) else {
+        return;
+    };
+    let domain = 86;
+    let reliable = dir.join("reliable.mcap");
+    let best_effort = dir.join("best-effort.mcap");
+    let qos = reliable_volatile();
+    write_bag(&reliable, 100, &qos, &[], &qos);
+    write_bag(
+        &best_effort,
+        100,
+        &qos.clone().reliability_best_effort(),
+        &[],
+        &qos,
+    );
+    let bag = dir.join("mixed.mcap");
+    let mut rec = start_recorder(&bag, &["--topics", "/joint_states"], domain, &dir);
+    // A reliable writer the recorder reads, then a best-effort one it cannot.
+    let _p1 = play(
+        &reliable,
+        &["--loop", "--wait-for-readers", "1"],
+        domain,
+        &dir,
+    );
+    wait_for(
+        Duration::from_secs(60),
+        &[&rec],
+        "the recorder's first pass",
+        || Bag::open_recover(&bag).is_ok_and(|b| b.message_count() > 0),
+    );
+    let _p2 = play(&best_effort, &["--loop"], domain, &dir);
+    wait_for(Duration::from_secs(60), &[&rec], "the warning", || {
+        rec.stderr()
+            .contains("warning: /joint_states: a writer offers best effort to this reliable reader")
+    });
+    let summary = stop_recorder(&mut rec);
+    assert!(
+        summary["topics"]["/joint_states"].as_u64().unwrap() > 0,
+        "{summary}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
