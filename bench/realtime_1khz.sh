@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The node pair in real time at 1 kHz for DURATION seconds (default 60), inside a loopback-only
-# network namespace: the controller's period lateness (p50/p99/max), overruns, state age at use,
-# and CPU % and peak RSS of each node (from /proc).
+# network namespace: the controller's state age at its step and response time (p50/p99/max), gaps,
+# and CPU % and peak RSS of each node (from /proc). Tracking: bench/realtime_tracking.sh.
 #   bench/realtime_1khz.sh [DURATION_S=60]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -37,9 +37,9 @@ max_c, max_p = int(sys.argv[8]), int(sys.argv[9])
 ctl, plant = json.loads(sys.argv[10]), json.loads(sys.argv[11])
 wall = t1 - t0
 print(json.dumps({
-    "duration_s": plant.get("wall_time_s"), "controller_ticks": ctl["ticks"], "commanded": ctl["commanded"],
-    "lateness": ctl["lateness"], "state_age": ctl["state_age"], "overruns": ctl["overruns"],
-    "missed_periods": ctl["missed_periods"], "stale_ticks": ctl["stale_ticks"],
+    "duration_s": plant.get("wall_time_s"), "controller_received": ctl["received"], "commanded": ctl["commanded"],
+    "state_age": ctl["state_age"], "response": ctl["response"], "gaps": ctl["gaps"],
+    "missed_samples": ctl["missed_samples"], "stale_commands": ctl["stale_commands"],
     "controller_cpu_percent": round(100 * (c1 - c0) / hz / wall, 1),
     "plant_cpu_percent": round(100 * (p1 - p0) / hz / wall, 1),
     "controller_rss_mb": round(max_c / 1024, 1), "plant_rss_mb": round(max_p / 1024, 1),

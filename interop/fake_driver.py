@@ -145,6 +145,7 @@ class Plant:
 INJECT_EVERY = 100
 INJECT_OFFSET_RAD = 0.5
 BACKWARDS_NS = 5_000_000
+FREEZE_SAMPLES = 40  # --inject freeze: a stuck driver repeats its last message this many times
 
 
 def parse_args(argv):
@@ -156,8 +157,9 @@ def parse_args(argv):
     p.add_argument("--command-timeout", type=float, default=0.1, help="watchdog, s (default 0.1)")
     p.add_argument("--stamp", choices=["ros", "zero"], default="ros",
                    help="header.stamp: ros = system clock (CLOCK_REALTIME) at the sample; zero = 0")
-    p.add_argument("--inject", choices=["none", "nan", "wrong-names", "wrong-count", "backwards"],
-                   default="none", help=f"after every {INJECT_EVERY}th sample, also send a bad one")
+    p.add_argument("--inject", choices=["none", "nan", "wrong-names", "wrong-count", "backwards", "freeze"],
+                   default="none", help=f"after every {INJECT_EVERY}th sample, also send a bad one "
+                   f"(freeze: then repeat the last message, same stamp, for {FREEZE_SAMPLES} samples)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     p.add_argument("--log-commands", metavar="FILE", help="write 't,v1,v2' per received command")
     p.add_argument("--wait-subscriber", type=float, default=10.0, metavar="S",
@@ -241,6 +243,7 @@ def main(argv=None) -> int:
     last_any_cmd_t = None
     max_gap = 0.0
     prev_stamp_ns = None
+    frozen = {"left": 0, "msg": None}
 
     def effective_v(t: float):
         return [0.0, 0.0] if (last_cmd_t is None or tripped) else v_applied
@@ -296,6 +299,12 @@ def main(argv=None) -> int:
     def send_sample(now: float):
         nonlocal prev_stamp_ns
         advance(now)
+        if frozen["left"] > 0:  # a stuck driver: the arm moves on, the message does not
+            frozen["left"] -= 1
+            publish(frozen["msg"])
+            st["samples_sent"] += 1
+            st["injected_sent"] += 1
+            return
         q, dq = plant.q(), plant.dq()
         ns = time.time_ns() if a.stamp == "ros" else 0
         msg = rt.JointState(header=rt.Header(stamp=stamp_of(ns), frame_id=""),
@@ -306,7 +315,9 @@ def main(argv=None) -> int:
             st["samples_before_first_command"] += 1
         elif tripped:
             st["watchdog_zero_samples"] += 1
-        if a.inject != "none" and st["samples_sent"] % INJECT_EVERY == 0:
+        if a.inject == "freeze" and st["samples_sent"] % INJECT_EVERY == 0:
+            frozen["left"], frozen["msg"] = FREEZE_SAMPLES, msg
+        elif a.inject != "none" and st["samples_sent"] % INJECT_EVERY == 0:
             bad_q = [x + INJECT_OFFSET_RAD for x in q]
             bad_ns = max(time.time_ns(), ns + 1) if a.stamp == "ros" else 0  # newer than the good one
             bad = rt.JointState(header=rt.Header(stamp=stamp_of(bad_ns)), name=list(a.names),

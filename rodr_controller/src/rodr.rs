@@ -131,6 +131,20 @@ impl RodrController {
         Ok(())
     }
 
+    /// As [`set_trajectory`](Self::set_trajectory) with `spec` already built (`spec.build()`).
+    pub fn set_built_trajectory(
+        &mut self,
+        spec: TrajectorySpec,
+        built: crate::trajectory::Trajectory,
+        t_now_s: f64,
+    ) -> Result<(), ControllerError> {
+        let blend = self.params.blend_s;
+        self.reference
+            .set_built(spec.clone(), built, t_now_s, blend)?;
+        self.params.trajectory = spec;
+        Ok(())
+    }
+
     /// Changes the blend time used by later trajectory changes.
     pub fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
         if !(blend_s.is_finite() && blend_s >= 0.0) {

@@ -119,6 +119,16 @@ pub struct Harmonic {
 }
 
 impl Harmonic {
+    /// q = 0 (a placeholder while a trajectory is moved).
+    pub fn zero() -> Self {
+        Harmonic {
+            offset_rad: Vector2::zeros(),
+            amplitude_rad: Vector2::zeros(),
+            omega_radps: Vector2::zeros(),
+            phase_rad: Vector2::zeros(),
+        }
+    }
+
     fn sample(&self, t_s: f64) -> DesiredState {
         let mut d = DesiredState {
             q_rad: Vector2::zeros(),
@@ -287,7 +297,33 @@ pub struct Blend {
     pub duration_s: f64,
 }
 
+/// Blends under way at once (a change during a blend blends from the blend); more are refused.
+pub const MAX_BLEND_DEPTH: usize = 16;
+
 impl Trajectory {
+    /// Blends nested in this one (0 for a plain trajectory).
+    pub fn depth(&self) -> usize {
+        match self {
+            Trajectory::Blend(b) => 1 + b.from.depth().max(b.to.depth()),
+            _ => 0,
+        }
+    }
+
+    /// Replaces every blend finished by `t_s` with its target: for t ≥ its end a blend is its
+    /// target exactly, so nothing changes but the work per sample.
+    pub fn collapse_finished(&mut self, t_s: f64) {
+        if let Trajectory::Blend(b) = self {
+            if t_s >= b.start_s + b.duration_s {
+                let to = std::mem::replace(&mut b.to, Trajectory::Harmonic(Harmonic::zero()));
+                *self = to;
+                self.collapse_finished(t_s);
+            } else {
+                b.from.collapse_finished(t_s);
+                b.to.collapse_finished(t_s);
+            }
+        }
+    }
+
     /// q_d, q̇_d, q̈_d at t.
     pub fn sample(&self, t_s: f64) -> DesiredState {
         match self {
@@ -358,22 +394,35 @@ impl ReferenceGenerator {
         t_now_s: f64,
         blend_s: f64,
     ) -> Result<(), ControllerError> {
+        let to = spec.build()?;
+        self.set_built(spec, to, t_now_s, blend_s)
+    }
+
+    /// As [`set`](Self::set) with the target already built from `spec`.
+    pub fn set_built(
+        &mut self,
+        spec: TrajectorySpec,
+        to: Trajectory,
+        t_now_s: f64,
+        blend_s: f64,
+    ) -> Result<(), ControllerError> {
         if !(blend_s.is_finite() && blend_s >= 0.0) {
             return Err(invalid(
                 "trajectory.blend_s",
                 format!("{blend_s} must be finite and >= 0"),
             ));
         }
-        let to = spec.build()?;
-        let from = std::mem::replace(
-            &mut self.trajectory,
-            Trajectory::Harmonic(Harmonic {
-                offset_rad: Vector2::zeros(),
-                amplitude_rad: Vector2::zeros(),
-                omega_radps: Vector2::zeros(),
-                phase_rad: Vector2::zeros(),
-            }),
-        );
+        self.trajectory.collapse_finished(t_now_s);
+        if blend_s > 0.0 && self.trajectory.depth() >= MAX_BLEND_DEPTH {
+            return Err(invalid(
+                "trajectory",
+                format!(
+                    "{MAX_BLEND_DEPTH} blends are still under way (changes come faster than \
+                     trajectory.blend_s = {blend_s} s): wait for one to finish"
+                ),
+            ));
+        }
+        let from = std::mem::replace(&mut self.trajectory, Trajectory::Harmonic(Harmonic::zero()));
         self.trajectory = if blend_s > 0.0 {
             Trajectory::Blend(Box::new(Blend {
                 from,
@@ -392,19 +441,16 @@ impl ReferenceGenerator {
     pub fn sample(&mut self, t_s: f64) -> DesiredState {
         if let Trajectory::Blend(b) = &mut self.trajectory {
             if t_s >= b.start_s + b.duration_s {
-                let to = std::mem::replace(
-                    &mut b.to,
-                    Trajectory::Harmonic(Harmonic {
-                        offset_rad: Vector2::zeros(),
-                        amplitude_rad: Vector2::zeros(),
-                        omega_radps: Vector2::zeros(),
-                        phase_rad: Vector2::zeros(),
-                    }),
-                );
+                let to = std::mem::replace(&mut b.to, Trajectory::Harmonic(Harmonic::zero()));
                 self.trajectory = to;
             }
         }
         self.trajectory.sample(t_s)
+    }
+
+    /// Blends under way (nested ones included).
+    pub fn blend_depth(&self) -> usize {
+        self.trajectory.depth()
     }
 
     /// True while a blend is under way.

@@ -135,7 +135,7 @@ fn a_killed_plant_makes_the_controller_command_zero_and_a_new_plant_resumes_cont
         "0 V only {to_zero_s:.3} s after the plant died"
     );
     assert!(!stale_cmds.is_empty());
-    assert!(c["stale_ticks"].as_u64().unwrap() > 0);
+    assert!(c["stale_commands"].as_u64().unwrap() > 0);
     assert!(ctl.stderr().contains("control resumes"), "{}", ctl.stderr());
     assert!(p["commands_received"].as_u64().unwrap() >= 500);
     assert_eq!(p["refused_commands"], 0);
@@ -190,13 +190,13 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     );
 }
 
-/// The controller against `fake_driver.py --inject <inject>`: the bad samples are refused with a
-/// logged reason containing `reason`, and the driver gets only finite voltages within the limit.
-fn bad_states_are_refused(test: &str, inject: &str, reason: &str, domain: u32) {
-    if !dds_allowed(test) {
-        return;
-    }
-    let _serial = serial();
+/// The real-time controller against 4 s of `fake_driver.py --inject <inject>`: the driver's and
+/// the controller's closing JSON, and the controller (stopped) for its logs.
+fn against_fake_driver(
+    test: &str,
+    inject: &str,
+    domain: u32,
+) -> (serde_json::Value, serde_json::Value, Proc) {
     let dir = scratch(test);
     let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &[], domain, &dir);
     let (s, driver) = run_py_watching(
@@ -218,9 +218,19 @@ fn bad_states_are_refused(test: &str, inject: &str, reason: &str, domain: u32) {
     );
     assert!(s.success(), "driver: {s:?}\n{}", driver.stderr());
     stop(&mut ctl);
-    let d = driver.last_json();
-    let c = ctl.last_json();
+    let (d, c) = (driver.last_json(), ctl.last_json());
     eprintln!("--inject {inject}\ndriver: {d}\ncontroller: {c}");
+    (d, c, ctl)
+}
+
+/// The controller against `fake_driver.py --inject <inject>`: the bad samples are refused with a
+/// logged reason containing `reason`, and the driver gets only finite voltages within the limit.
+fn bad_states_are_refused(test: &str, inject: &str, reason: &str, domain: u32) {
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let (d, c, ctl) = against_fake_driver(test, inject, domain);
     let injected = d["injected_sent"].as_u64().unwrap();
     let refused = c["refused_states"].as_u64().unwrap();
     assert!(injected >= 5, "{injected} bad samples sent");
@@ -320,5 +330,39 @@ fn a_killed_plant_does_not_silence_the_controller_for_its_successor() {
         (zero as f64) < 0.2 * substeps as f64,
         "the new plant was at 0 V for {zero} of {substeps} substeps: {}",
         plant2.stderr()
+    );
+}
+
+/// A driver stuck on its last message (the same stamp 40 times, the arm moving on): each repeat
+/// used to step the law again, and the time-delay estimate read "the arm did not respond" and
+/// wound U up by about K·E a tick. The controller now steps once per new sample and lets the
+/// driver hold its command; the repeats are counted and logged.
+#[test]
+fn a_frozen_joint_state_is_not_stepped_again() {
+    if !dds_allowed("a_frozen_joint_state_is_not_stepped_again") {
+        return;
+    }
+    let _serial = serial();
+    let (d, c, ctl) = against_fake_driver("faults-freeze", "freeze", 118);
+    let frozen = d["injected_sent"].as_u64().unwrap();
+    let sent = d["samples_sent"].as_u64().unwrap();
+    let repeated = c["repeated_states"].as_u64().unwrap();
+    let commanded = c["commanded"].as_u64().unwrap();
+    assert!(frozen >= 400, "{frozen} frozen samples sent");
+    // Repeats that reached the controller were not stepped (DDS may drop a few under load).
+    assert!(
+        repeated >= frozen / 2,
+        "{repeated} of {frozen} repeats seen"
+    );
+    assert!(
+        commanded + repeated <= sent,
+        "{commanded} steps + {repeated} repeats > {sent} sent"
+    );
+    assert_eq!(d["any_non_finite"], false);
+    assert_eq!(d["over_limit"], 0);
+    assert!(
+        ctl.stderr().contains("same stamp again"),
+        "{}",
+        ctl.stderr()
     );
 }

@@ -485,7 +485,11 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     assert_eq!(p["samples"], 5000);
     stop(&mut ctl);
     let c = ctl.last_json();
-    let sent = c["answered"].as_u64().unwrap() + c["resent"].as_u64().unwrap();
+    // Every answer, the re-sent ones, and the 0 V the controller publishes when it stops.
+    let sent = c["answered"].as_u64().unwrap()
+        + c["resent"].as_u64().unwrap()
+        + c["merged"].as_u64().unwrap()
+        + 1;
     assert_eq!(c["answered"], 5000);
     // Let echo.py drain what it has, then stop it.
     let drained = wait_until(Duration::from_secs(30), || {
@@ -532,9 +536,11 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     let same = |a: &[f64; 2], b: &[f64; 2]| {
         a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()
     };
+    let (closing, answers) = echoed.split_last().unwrap();
+    assert_eq!(closing, &[0.0, 0.0], "the controller's last command is 0 V");
     let mut next = 0usize;
     let mut repeats = 0u64;
-    for (i, e) in echoed.iter().enumerate() {
+    for (i, e) in answers.iter().enumerate() {
         if next > 0 && same(e, &applied[next - 1]) && repeats < c["resent"].as_u64().unwrap() {
             repeats += 1;
             continue;

@@ -202,3 +202,94 @@ fn each_actuation_contract_in_lockstep_matches_the_offline_run_with_it() {
         assert_ne!(plain, delayed, "{name}: the delay changes nothing?");
     }
 }
+
+/// A lockstep plant with `params` (`-p` values) on top of `use_sim_time:=true`, and the wait
+/// until it starts sample 0 (its controller matched).
+fn started_lockstep_plant(
+    domain: u32,
+    dir: &std::path::Path,
+    params: &[&str],
+    watch: &[&Proc],
+) -> Proc {
+    let mut args = vec!["--ros-args", "-p", "use_sim_time:=true"];
+    for p in params {
+        args.extend(["-p", p]);
+    }
+    let plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, dir);
+    let mut all: Vec<&Proc> = watch.to_vec();
+    all.push(&plant);
+    wait_for(Duration::from_secs(60), &all, "the plant to start", || {
+        plant.stderr().contains("starting at sample 0")
+    });
+    plant
+}
+
+#[test]
+fn a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair() {
+    // A reader that dies without leaving (SIGKILL) stays matched for RustDDS's 50 s lease; its
+    // unacknowledged samples fill the plain writers' 8192-sample window, after which every
+    // publish of the plant's /joint_states and the controller's /motor_voltages failed and the
+    // run stalled one lockstep_timeout after another until the lease ran out (measured on the
+    // former main: one round trip of 47 s, 47 resends). The lockstep writers now renew
+    // themselves after two refused publishes.
+    if !dds_allowed("a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair") {
+        return;
+    }
+    let dir = scratch("lockstep-dead-recorder");
+    let domain = 66;
+    let mut ctl = sim_time_controller(domain, &dir);
+    let bag = dir.join("run.mcap");
+    let mut rec = Proc::spawn(
+        "recorder",
+        &bin("rodr-bag"),
+        &["--quiet", "record", "-o", bag.to_str().unwrap()],
+        domain,
+        &dir,
+    );
+    let mut plant = started_lockstep_plant(
+        domain,
+        &dir,
+        &["duration_s:=12.0", "wait_for_readers:=2"],
+        &[&ctl, &rec],
+    );
+    rec.kill();
+    let status = plant.wait_watching(Duration::from_secs(300), &[&ctl]);
+    assert!(status.success(), "plant failed: {}", plant.stderr());
+    let p = plant.last_json();
+    stop(&mut ctl);
+    let c = ctl.last_json();
+    eprintln!("plant: {p}\ncontroller: {c}");
+    assert_eq!(p["samples"], 12_000);
+    let resends = p["resends"].as_u64().unwrap();
+    assert!(
+        resends <= 10,
+        "{resends} resends: the run stalled on the dead reader"
+    );
+    let renewals = p["writer_renewals"].as_u64().unwrap() + c["writer_renewals"].as_u64().unwrap();
+    assert!(renewals >= 1, "no writer was renewed: {p} {c}");
+}
+
+#[test]
+fn a_lockstep_plant_waiting_for_an_answer_stops_at_once_when_interrupted() {
+    // The stop flag used to be looked at only when lockstep_timeout_s ran out (up to 3600 s).
+    if !dds_allowed("a_lockstep_plant_waiting_for_an_answer_stops_at_once_when_interrupted") {
+        return;
+    }
+    let dir = scratch("lockstep-stop-while-waiting");
+    let domain = 67;
+    let mut ctl = sim_time_controller(domain, &dir);
+    let mut plant = started_lockstep_plant(domain, &dir, &["lockstep_timeout_s:=3600.0"], &[&ctl]);
+    // Freeze the controller: the plant now waits for an answer that does not come.
+    let signal = |sig: &str| {
+        std::process::Command::new("kill")
+            .args([sig, &ctl.pid.to_string()])
+            .status()
+            .unwrap()
+    };
+    assert!(signal("-STOP").success());
+    std::thread::sleep(Duration::from_millis(500));
+    let s = plant.interrupt(Duration::from_secs(20));
+    assert!(signal("-CONT").success());
+    assert!(s.success(), "exit {s:?}: {}", plant.stderr());
+    stop(&mut ctl);
+}

@@ -171,3 +171,44 @@ fn invalid_trajectories_are_refused() {
         "a refused change leaves the reference alone"
     );
 }
+
+#[test]
+fn changes_faster_than_the_blend_do_not_nest_without_bound() {
+    let harmonic = |a: f64| TrajectorySpec::Harmonic {
+        offset_rad: [0.0, 0.0],
+        amplitude_rad: [a, a],
+        frequency_hz: [0.05, 0.05],
+        phase_rad: [0.0, 0.0],
+    };
+    // A change every 200 ms with a 2 s blend: finished blends collapse, about 10 stay nested.
+    let mut g = ReferenceGenerator::new(harmonic(1.0)).unwrap();
+    let mut deepest = 0;
+    for i in 0..200 {
+        let t = i as f64 * 0.2;
+        g.set(harmonic(0.5 + 0.001 * i as f64), t, 2.0).unwrap();
+        g.sample(t);
+        deepest = deepest.max(g.blend_depth());
+    }
+    assert!((10..=11).contains(&deepest), "depth {deepest}");
+    assert_smooth(&mut g, &[39.9, 40.5]);
+    g.sample(50.0);
+    assert_eq!(g.blend_depth(), 0, "every blend done and collapsed");
+    // A change every millisecond: past MAX_BLEND_DEPTH blends under way, changes are refused
+    // with a reason, and what is followed stays smooth.
+    let mut g = ReferenceGenerator::new(harmonic(1.0)).unwrap();
+    let mut refused = 0;
+    for i in 0..100 {
+        let t = i as f64 * 1e-3;
+        match g.set(harmonic(0.5 + 0.001 * i as f64), t, 2.0) {
+            Ok(()) => {}
+            Err(e) => {
+                assert!(e.to_string().contains("blends are still under way"), "{e}");
+                refused += 1;
+            }
+        }
+    }
+    let max = rodr_controller::trajectory::MAX_BLEND_DEPTH;
+    assert_eq!(g.blend_depth(), max);
+    assert_eq!(refused, 100 - max);
+    assert_smooth(&mut g, &[0.05, 0.5, 1.5]);
+}

@@ -63,6 +63,14 @@ impl<M: serde::Serialize> RenewablePublisher<M> {
         result
     }
 
+    /// `f` of the writer in use (e.g. its matched-reader count).
+    pub fn with<R>(&self, f: impl FnOnce(&Publisher<M>) -> R) -> R {
+        match self.inner.lock() {
+            Ok(guard) => f(&guard),
+            Err(poisoned) => f(&poisoned.into_inner()),
+        }
+    }
+
     /// True when the writer looks stuck and a new one should be handed over.
     pub fn renew_requested(&self) -> bool {
         self.renew_requested.load(Ordering::Acquire)

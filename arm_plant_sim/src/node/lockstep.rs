@@ -23,13 +23,23 @@ use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// Lockstep publishes are few and each waits for its answer: a writer is renewed after this many
+/// refused publishes in a row (a reader that died without leaving, a SIGKILLed recorder, fills the
+/// send window after 8192 samples and RustDDS keeps it matched for 50 s).
+const STUCK_AFTER: u32 = 2;
+/// The stop flag is looked at this often while waiting for an answer.
+const STOP_POLL: Duration = Duration::from_millis(50);
+
 pub fn run(
     node: &mut RosNode,
-    io: &Io,
+    io: Io,
     mut plant: ArmPlant,
     settings: &NodeSettings,
     stop: &AtomicBool,
 ) -> Result<(), String> {
+    let states = rodr_ros::RenewablePublisher::new(io.states, STUCK_AFTER);
+    let clock = rodr_ros::RenewablePublisher::new(io.clock, STUCK_AFTER);
+    let commands = io.commands;
     let logger = node.logger().clone();
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let mut log = match settings.command_log_path.as_str() {
@@ -46,8 +56,8 @@ pub fn run(
         if stop.load(Ordering::Relaxed) {
             return Ok(());
         }
-        let readers = io.states.get_subscription_count(node.node());
-        let writers = io.commands.get_publisher_count(node.node());
+        let readers = states.with(|p| p.get_subscription_count(node.node()));
+        let writers = commands.get_publisher_count(node.node());
         if readers >= settings.wait_for_readers as usize && writers >= 1 {
             break;
         }
@@ -63,7 +73,7 @@ pub fn run(
     }
     std::thread::sleep(Duration::from_secs_f64(settings.lockstep_grace_s));
     let mut discarded = 0u64;
-    while let Ok(Some(_)) = io.commands.take() {
+    while let Ok(Some(_)) = commands.take() {
         discarded += 1;
     }
     logger.info(&format!(
@@ -98,7 +108,7 @@ pub fn run(
         plant.params().integrator.substeps,
     );
     let mut previous_v = Vector2::zeros();
-    let mut stream = std::pin::pin!(io.commands.async_stream());
+    let mut stream = std::pin::pin!(commands.async_stream());
     let result: Result<(), String> = smol::block_on(async {
         let mut timer = smol::Timer::after(lockstep_timeout);
         for k in 0..samples {
@@ -109,18 +119,19 @@ pub fn run(
             let state = joint_state(&plant, stamp, &settings.joint_names);
             // The joint state first (the controller waits for it), then /clock for the same t_k.
             let mut publish_state = |state: &msgs::JointState| {
-                if rodr_ros::write_result(io.states.publish(state.clone())).is_err() {
+                if states.publish(state.clone()).is_err() {
                     publish_failures += 1;
                 }
-                if rodr_ros::write_result(io.clock.publish(Clock { clock: stamp })).is_err() {
+                if clock.publish(Clock { clock: stamp }).is_err() {
                     publish_failures += 1;
                 }
             };
             publish_state(&state);
             let sent = Instant::now();
             let mut resends_k = 0u64;
+            let mut waiting_since = Instant::now();
             let data = loop {
-                timer.set_after(lockstep_timeout);
+                timer.set_after(STOP_POLL.min(lockstep_timeout));
                 let mut timeout = FutureExt::fuse(&mut timer);
                 futures::select! {
                     r = stream.select_next_some() => match r {
@@ -138,6 +149,12 @@ pub fn run(
                         if stop.load(Ordering::Relaxed) {
                             break None;
                         }
+                        if waiting_since.elapsed() < lockstep_timeout {
+                            continue;
+                        }
+                        waiting_since = Instant::now();
+                        rodr_ros::renewable::renew_if_stuck(node, &states, "/joint_states", &rodr_ros::qos::joint_states_qos());
+                        rodr_ros::renewable::renew_if_stuck(node, &clock, "/clock", &rodr_ros::qos::clock_qos());
                         resends += 1;
                         resends_k += 1;
                         limiter.log(&logger, LogLevel::Warn, "resend", &format!("no command for sample {k} within {} s: publishing it again", lockstep_timeout.as_secs_f64()));
@@ -195,10 +212,11 @@ pub fn run(
     result?;
     let wall = started.elapsed().as_secs_f64();
     let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"lockstep\", \"samples\": {done}, \"simulated_s\": {}, \"wall_time_s\": {wall:.3}, \"samples_per_s\": {:.0}, \"round_trip\": {}, \"resends\": {resends}, \"dropped_duplicates\": {dropped_duplicates}, \"refused_commands\": {refused}, \"publish_failures\": {publish_failures}}}",
+        "{{\"node\": \"arm_plant_sim\", \"mode\": \"lockstep\", \"samples\": {done}, \"simulated_s\": {}, \"wall_time_s\": {wall:.3}, \"samples_per_s\": {:.0}, \"round_trip\": {}, \"resends\": {resends}, \"dropped_duplicates\": {dropped_duplicates}, \"refused_commands\": {refused}, \"publish_failures\": {publish_failures}, \"writer_renewals\": {}}}",
         done as f64 * sigma_s,
         done as f64 / wall.max(1e-9),
-        round_trip.json()
+        round_trip.json(),
+        states.renewals() + clock.renewals()
     );
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");

@@ -140,7 +140,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         if settings.duration_s > 0.0 { format!("{} s", settings.duration_s) } else { "forever".into() },
     ));
     let result = if settings.use_sim_time {
-        lockstep::run(&mut node, &io, plant, &settings, &stop)
+        lockstep::run(&mut node, io, plant, &settings, &stop)
     } else {
         realtime::run(&mut node, io, plant, &settings, stop.clone())
     };

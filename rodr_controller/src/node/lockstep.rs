@@ -9,7 +9,7 @@ use super::{apply_change, changes_from_updates, reference_message, voltage_messa
 use futures::StreamExt;
 use msgs::{Float64MultiArray, JointState};
 use rodr_controller::{RodrController, Sample};
-use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
+use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -19,25 +19,37 @@ use rodr_controller::sampling::{sample_index, sample_time_s, sigma_ns as sigma_i
 struct Counters {
     answered: u64,
     resent: u64,
+    /// Joint states with a new stamp that round to the sample last answered (the plant's σ is
+    /// smaller than the controller's): answered with that sample's command, and warned about.
+    merged: u64,
     refused: u64,
     publish_failures: u64,
 }
 
+/// Lockstep publishes are few and each waits for its answer: a writer is renewed after this many
+/// refused publishes in a row (a peer that died without leaving fills its window; RustDDS keeps
+/// it matched for 50 s).
+const STUCK_AFTER: u32 = 2;
+
 pub fn run(
     node: &mut RosNode,
-    io: &Io,
+    io: Io,
     mut ctl: RodrController,
     stop: &AtomicBool,
 ) -> Result<(), String> {
+    let voltages = RenewablePublisher::new(io.voltages, STUCK_AFTER);
+    let references = RenewablePublisher::new(io.reference, STUCK_AFTER);
+    let states = io.states;
     let sigma_s = ctl.params().sigma_s;
     let sigma_ns = sigma_in_ns(sigma_s);
     let map = JointMap::new(&ctl.params().joint_names);
-    let mut last: Option<(i64, Float64MultiArray, JointState)> = None;
+    // The sample last answered: (k, its stamp, the answer).
+    let mut last: Option<(i64, i64, Float64MultiArray, JointState)> = None;
     let mut counters = Counters::default();
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let mut state_timeout_s = ctl.params().state_timeout_s;
     let logger = node.logger().clone();
-    let mut stream = std::pin::pin!(io.states.async_stream());
+    let mut stream = std::pin::pin!(states.async_stream());
     smol::block_on(async {
         let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
         loop {
@@ -57,11 +69,17 @@ pub fn run(
                     };
                     let k = sample_index(s.stamp_ns, sigma_ns);
                     let (volts, reference) = match &last {
-                        Some((last_k, v, r)) if *last_k == k => {
-                            counters.resent += 1;
+                        Some((last_k, stamp, v, r)) if *last_k == k => {
+                            if *stamp == s.stamp_ns {
+                                counters.resent += 1;
+                            } else {
+                                counters.merged += 1;
+                                limiter.log_with(&logger, LogLevel::Warn, "merged", || format!(
+                                    "joint states stamped {stamp} ns and {} ns both round to sample {k}: the plant's σ is smaller than sigma_s = {sigma_s} s; answering with sample {k}'s command", s.stamp_ns));
+                            }
                             (v.clone(), r.clone())
                         }
-                        Some((last_k, _, _)) if k == 0 && *last_k > 0 => {
+                        Some((last_k, _, _, _)) if k == 0 && *last_k > 0 => {
                             // A plant that starts again from sample 0: a new run, a fresh controller.
                             logger.warn(&format!("joint state of sample 0 after sample {last_k}: a new run starts, the controller restarts"));
                             match RodrController::new(ctl.params().clone()) {
@@ -75,7 +93,7 @@ pub fn run(
                             match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
-                                    last = Some((k, v.clone(), r.clone()));
+                                    last = Some((k, s.stamp_ns, v.clone(), r.clone()));
                                     (v, r)
                                 }
                                 Err(e) => {
@@ -85,14 +103,14 @@ pub fn run(
                                 }
                             }
                         }
-                        Some((last_k, _, _)) if k < *last_k => {
+                        Some((last_k, _, _, _)) if k < *last_k => {
                             counters.refused += 1;
                             limiter.log(&logger, LogLevel::Warn, "backwards",
                                 &format!("refused a joint state: stamp {} ns (sample {k}) is before sample {last_k}", s.stamp_ns));
                             continue;
                         }
                         _ => {
-                            if let Some((last_k, _, _)) = &last {
+                            if let Some((last_k, _, _, _)) = &last {
                                 if k != *last_k + 1 {
                                     limiter.log(&logger, LogLevel::Warn, "gap", &format!(
                                         "sample {k} follows sample {last_k}: the plant's σ differs from sigma_s = {sigma_s} s or samples were lost; the nominal model assumes one σ per sample"));
@@ -101,7 +119,7 @@ pub fn run(
                             match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
-                                    last = Some((k, v.clone(), r.clone()));
+                                    last = Some((k, s.stamp_ns, v.clone(), r.clone()));
                                     (v, r)
                                 }
                                 Err(e) => {
@@ -112,18 +130,20 @@ pub fn run(
                             }
                         }
                     };
-                    if rodr_ros::write_result(io.voltages.publish(volts)).is_err() {
+                    if voltages.publish(volts).is_err() {
                         counters.publish_failures += 1;
                         limiter.log(&logger, LogLevel::Warn, "publish", "publishing /motor_voltages failed (send window full)");
                     }
-                    if rodr_ros::write_result(io.reference.publish(reference)).is_err() {
+                    if references.publish(reference).is_err() {
                         counters.publish_failures += 1;
                     }
                 }
                 _ = tick.next() => {
+                    rodr_ros::renewable::renew_if_stuck(node, &voltages, "/motor_voltages", &rodr_ros::qos::motor_voltages_qos());
+                    rodr_ros::renewable::renew_if_stuck(node, &references, "/rodr_controller/reference", &rodr_ros::qos::reference_qos());
                     let updates = node.poll_param_updates();
                     if !updates.is_empty() {
-                        let t_now = last.as_ref().map_or(0.0, |(k, _, _)| *k as f64 * sigma_s);
+                        let t_now = last.as_ref().map_or(0.0, |(k, _, _, _)| *k as f64 * sigma_s);
                         for change in changes_from_updates(node.params(), &updates) {
                             let line = apply_change(&mut ctl, &change, t_now, &mut state_timeout_s);
                             logger.info(&line);
@@ -133,9 +153,21 @@ pub fn run(
             }
         }
     });
+    // Leave a plant still running at 0 V rather than at the last answer.
+    if voltages
+        .publish(Float64MultiArray::motor_voltages(&[0.0, 0.0]))
+        .is_err()
+    {
+        counters.publish_failures += 1;
+    }
     let summary = format!(
-        "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"refused\": {}, \"publish_failures\": {}}}",
-        counters.answered, counters.resent, counters.refused, counters.publish_failures
+        "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"merged\": {}, \"refused\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
+        counters.answered,
+        counters.resent,
+        counters.merged,
+        counters.refused,
+        counters.publish_failures,
+        voltages.renewals() + references.renewals()
     );
     logger.info(&format!("loop statistics: {summary}"));
     println!("{summary}");

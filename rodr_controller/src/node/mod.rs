@@ -206,7 +206,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         node.resolve_topic("/motor_voltages"),
     ));
     let result = if use_sim_time {
-        lockstep::run(&mut node, &io, controller, &stop)
+        lockstep::run(&mut node, io, controller, &stop)
     } else {
         realtime::run(&mut node, io, controller, stop.clone(), sched)
     };

@@ -243,7 +243,9 @@ pub fn check_change(
 /// A change of the running controller, from an accepted parameter update.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Change {
-    Trajectory(TrajectorySpec),
+    /// The new spec and its trajectory, built where the change was read (a spline of many
+    /// waypoints is not built in the control thread).
+    Trajectory(TrajectorySpec, Box<rodr_controller::trajectory::Trajectory>),
     BlendS(f64),
     VoltageLimitV(f64),
     StateTimeoutS(f64),
@@ -279,7 +281,9 @@ pub fn changes_from_updates(
     }
     if trajectory {
         if let Ok(spec) = trajectory_spec(params) {
-            out.push(Change::Trajectory(spec));
+            if let Ok(built) = spec.build() {
+                out.push(Change::Trajectory(spec, Box::new(built)));
+            }
         }
     }
     out
@@ -293,12 +297,14 @@ pub fn apply_change(
     state_timeout_s: &mut f64,
 ) -> String {
     let r = match change {
-        Change::Trajectory(spec) => ctl.set_trajectory(spec.clone(), t_now_s).map(|_| {
-            format!(
-                "new trajectory from t = {t_now_s:.3} s, blending over {} s",
-                ctl.params().blend_s
-            )
-        }),
+        Change::Trajectory(spec, built) => ctl
+            .set_built_trajectory(spec.clone(), (**built).clone(), t_now_s)
+            .map(|_| {
+                format!(
+                    "new trajectory from t = {t_now_s:.3} s, blending over {} s",
+                    ctl.params().blend_s
+                )
+            }),
         Change::BlendS(b) => ctl
             .set_blend_s(*b)
             .map(|_| format!("trajectory.blend_s = {b}")),
