@@ -366,3 +366,61 @@ fn a_frozen_joint_state_is_not_stepped_again() {
         ctl.stderr()
     );
 }
+
+/// SCHED_FIFO policy numbers of a process's threads (field 41 of /proc/PID/task/TID/stat).
+fn thread_policies(pid: u32) -> Vec<u32> {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("stat")).ok())
+        .filter_map(|stat| {
+            // After the command name in parentheses: fields 3.. ; policy is field 41.
+            let rest = stat.rsplit_once(')')?.1;
+            rest.split_whitespace().nth(41 - 3)?.parse().ok()
+        })
+        .collect()
+}
+
+#[test]
+fn real_time_scheduling_is_applied_to_every_thread_or_warned() {
+    if !dds_allowed("real_time_scheduling_is_applied_to_every_thread_or_warned") {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch("faults-scheduling");
+    let domain = 119;
+    let rt = [
+        "--ros-args",
+        "-p",
+        "realtime.priority:=40",
+        "-p",
+        "realtime.lock_memory:=true",
+        "-p",
+        "realtime.cpu:=1000",
+    ];
+    let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &rt, domain, &dir);
+    let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &rt, domain, &dir);
+    echo_voltages("scheduled control", 300, domain, &dir, &[&plant, &ctl]);
+    let root = std::fs::read_to_string("/proc/self/status")
+        .unwrap()
+        .lines()
+        .any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0"));
+    for p in [&ctl, &plant] {
+        let log = p.stderr();
+        // A CPU that does not exist: a warning naming the parameter, and the node goes on.
+        assert!(log.contains("realtime.cpu: cannot pin"), "{log}");
+        let policies = thread_policies(p.pid);
+        assert!(policies.len() >= 4, "{policies:?}");
+        if root {
+            assert!(log.contains("SCHED_FIFO priority 40 for every thread"), "{log}");
+            assert!(log.contains("memory locked"), "{log}");
+            // Every thread, DDS's included (1 = SCHED_FIFO).
+            assert!(policies.iter().all(|&p| p == 1), "{policies:?}");
+        } else {
+            assert!(log.contains("CAP_SYS_NICE"), "{log}");
+        }
+    }
+    stop(&mut plant);
+    stop(&mut ctl);
+}
