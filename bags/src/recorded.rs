@@ -42,6 +42,18 @@ pub struct Recorded {
     pub events: Vec<Logged<ParameterEvent>>,
 }
 
+/// Commands recorded after the first `answers` ones that no state explains: all of them but
+/// one 0 V command, which the lockstep node sends when it stops.
+pub fn unexplained_commands(answers: usize, rec: &Recorded) -> usize {
+    let extra = rec.voltages.len().saturating_sub(answers);
+    let stop = extra == 1 && rec.voltages[answers].msg.data.iter().all(|v| *v == 0.0);
+    if stop {
+        0
+    } else {
+        extra
+    }
+}
+
 /// Reads the run's topics (missing topics give empty lists; no joint states is an error).
 /// `progress(done, total)` counts messages.
 pub fn read(bag: &Bag, topics: &RunTopics, progress: ProgressFn<'_>) -> Result<Recorded> {

@@ -365,7 +365,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
         }
     }
     progress(total, total);
-    if out.divergence.is_none() && has_unexplained_commands(out.answers as usize, &rec) {
+    if out.divergence.is_none() && recorded::unexplained_commands(out.answers as usize, &rec) > 0 {
         let n = out.answers as usize;
         out.divergence = Some(Divergence {
             sample: rules.last_k().map_or(0, |k| k + 1),
@@ -382,16 +382,6 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
     }
     out.unused_events = pending.len() as u64;
     Ok(out)
-}
-
-/// Commands after the last answer, other than the one 0 V command the lockstep node sends
-/// when it stops.
-fn has_unexplained_commands(answers: usize, rec: &Recorded) -> bool {
-    match rec.voltages.len().checked_sub(answers) {
-        None | Some(0) => false,
-        Some(1) => rec.voltages[answers].msg.data.iter().any(|v| *v != 0.0),
-        Some(_) => true,
-    }
 }
 
 fn divergence(

@@ -291,11 +291,9 @@ fn lockstep_rows(
              are left out"
         ));
     }
-    if answer < rec.voltages.len() {
-        warnings.push(format!(
-            "{} commands more than joint states to answer",
-            rec.voltages.len() - answer
-        ));
+    let extra = recorded::unexplained_commands(answer, rec);
+    if extra > 0 {
+        warnings.push(format!("{extra} commands more than joint states to answer"));
     }
     Ok(rows)
 }
