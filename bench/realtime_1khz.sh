@@ -2,18 +2,21 @@
 # The node pair in real time at 1 kHz for DURATION seconds (default 60), inside a loopback-only
 # network namespace: the controller's state age at its step and response time (p50/p99/max), gaps,
 # and CPU % and peak RSS of each node (from /proc). Tracking: bench/realtime_tracking.sh.
-#   bench/realtime_1khz.sh [DURATION_S=60]
+#   bench/realtime_1khz.sh [DURATION_S=60] [ROS_ARGS...]   (ROS_ARGS go to both nodes, e.g.
+#   --params-file launch_scripts/params/realtime.yaml)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 if [ "${RODR_IN_NETNS:-}" != 1 ]; then exec "$root/launch_scripts/netns.sh" "$0" "$@"; fi
 dur="${1:-60}"
+shift || true
+extra=("$@")
 bin="$root/target/release"
 tmp="$(mktemp -d)"
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
 export ROS_DOMAIN_ID=78 ROS_LOCALHOST_ONLY=1
-"$bin/rodr_controller" >"$tmp/ctl.out" 2>"$tmp/ctl.err" &
+"$bin/rodr_controller" --ros-args "${extra[@]}" >"$tmp/ctl.out" 2>"$tmp/ctl.err" &
 ctl=$!
-"$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" >"$tmp/plant.out" 2>"$tmp/plant.err" &
+"$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" "${extra[@]}" >"$tmp/plant.out" 2>"$tmp/plant.err" &
 plant=$!
 hz=$(getconf CLK_TCK)
 cpu() { awk '{print $14 + $15}' "/proc/$1/stat" 2>/dev/null || echo 0; }
