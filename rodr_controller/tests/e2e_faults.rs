@@ -413,7 +413,10 @@ fn real_time_scheduling_is_applied_to_every_thread_or_warned() {
         let policies = thread_policies(p.pid);
         assert!(policies.len() >= 4, "{policies:?}");
         if root {
-            assert!(log.contains("SCHED_FIFO priority 40 for every thread"), "{log}");
+            assert!(
+                log.contains("SCHED_FIFO priority 40 for every thread"),
+                "{log}"
+            );
             assert!(log.contains("memory locked"), "{log}");
             // Every thread, DDS's included (1 = SCHED_FIFO).
             assert!(policies.iter().all(|&p| p == 1), "{policies:?}");
