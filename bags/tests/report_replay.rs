@@ -219,7 +219,9 @@ fn report_and_replay_refuse_what_they_cannot_use() {
 }
 
 #[test]
-fn a_real_time_bag_pairs_each_state_with_the_next_command() {
+fn a_real_time_bag_is_measured_against_the_ground_truth() {
+    // Real time: every plant state against q_d at its stamp, interpolated from the references
+    // (bags/src/ground_truth.rs), with the command in force over the period after it.
     use bags::params::{self, ParamValue};
     use bags::writer::BagWriter;
     use msgs::{Float64MultiArray, Header, JointState, Time};
@@ -252,14 +254,15 @@ fn a_real_time_bag_pairs_each_state_with_the_next_command() {
         velocity: vec![0.0, 0.0],
         effort: vec![],
     };
-    // 100 states 1 ms apart; the controller answers all but #50 (no command before #51), and
-    // answers #70 twice (the second is not the one that followed the state).
+    // 100 states 1 ms apart; the controller answers all but #0 (before its first answer: left
+    // out) and #50 (measured all the same, q_d between #49's and #51's references), and sends
+    // a second command after #70 (in force for the rest of that period: the ground truth sees it).
     for k in 0..100i64 {
         let stamp = t0 + k * 1_000_000;
         let log = stamp as u64 + 50_000;
         w.write(js, log, stamp as u64, &msg(stamp, 0.001 * k as f64))
             .unwrap();
-        if k == 50 {
+        if k == 0 || k == 50 {
             continue;
         }
         w.write(r, log + 300_000, log, &msg(stamp, 0.0)).unwrap();
@@ -279,7 +282,16 @@ fn a_real_time_bag_pairs_each_state_with_the_next_command() {
     .unwrap();
     assert_eq!(rep.pairing, Pairing::RealTime);
     assert_eq!(rep.summary.samples, 99, "{:?}", rep.warnings);
-    assert_eq!(rep.summary.max_abs_voltage_v, [99.0, 1.0]);
+    assert_eq!(rep.summary.max_abs_voltage_v, [1000.0, 1.0]);
+    // q = [0.001 k, 1] against q_d = [0, 1]: the end-point error of the last state, k = 99.
+    let p =
+        |q1: f64| arm_plant_sim::kinematics::forward([1.0, 1.0], &nalgebra::Vector2::new(q1, 1.0));
+    let e99 = (p(0.099) - p(0.0)).norm();
+    assert!(
+        (rep.summary.final_error_norm_m - e99).abs() < 1e-12,
+        "{}",
+        rep.summary.final_error_norm_m
+    );
     assert!(
         rep.warnings.iter().any(|w| w.contains("1 joint states")),
         "{:?}",
