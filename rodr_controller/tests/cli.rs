@@ -50,6 +50,12 @@ fn bad_ros_args_are_refused_with_a_reason_and_status_2() {
     .unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--ros-args".into(), "--bogus".into()], "--bogus"),
+        // Outside --ros-args: a misspelt subcommand or flag must not start a node.
+        (
+            vec!["study".into(), "--help".into()],
+            "unknown argument `study`",
+        ),
+        (vec!["--bogus".into()], "unknown argument `--bogus`"),
         (
             vec!["--ros-args".into(), "-p".into(), "sigma_s".into()],
             "sigma_s",

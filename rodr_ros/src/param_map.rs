@@ -104,6 +104,16 @@ impl NodeStart {
         argv: &[String],
     ) -> Result<NodeStart, (i32, String)> {
         let args = crate::ros_args::parse(argv, name).map_err(|e| (2, e.to_string()))?;
+        // The nodes take no arguments of their own: anything outside `--ros-args` is a mistake
+        // (a misspelt subcommand or flag), not something to ignore while a node starts.
+        if let Some(unknown) = args.rest.first() {
+            return Err((
+                2,
+                format!(
+                    "unknown argument `{unknown}`: {name} takes only `--ros-args ...` (see `{name} --help`)"
+                ),
+            ));
+        }
         let (spec, accepted) = AcceptedParams::install(NodeSpec::new(name), declared, check);
         let resolved = crate::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
         Ok(NodeStart {
