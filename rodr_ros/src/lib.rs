@@ -63,6 +63,7 @@ pub mod node;
 pub mod param_map;
 pub mod qos;
 pub mod raw;
+pub mod readiness;
 pub mod realtime;
 pub mod renewable;
 pub mod ros_args;

@@ -17,8 +17,8 @@ use arm_plant_sim::ArmPlant;
 use msgs::{Float64MultiArray, Time};
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
+use rodr_ros::readiness::{take_logged, ReaderWait};
 use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RosLogger, RosNode};
-use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -134,28 +134,12 @@ fn receive_loop(
     stop: &AtomicBool,
     logger: &RosLogger,
 ) -> Result<(), String> {
-    let mut poll = Poll::new().map_err(|e| format!("cannot create a poll: {e}"))?;
-    poll.registry()
-        .register(&mut commands, Token(0), Interest::READABLE)
-        .map_err(|e| format!("cannot wait on /motor_voltages: {e}"))?;
-    let mut events = Events::with_capacity(4);
+    let mut wait = ReaderWait::new(&mut commands, "/motor_voltages")?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     while !stop.load(Ordering::Relaxed) {
-        match poll.poll(&mut events, Some(Duration::from_millis(20))) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(format!("waiting on /motor_voltages failed: {e}")),
-        }
-        loop {
-            let r = match commands.take() {
-                Ok(None) => break,
-                Ok(Some(m)) => Ok(m),
-                Err(e) => Err(e),
-            };
-            let Some(msg) = limiter.read_ok(logger, "/motor_voltages", r) else {
-                break;
-            };
+        wait.wait(Duration::from_millis(20))?;
+        while let Some(msg) = take_logged(&commands, &mut limiter, logger, "/motor_voltages") {
             let now = Instant::now();
             shared.received.fetch_add(1, Ordering::Relaxed);
             match command_voltages(&msg) {

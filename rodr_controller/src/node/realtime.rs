@@ -15,9 +15,9 @@ use super::{JointMap, MeasuredState};
 use msgs::{Float64MultiArray, JointState, Time};
 use rodr_controller::sample_stream::{Arrival, SampleStream};
 use rodr_controller::{RodrController, Sample};
+use rodr_ros::readiness::{take_logged, ReaderWait};
 use rodr_ros::{qos, LogLevel, MicrosHistogram, RateLimitedLog, RealtimeSettings};
 use rodr_ros::{RenewablePublisher, RosLogger, RosNode};
-use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver};
 use std::sync::Arc;
@@ -217,11 +217,7 @@ impl<'a> ControlLoop<'a> {
         changes: &Receiver<Change>,
         stop: &AtomicBool,
     ) -> Result<(), String> {
-        let mut poll = Poll::new().map_err(|e| format!("cannot create a poll: {e}"))?;
-        poll.registry()
-            .register(&mut states, Token(0), Interest::READABLE)
-            .map_err(|e| format!("cannot wait on /joint_states: {e}"))?;
-        let mut events = Events::with_capacity(4);
+        let mut wait = ReaderWait::new(&mut states, "/joint_states")?;
         while !stop.load(Ordering::Relaxed) {
             // With realtime.spin_us, sleep only until shortly before the next sample is due.
             let spin_from = self
@@ -231,11 +227,7 @@ impl<'a> ControlLoop<'a> {
             let timeout = spin_from.map_or(self.sigma, |t| {
                 t.saturating_duration_since(Instant::now()).min(self.sigma)
             });
-            match poll.poll(&mut events, Some(timeout)) {
-                Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(format!("waiting on /joint_states failed: {e}")),
-            }
+            wait.wait(timeout)?;
             let mut newest = self.newest_sample(&states);
             if let (None, Some(from)) = (newest, spin_from) {
                 let until = from + 2 * self.spin;
@@ -271,15 +263,7 @@ impl<'a> ControlLoop<'a> {
         states: &ros2_client::Subscription<JointState>,
     ) -> Option<MeasuredState> {
         let mut newest = None;
-        loop {
-            let r = match states.take() {
-                Ok(None) => break,
-                Ok(Some(m)) => Ok(m),
-                Err(e) => Err(e),
-            };
-            let Some(msg) = self.limiter.read_ok(self.logger, "/joint_states", r) else {
-                break;
-            };
+        while let Some(msg) = take_logged(states, &mut self.limiter, self.logger, "/joint_states") {
             self.stats.received += 1;
             match self.map.extract(&msg) {
                 Ok(s) => newest = Some(s),
