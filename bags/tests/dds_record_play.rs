@@ -192,10 +192,15 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
     assert!(commands == 10_000 || commands == 10_001, "{summary}");
     assert_eq!(summary["lost"], json!({}), "{summary}");
     assert_eq!(summary["errors"], 0);
-    assert_eq!(
-        summary["parameters"],
-        json!(["/rodr_controller", "/arm_plant_sim"])
-    );
+    // In the order the nodes answered.
+    let mut fetched: Vec<&str> = summary["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    fetched.sort_unstable();
+    assert_eq!(fetched, ["/arm_plant_sim", "/rodr_controller"], "{summary}");
     let b = Bag::open(&bag).unwrap();
     assert!(b.is_complete());
     assert_eq!(b.channel("/joint_states").unwrap().1.message_count, 10_000);
