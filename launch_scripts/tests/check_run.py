@@ -2,8 +2,9 @@
 
 Usage: check_run.py RUN_DIR SAMPLES
 - run.mcap: mcap's reader with CRC validation and the mcap-ros2-support decoder decodes every
-  message; rosbags' bare-file Reader lists the topics with their counts; /joint_states and
-  /motor_voltages have exactly SAMPLES messages (lockstep: one per sample);
+  message; rosbags' bare-file Reader lists the topics with their counts; /joint_states has
+  exactly SAMPLES messages and /motor_voltages SAMPLES (lockstep: one per sample), or one more
+  that is the controller's 0 V when it stops (when the recorder got it before it left);
 - summary.json: one JSON object, the DESIGN.md fields, finite and plausible numbers;
 - fig2_path.png, fig3_error_norm.png, fig4_voltages.png: PNG files with content.
 Prints one JSON line with what it found; exits 1 with a message at the first problem."""
@@ -27,6 +28,7 @@ bag = run / "run.mcap"
 if not bag.is_file():
     fail(f"{bag} missing")
 counts = {}
+last_voltage = None
 with open(bag, "rb") as f:
     reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
     if reader.get_header().profile != "ros2":
@@ -36,11 +38,14 @@ with open(bag, "rb") as f:
         if channel.topic == "/motor_voltages":
             if len(decoded.data) != 2 or not all(math.isfinite(v) and abs(v) <= 40 for v in decoded.data):
                 fail(f"bad voltage {list(decoded.data)}")
+            last_voltage = list(decoded.data)
 with Reader(bag) as r:
     rb = {c.topic: c.msgcount for c in r.connections}
-for topic in ("/joint_states", "/motor_voltages"):
-    if counts.get(topic) != samples or rb.get(topic) != samples:
-        fail(f"{topic}: mcap {counts.get(topic)}, rosbags {rb.get(topic)}, expected {samples}")
+stop_command = counts.get("/motor_voltages") == samples + 1 and last_voltage == [0.0, 0.0]
+for topic, expected in (("/joint_states", samples), ("/motor_voltages", samples + stop_command)):
+    if counts.get(topic) != expected or rb.get(topic) != expected:
+        fail(f"{topic}: mcap {counts.get(topic)}, rosbags {rb.get(topic)}, expected {samples}"
+             + (" (+ the 0 V stop command)" if topic == "/motor_voltages" else ""))
 summary = json.loads((run / "summary.json").read_text())
 fields = ["final_error_norm_m", "max_error_norm_last_period_m", "max_abs_error_x_after_10s_m",
           "max_abs_error_y_after_10s_m", "wall_time_s"]
