@@ -293,3 +293,34 @@ fn a_lockstep_plant_waiting_for_an_answer_stops_at_once_when_interrupted() {
     assert!(s.success(), "exit {s:?}: {}", plant.stderr());
     stop(&mut ctl);
 }
+
+#[test]
+fn samples_of_a_plant_with_a_smaller_sigma_are_counted_and_warned() {
+    // A plant at σ = 0.5 ms against a controller at 1 ms: two samples round to one k. The
+    // second used to get the cached command silently, counted as a resend.
+    if !dds_allowed("samples_of_a_plant_with_a_smaller_sigma_are_counted_and_warned") {
+        return;
+    }
+    let dir = scratch("lockstep-small-sigma");
+    let domain = 68;
+    let mut ctl = sim_time_controller(domain, &dir);
+    let mut plant = started_lockstep_plant(
+        domain,
+        &dir,
+        &["sigma_s:=0.0005", "duration_s:=0.5"],
+        &[&ctl],
+    );
+    let status = plant.wait_watching(Duration::from_secs(120), &[&ctl]);
+    assert!(status.success(), "plant failed: {}", plant.stderr());
+    stop(&mut ctl);
+    let c = ctl.last_json();
+    eprintln!("controller: {c}");
+    let merged = c["merged"].as_u64().unwrap();
+    assert!(merged >= 400, "{merged} merged samples of 1000: {c}");
+    assert_eq!(c["resent"], 0, "{c}");
+    assert!(
+        ctl.stderr().contains("plant's σ is smaller"),
+        "{}",
+        ctl.stderr()
+    );
+}
