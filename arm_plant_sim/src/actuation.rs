@@ -90,6 +90,78 @@ impl ActuationMode {
     }
 }
 
+/// Real time: the commands of a run in the order they act. Times are ns from the run's start;
+/// samples are taken every σ from 0. A command answers the newest sample before it arrived and
+/// acts when the mode says; of commands that act at the same instant the last to arrive wins.
+/// Between commands the one in force is held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandSchedule {
+    mode: ActuationMode,
+    sigma_ns: i64,
+    /// (acts at, arrived at, V), sorted by (acts at, arrived at).
+    pending: Vec<(i64, i64, [f64; 2])>,
+    current: Option<(i64, [f64; 2])>,
+}
+
+/// What the contract made of one arriving command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Scheduled {
+    /// From its sample to the moment it acts, ns.
+    pub delay_ns: i64,
+    /// It missed a fixed delay (acts on arrival instead).
+    pub late: bool,
+}
+
+impl CommandSchedule {
+    /// An empty schedule for period `sigma_ns`, room for `capacity` pending commands.
+    pub fn new(mode: ActuationMode, sigma_ns: i64, capacity: usize) -> Self {
+        Self {
+            mode,
+            sigma_ns: sigma_ns.max(1),
+            pending: Vec::with_capacity(capacity),
+            current: None,
+        }
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> ActuationMode {
+        self.mode
+    }
+
+    /// Queues a command that arrived at `at_ns`.
+    pub fn arrive(&mut self, at_ns: i64, v: [f64; 2]) -> Scheduled {
+        let sample_ns = at_ns.max(0).div_euclid(self.sigma_ns) * self.sigma_ns;
+        let since = at_ns - sample_ns;
+        let delay_ns = self.mode.acts_after_sample_ns(since, self.sigma_ns);
+        let key = (sample_ns + delay_ns, at_ns);
+        let i = self.pending.partition_point(|p| (p.0, p.1) <= key);
+        self.pending.insert(i, (key.0, key.1, v));
+        Scheduled {
+            delay_ns,
+            late: self.mode.is_late(since),
+        }
+    }
+
+    /// The command in force at `t_ns` and since when, taking every pending one that acts by
+    /// then; `applied(acts_ns, v)` sees each of those.
+    pub fn in_force(
+        &mut self,
+        t_ns: i64,
+        mut applied: impl FnMut(i64, [f64; 2]),
+    ) -> Option<(i64, [f64; 2])> {
+        let n = self.pending.partition_point(|p| p.0 <= t_ns);
+        if n > 0 {
+            for &(acts, _, v) in &self.pending[..n] {
+                applied(acts, v);
+            }
+            let (acts, _, v) = self.pending[n - 1];
+            self.pending.drain(..n);
+            self.current = Some((acts, v));
+        }
+        self.current
+    }
+}
+
 /// The substeps (of `substeps` per σ) of a lockstep period under the previous command.
 pub fn delay_substeps(delay_s: f64, sigma_s: f64, substeps: u32) -> u32 {
     ((delay_s / sigma_s * f64::from(substeps)).round() as u32).min(substeps)
@@ -116,5 +188,63 @@ mod tests {
         assert!(ActuationMode::parse("soon", 0.0, 0.001).is_err());
         assert!(ActuationMode::parse("fixed_delay", 0.002, 0.001).is_err());
         assert!(ActuationMode::parse("fixed_delay", f64::NAN, 0.001).is_err());
+    }
+
+    const MS: i64 = 1_000_000;
+
+    #[test]
+    fn a_fixed_delay_schedule_acts_at_its_slot_holds_and_lets_the_newest_win() {
+        let mode = ActuationMode::parse("fixed_delay", 0.0006, 0.001).unwrap();
+        let mut s = CommandSchedule::new(mode, MS, 8);
+        let mut applied = Vec::new();
+        // Two answers to sample 1 (t = 1 ms) before its slot at 1.6 ms: the newer one acts.
+        let a = s.arrive(MS + 300_000, [1.0, 1.0]);
+        assert_eq!(
+            a,
+            Scheduled {
+                delay_ns: 600_000,
+                late: false
+            }
+        );
+        s.arrive(MS + 500_000, [2.0, 2.0]);
+        assert_eq!(s.in_force(MS + 599_999, |t, v| applied.push((t, v))), None);
+        assert_eq!(
+            s.in_force(MS + 600_000, |t, v| applied.push((t, v))),
+            Some((MS + 600_000, [2.0, 2.0]))
+        );
+        // A late answer to sample 2 acts on arrival; nothing new after it: held.
+        let late = s.arrive(2 * MS + 800_000, [3.0, 3.0]);
+        assert_eq!(
+            late,
+            Scheduled {
+                delay_ns: 800_000,
+                late: true
+            }
+        );
+        assert_eq!(
+            s.in_force(5 * MS, |t, v| applied.push((t, v))),
+            Some((2 * MS + 800_000, [3.0, 3.0]))
+        );
+        assert_eq!(
+            applied.len(),
+            3,
+            "each queued command is seen once: {applied:?}"
+        );
+    }
+
+    #[test]
+    fn next_tick_and_on_arrival_schedules_act_when_their_contract_says() {
+        let next = ActuationMode::parse("next_tick", 0.0, 0.001).unwrap();
+        let mut s = CommandSchedule::new(next, MS, 8);
+        assert_eq!(s.arrive(3 * MS + 900_000, [1.0, 0.0]).delay_ns, MS);
+        assert_eq!(s.in_force(4 * MS - 1, |_, _| {}), None);
+        assert_eq!(s.in_force(4 * MS, |_, _| {}), Some((4 * MS, [1.0, 0.0])));
+        let now = ActuationMode::parse("on_arrival", 0.0, 0.001).unwrap();
+        let mut s = CommandSchedule::new(now, MS, 8);
+        s.arrive(3 * MS + 250_000, [1.0, 0.0]);
+        assert_eq!(
+            s.in_force(3 * MS + 250_000, |_, _| {}),
+            Some((3 * MS + 250_000, [1.0, 0.0]))
+        );
     }
 }

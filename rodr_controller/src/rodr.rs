@@ -109,7 +109,8 @@ impl RodrController {
         &self.model
     }
 
-    /// The Riccati recursion (its current gain, convergence, closed-loop eigenvalues).
+    /// The paper's Riccati recursion (its current gain, convergence, closed-loop eigenvalues);
+    /// with `lq_design: delay_augmented` it is not advanced (the augmented one is used).
     pub fn riccati(&self) -> &RiccatiGain {
         &self.riccati
     }
@@ -125,10 +126,8 @@ impl RodrController {
         spec: TrajectorySpec,
         t_now_s: f64,
     ) -> Result<(), ControllerError> {
-        let blend = self.params.blend_s;
-        self.reference.set(spec.clone(), t_now_s, blend)?;
-        self.params.trajectory = spec;
-        Ok(())
+        let built = spec.build()?;
+        self.set_built_trajectory(spec, built, t_now_s)
     }
 
     /// As [`set_trajectory`](Self::set_trajectory) with `spec` already built (`spec.build()`).
@@ -320,22 +319,29 @@ impl RodrController {
             desired,
             saturated,
             lumped_uncertainty_v: psi,
-            gain_converged: self.riccati.is_converged(),
+            gain_converged: self.gain_converged(),
         })
     }
 }
 
 impl RodrController {
     /// U_1 = −K_k E_k (eq. 29), or −K_k [E_k; W_{k-1}] with the delay-augmented gain.
+    /// (Only the recursion in use is advanced.)
     fn lq_term(&mut self, e: &Vector4<f64>) -> Vector2<f64> {
-        let k_gain = *self.riccati.advance();
         match self.augmented.as_mut() {
-            None => -(k_gain * e),
+            None => -(*self.riccati.advance() * e),
             Some(aug) => {
                 let z = Vector6::new(e[0], e[1], e[2], e[3], self.w_prev[0], self.w_prev[1]);
                 -(*aug.advance() * z)
             }
         }
+    }
+
+    /// True once the gain in use has converged.
+    fn gain_converged(&self) -> bool {
+        self.augmented
+            .as_ref()
+            .map_or(self.riccati.is_converged(), RiccatiGain::is_converged)
     }
 }
 

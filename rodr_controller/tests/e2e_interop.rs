@@ -485,14 +485,17 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     assert_eq!(p["samples"], 5000);
     stop(&mut ctl);
     let c = ctl.last_json();
-    // Every answer, the re-sent ones, and the 0 V the controller publishes when it stops.
-    let sent = c["answered"].as_u64().unwrap()
+    // Every answer and the re-sent ones; then the 0 V the controller publishes when it stops,
+    // if it reached echo.py before the controller left.
+    let answers_sent = c["answered"].as_u64().unwrap()
         + c["resent"].as_u64().unwrap()
-        + c["merged"].as_u64().unwrap()
-        + 1;
+        + c["merged"].as_u64().unwrap();
+    let sent = answers_sent + 1;
     assert_eq!(c["answered"], 5000);
     // Let echo.py drain what it has, then stop it.
     let drained = wait_until(Duration::from_secs(30), || {
+        json_lines(&echo.stdout()).len() as u64 >= answers_sent
+    }) && wait_until(Duration::from_secs(1), || {
         json_lines(&echo.stdout()).len() as u64 >= sent
     });
     stop(&mut echo);
@@ -536,8 +539,14 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     let same = |a: &[f64; 2], b: &[f64; 2]| {
         a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()
     };
-    let (closing, answers) = echoed.split_last().unwrap();
-    assert_eq!(closing, &[0.0, 0.0], "the controller's last command is 0 V");
+    let closing_echoed = echoed.len() as u64 == sent;
+    let answers = if closing_echoed {
+        let (closing, answers) = echoed.split_last().unwrap();
+        assert_eq!(closing, &[0.0, 0.0], "the controller's last command is 0 V");
+        answers
+    } else {
+        &echoed[..]
+    };
     let mut next = 0usize;
     let mut repeats = 0u64;
     for (i, e) in answers.iter().enumerate() {
@@ -551,10 +560,10 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
         next += k + 1;
     }
     assert_eq!(
-        echoed.len() as u64,
-        sent,
-        "echo.py got {} of {sent} commands",
-        echoed.len()
+        answers.len() as u64,
+        answers_sent,
+        "echo.py got {} of {answers_sent} answers",
+        answers.len()
     );
     assert!(same(&echoed[0], &applied[0]), "sample 0 not echoed");
 }

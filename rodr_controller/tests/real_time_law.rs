@@ -64,7 +64,7 @@ fn a_gap_in_the_samples_is_not_read_as_uncertainty() {
     }
     eprintln!("largest spurious correction after a 139 ms gap: {worst:.2} V");
     assert!(
-        worst > 1.0,
+        worst > 10.0,
         "the gap read as uncertainty moves V by only {worst} V"
     );
 }

@@ -4,7 +4,7 @@
 //!
 //! A receiver thread waits on the `/motor_voltages` reader (mio readiness) and time-stamps each
 //! command on arrival, plus an emulated extra delay drawn from `actuation.extra_delay_s`. The
-//! command then acts when the actuation contract says ([`ActuationMode`]): on arrival, at the
+//! command then acts when the actuation contract says ([`arm_plant_sim::actuation`]): on arrival, at the
 //! next sample instant, or a fixed delay after the newest sample (late ones on arrival), to the
 //! RK4 substep (σ/substeps): each period is integrated at its end with the commands at the times
 //! they act. A period without a new command holds the previous one; 0 V once the command in force
@@ -12,7 +12,7 @@
 
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
-use arm_plant_sim::actuation::ActuationMode;
+use arm_plant_sim::actuation::CommandSchedule;
 use arm_plant_sim::ArmPlant;
 use msgs::{Float64MultiArray, Time};
 use nalgebra::Vector2;
@@ -168,15 +168,11 @@ fn receive_loop(
     Ok(())
 }
 
-/// The commands of the run in the order they act, and what the contract made of them.
+/// The run's commands as the actuation contract schedules them ([`CommandSchedule`], in ns
+/// from `start`), what it made of them, and the log of every applied command.
 struct Actuator {
-    mode: ActuationMode,
+    schedule: CommandSchedule,
     start: Instant,
-    sigma_ns: i64,
-    /// Commands that have arrived, with the instant they act (sorted by it).
-    pending: Vec<(Instant, [f64; 2])>,
-    /// The command in force and since when.
-    current: Option<(Instant, [f64; 2])>,
     late: u64,
     /// Sample instant → the command acts, µs.
     delay: MicrosHistogram,
@@ -184,46 +180,29 @@ struct Actuator {
 }
 
 impl Actuator {
-    /// The newest sample instant at or before `at` (samples are published every σ from start).
-    fn sample_before(&self, at: Instant) -> Instant {
-        let since =
-            i64::try_from(at.saturating_duration_since(self.start).as_nanos()).unwrap_or(i64::MAX);
-        let k = since.div_euclid(self.sigma_ns);
-        self.start + Duration::from_nanos((k * self.sigma_ns).unsigned_abs())
+    fn ns_since_start(&self, t: Instant) -> i64 {
+        i64::try_from(t.saturating_duration_since(self.start).as_nanos()).unwrap_or(i64::MAX)
     }
 
-    /// Queues commands that arrived, each at the instant it acts.
+    /// Queues the commands that arrived.
     fn arrived(&mut self, arrivals: &mut Vec<(Instant, [f64; 2])>) {
-        arrivals.sort_by_key(|a| a.0);
-        for &(at, v) in arrivals.iter() {
-            let sample = self.sample_before(at);
-            let since = i64::try_from((at - sample).as_nanos()).unwrap_or(i64::MAX);
-            if self.mode.is_late(since) {
-                self.late += 1;
-            }
-            let after = self.mode.acts_after_sample_ns(since, self.sigma_ns);
-            self.delay.record((after.max(0) / 1000) as u64);
-            let acts = sample + Duration::from_nanos(after.unsigned_abs());
-            let i = self.pending.partition_point(|p| p.0 <= acts);
-            self.pending.insert(i, (acts, v));
+        for (at, v) in arrivals.drain(..) {
+            let scheduled = self.schedule.arrive(self.ns_since_start(at), v);
+            self.late += u64::from(scheduled.late);
+            self.delay.record((scheduled.delay_ns.max(0) / 1000) as u64);
         }
-        arrivals.clear();
     }
 
-    /// The command in force at `t` (taking every pending one that acts by then).
+    /// The command in force at `t` and since when.
     fn at(&mut self, t: Instant) -> Option<(Instant, [f64; 2])> {
-        let n = self.pending.partition_point(|p| p.0 <= t);
-        if n > 0 {
-            let (acts, v) = self.pending[n - 1];
-            if let Some(w) = self.log.as_mut() {
-                for (a, v) in &self.pending[..n] {
-                    let _ = writeln!(w, "{},{},{}", (*a - self.start).as_secs_f64(), v[0], v[1]);
-                }
+        let t_ns = self.ns_since_start(t);
+        let log = &mut self.log;
+        let in_force = self.schedule.in_force(t_ns, |acts_ns, v| {
+            if let Some(w) = log.as_mut() {
+                let _ = writeln!(w, "{},{},{}", acts_ns as f64 * 1e-9, v[0], v[1]);
             }
-            self.pending.drain(..n);
-            self.current = Some((acts, v));
-        }
-        self.current
+        });
+        in_force.map(|(acts_ns, v)| (self.start + Duration::from_nanos(acts_ns.unsigned_abs()), v))
     }
 }
 
@@ -262,12 +241,10 @@ fn sim_loop(
         )),
     };
     let start = Instant::now();
+    let sigma_ns = i64::try_from(sigma.as_nanos()).unwrap_or(i64::MAX).max(1);
     let mut act = Actuator {
-        mode: settings.actuation,
+        schedule: CommandSchedule::new(settings.actuation, sigma_ns, 1024),
         start,
-        sigma_ns: i64::try_from(sigma.as_nanos()).unwrap_or(i64::MAX).max(1),
-        pending: Vec::with_capacity(1024),
-        current: None,
         late: 0,
         delay: MicrosHistogram::new(100_000),
         log,
@@ -348,7 +325,7 @@ fn sim_loop(
     }
     let summary = format!(
         "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"actuation\": \"{}\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {}, \"held_periods\": {}, \"late_commands\": {}, \"actuation_delay\": {}, \"late_periods\": {}, \"publish_lateness\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
-        act.mode.name(),
+        act.schedule.mode().name(),
         start.elapsed().as_secs_f64(),
         shared.received.load(Ordering::Relaxed),
         shared.refused.load(Ordering::Relaxed),
