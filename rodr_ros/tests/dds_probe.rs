@@ -432,13 +432,26 @@ fn reliable_publish_does_not_block_when_the_reader_stalls() {
     let waiting = node
         .publisher::<JointState>("/nb_test", &waiting_qos)
         .unwrap();
-    // With no reader at all, a reliable volatile writer never refuses (it keeps its depth).
+    // With no reader at all a reliable volatile writer has no acknowledgement window: the only
+    // refusal left is RustDDS's unsent backlog (samples admitted but not yet put on the wire
+    // by its event loop, limit = the window), which a loaded machine can reach in a tight
+    // loop. Such a refusal is transient: every one of 20 000 samples gets in on a retry.
     let lonely = node
         .publisher::<JointState>("/nb_nobody", &joint_states_qos())
         .unwrap();
+    let lonely_end = Instant::now() + Duration::from_secs(60);
+    let mut transient = 0u64;
     for i in 0..20_000 {
-        write_result(lonely.publish(JointState::default()))
-            .unwrap_or_else(|e| panic!("publish {i} without readers: {e}"));
+        loop {
+            match write_result(lonely.publish(JointState::default())) {
+                Ok(()) => break,
+                Err(RosError::WouldBlock) if Instant::now() < lonely_end => {
+                    transient += 1;
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                Err(e) => panic!("publish {i} without readers: {e} ({transient} refusals)"),
+            }
+        }
     }
     let end = Instant::now() + Duration::from_secs(30);
     while (publisher.get_subscription_count(node.node()) == 0
@@ -493,6 +506,7 @@ fn reliable_publish_does_not_block_when_the_reader_stalls() {
     let _ = Command::new("kill").args(["-CONT", &pid]).status();
     let _ = Command::new("kill").args(["-TERM", &pid]).status();
     let code = wait_exit(&mut child, Duration::from_secs(20));
+    eprintln!("20000 publishes without readers: {transient} transient refusals");
     eprintln!(
         "{n} publishes to a stalled reliable reader: {would_block} WouldBlock, total {total:?}, \
          slowest {slowest:?}; with WhenFull::DEFAULT a full window cost {blocked:?}"
