@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 pub const MAX_SIGMA_S: f64 = 1.0;
 /// Largest timeout accepted, s.
 pub const MAX_TIMEOUT_S: f64 = 3600.0;
+/// The longest 0 V hold at stop, s (a launch system kills a node that takes much longer).
+pub const MAX_STOP_ZERO_HOLD_S: f64 = 5.0;
 
 /// The LQ weights of eq. (30): Q = diag(q_diag), R = diag(r_diag).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -72,6 +74,9 @@ pub struct ControllerParams {
     pub blend_s: f64,
     /// Real-time mode: a joint state older than this commands 0 V, s.
     pub state_timeout_s: f64,
+    /// At stop, both modes keep publishing 0 V every σ for this long before the writer is
+    /// dropped, so the reliable protocol can repair a lost 0 V (s; 0 = one 0 V only).
+    pub stop_zero_hold_s: f64,
     pub uncertainty_feedback: UncertaintyFeedback,
     /// Known delay d from the sample to the moment its command acts, s (0 ≤ d ≤ σ). The time-delay
     /// estimate then books the last period's input as V_{k-2} over d and V_{k-1} over σ − d
@@ -92,6 +97,7 @@ impl Default for ControllerParams {
             trajectory: TrajectorySpec::default(),
             blend_s: 2.0,
             state_timeout_s: 0.05,
+            stop_zero_hold_s: 0.3,
             uncertainty_feedback: UncertaintyFeedback::Applied,
             actuation_delay_s: 0.0,
             lq_design: LqDesign::Paper,
@@ -168,6 +174,18 @@ impl ControllerParams {
             return Err(invalid(
                 "state_timeout_s",
                 format!("{} must be in (0, {MAX_TIMEOUT_S}] s", self.state_timeout_s),
+            ));
+        }
+        if !(self.stop_zero_hold_s.is_finite()
+            && self.stop_zero_hold_s >= 0.0
+            && self.stop_zero_hold_s <= MAX_STOP_ZERO_HOLD_S)
+        {
+            return Err(invalid(
+                "stop_zero_hold_s",
+                format!(
+                    "{} must be in [0, {MAX_STOP_ZERO_HOLD_S}] s",
+                    self.stop_zero_hold_s
+                ),
             ));
         }
         if !(self.actuation_delay_s.is_finite()

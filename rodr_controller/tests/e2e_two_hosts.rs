@@ -71,3 +71,60 @@ fn the_pair_drives_the_plant_across_a_lossy_link() {
     // Every voltage the controller sent was finite and within its limit.
     assert_eq!(c["refused_states"], 0, "{c}");
 }
+
+/// Issue 12 item 3: the 0 V a stopping controller sends must reach the plant even when the
+/// link is dark at that moment. The controller's side of the link drops everything from just
+/// before its SIGINT until 150 ms after; the controller holds 0 V (every σ, writer alive) for
+/// `stop_zero_hold_s`, so once the link is back the plant gets it. Before the hold, three 0 V
+/// within 15 ms then a dropped writer were all lost and the plant kept the last tracking command.
+#[test]
+fn a_controller_stopped_while_the_link_is_dark_still_leaves_0_v() {
+    if !dds_allowed("a_controller_stopped_while_the_link_is_dark_still_leaves_0_v") {
+        return;
+    }
+    let hosts = TwoHosts::new("stop", 0).expect("two network namespaces and a veth pair (root)");
+    let dir = scratch("two-hosts-stop");
+    let domain = 72;
+    let mut ctl = TwoHosts::spawn(
+        &hosts.controller,
+        "controller",
+        &bin("rodr_controller"),
+        &["--ros-args", "-p", "stop_zero_hold_s:=2.0"],
+        domain,
+        &dir,
+    );
+    let mut plant = TwoHosts::spawn(
+        &hosts.plant,
+        "plant",
+        &bin("arm_plant_sim"),
+        &["--ros-args", "-p", "duration_s:=600.0"],
+        domain,
+        &dir,
+    );
+    wait_for(
+        Duration::from_secs(120),
+        &[&ctl, &plant],
+        "the controller's first command",
+        || ctl.stderr().contains("first joint state stepped"),
+    );
+    // A moment of tracking, so that without the hold the plant's newest command would be a
+    // tracking one (what the test passes on does not depend on this time).
+    std::thread::sleep(Duration::from_millis(500));
+    TwoHosts::blackout(&hosts.controller).unwrap();
+    let ns = hosts.controller.clone();
+    let lift = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(150));
+        TwoHosts::lift_blackout(&ns)
+    });
+    stop(&mut ctl);
+    let dropped = lift.join().unwrap().unwrap();
+    assert!(dropped > 0, "the blackout dropped nothing");
+    stop(&mut plant);
+    let p = plant.last_json();
+    assert!(p["commands_received"].as_u64().unwrap() > 10, "{p}");
+    assert_eq!(
+        p["last_command_v"],
+        serde_json::json!([0.0, 0.0]),
+        "the plant was left at its last tracking command: {p}"
+    );
+}

@@ -43,7 +43,11 @@ impl TwoHosts {
             plant: format!("rodr-{tag}-p{id}"),
             controller: format!("rodr-{tag}-c{id}"),
         };
-        let (va, vb) = (format!("rpa{id}"), format!("rpb{id}"));
+        // Interface names are at most 15 bytes: the pid and a per-process count keep them unique
+        // when several tests of one process build their pairs at once.
+        static PAIRS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = PAIRS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let (va, vb) = (format!("rp{n}a{id}"), format!("rp{n}b{id}"));
         ip(&["netns", "add", &hosts.plant])?;
         ip(&["netns", "add", &hosts.controller])?;
         ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb])?;
@@ -92,29 +96,49 @@ impl TwoHosts {
         Proc::spawn(name, Path::new("ip"), &full, domain, dir)
     }
 
-    /// Packets the loss rule of namespace `ns` dropped so far.
-    pub fn dropped(ns: &str) -> u64 {
-        let out = Command::new("ip")
-            .args([
+    /// Starts dropping every packet namespace `ns` sends (a link that goes dark).
+    pub fn blackout(ns: &str) -> Result<(), String> {
+        let nft = |rule: &str| run("ip", &["netns", "exec", ns, "nft", rule]);
+        nft("add table inet rodr_blackout")?;
+        nft("add chain inet rodr_blackout out { type filter hook output priority 0; }")?;
+        nft("add rule inet rodr_blackout out oifname != \"lo\" counter drop")
+    }
+
+    /// Ends [`TwoHosts::blackout`]; returns the packets it dropped.
+    pub fn lift_blackout(ns: &str) -> Result<u64, String> {
+        let dropped = counted_drops(ns, "rodr_blackout");
+        run(
+            "ip",
+            &[
                 "netns",
                 "exec",
                 ns,
                 "nft",
-                "list",
-                "table",
-                "inet",
-                "rodr_lossy",
-            ])
-            .output();
-        let text = out
-            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-            .unwrap_or_default();
-        text.split_whitespace()
-            .skip_while(|w| *w != "packets")
-            .nth(1)
-            .and_then(|n| n.parse().ok())
-            .unwrap_or(0)
+                "delete table inet rodr_blackout",
+            ],
+        )?;
+        Ok(dropped)
     }
+
+    /// Packets the loss rule of namespace `ns` dropped so far.
+    pub fn dropped(ns: &str) -> u64 {
+        counted_drops(ns, "rodr_lossy")
+    }
+}
+
+/// The packet counter of the drop rule in nft table `table` of namespace `ns` (0 if none).
+fn counted_drops(ns: &str, table: &str) -> u64 {
+    let out = Command::new("ip")
+        .args(["netns", "exec", ns, "nft", "list", "table", "inet", table])
+        .output();
+    let text = out
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    text.split_whitespace()
+        .skip_while(|w| *w != "packets")
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
 }
 
 impl Drop for TwoHosts {

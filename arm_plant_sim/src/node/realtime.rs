@@ -39,6 +39,8 @@ struct Shared {
     refused: AtomicU64,
     received: AtomicU64,
     command_timeout_ns: AtomicU64,
+    /// The newest valid command received, V (reported at exit: a controller's stop must leave 0 V).
+    last_command_v: Mutex<Option<[f64; 2]>>,
 }
 
 pub fn run(
@@ -58,6 +60,7 @@ pub fn run(
         refused: AtomicU64::new(0),
         received: AtomicU64::new(0),
         command_timeout_ns: AtomicU64::new((settings.command_timeout_s * 1e9) as u64),
+        last_command_v: Mutex::new(None),
     });
     let logger = node.logger().clone();
     // A controller that dies stays matched for RustDDS's lease; renew a writer whose window stays full.
@@ -144,6 +147,9 @@ fn receive_loop(
             shared.received.fetch_add(1, Ordering::Relaxed);
             match command_voltages(&msg) {
                 Ok(v) => {
+                    if let Ok(mut last) = shared.last_command_v.lock() {
+                        *last = Some(v);
+                    }
                     let extra = if extra_delay_s[1] > 0.0 {
                         rng.gen_range(extra_delay_s[0]..=extra_delay_s[1])
                     } else {
@@ -214,6 +220,13 @@ struct SimStats {
     held_periods: u64,
     late_periods: u64,
     publish_failures: u64,
+}
+
+fn last_command_json(shared: &Shared) -> String {
+    match shared.last_command_v.lock().ok().and_then(|last| *last) {
+        Some([a, b]) => format!("[{a:?}, {b:?}]"),
+        None => "null".into(),
+    }
 }
 
 fn sim_loop(
@@ -324,7 +337,7 @@ fn sim_loop(
         let _ = w.flush();
     }
     let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"actuation\": \"{}\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {}, \"held_periods\": {}, \"late_commands\": {}, \"actuation_delay\": {}, \"late_periods\": {}, \"publish_lateness\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
+        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"actuation\": \"{}\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {}, \"held_periods\": {}, \"late_commands\": {}, \"actuation_delay\": {}, \"late_periods\": {}, \"publish_lateness\": {}, \"publish_failures\": {}, \"writer_renewals\": {}, \"last_command_v\": {}}}",
         act.schedule.mode().name(),
         start.elapsed().as_secs_f64(),
         shared.received.load(Ordering::Relaxed),
@@ -336,7 +349,8 @@ fn sim_loop(
         stats.late_periods,
         stats.publish_lateness.json(),
         stats.publish_failures,
-        states.renewals()
+        states.renewals(),
+        last_command_json(shared)
     );
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");

@@ -153,13 +153,16 @@ pub fn run(
             }
         }
     });
-    // Leave a plant still running at 0 V rather than at the last answer.
+    // Leave a plant still running at 0 V rather than at the last answer: one 0 V (a lockstep
+    // plant takes each command as the answer to a state), then the writer stays for
+    // stop_zero_hold_s so the reliable protocol can repair it if it was lost.
     if voltages
         .publish(Float64MultiArray::motor_voltages(&[0.0, 0.0]))
         .is_err()
     {
         counters.publish_failures += 1;
     }
+    std::thread::sleep(Duration::from_secs_f64(ctl.params().stop_zero_hold_s));
     let summary = format!(
         "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"merged\": {}, \"refused\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
         counters.answered,

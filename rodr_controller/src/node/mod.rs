@@ -38,7 +38,8 @@ TIME
                        σ while the newest state is older than state_timeout_s
 
 PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names,
-            uncertainty_feedback, actuation_delay_s, realtime.*, use_sim_time)
+            uncertainty_feedback, actuation_delay_s, stop_zero_hold_s, realtime.*,
+            use_sim_time)
   sigma_s                   double    0.001   sampling period σ, s
   lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
   voltage_limit_v           double    40      the command is clipped to ±this
@@ -52,6 +53,8 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
   trajectory.period_s       double    20      period of the waypoint curve, s
   trajectory.blend_s        double    2       a change of trajectory blends over this time, s
   state_timeout_s           double    0.05    real time: older joint states command 0 V
+  stop_zero_hold_s          double    0.3     at stop, 0 V every σ for this long before the
+                                              writer goes (reliable repair of a lost 0 V)
   uncertainty_feedback      string    applied   which U_{k-1} the time-delay estimate uses
   actuation_delay_s         double    0       known sample-to-actuation delay d (0 ≤ d ≤ σ) that the
                                               time-delay estimate accounts for (real time): the
@@ -133,6 +136,28 @@ impl JointMap {
 }
 
 /// The messages of one answer.
+/// At stop: 0 V every `sigma` for `hold_s` (at least once), through `publish`, so a 0 V lost on
+/// the way is repaired (reliable QoS, writer still alive) or superseded before the writer goes.
+/// ros2-client 0.12's `Publisher` cannot wait for acknowledgements, so the hold is timed; returns
+/// how many 0 V were refused.
+pub fn hold_zero_voltage(
+    mut publish: impl FnMut(Float64MultiArray) -> bool,
+    sigma: std::time::Duration,
+    hold_s: f64,
+) -> u64 {
+    let end = std::time::Instant::now() + std::time::Duration::from_secs_f64(hold_s.max(0.0));
+    let mut refused = 0;
+    loop {
+        if !publish(Float64MultiArray::motor_voltages(&[0.0, 0.0])) {
+            refused += 1;
+        }
+        if std::time::Instant::now() + sigma > end {
+            return refused;
+        }
+        std::thread::sleep(sigma);
+    }
+}
+
 pub fn voltage_message(cmd: &Command) -> Float64MultiArray {
     Float64MultiArray::motor_voltages(&[cmd.voltage_v[0], cmd.voltage_v[1]])
 }

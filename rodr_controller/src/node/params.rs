@@ -22,6 +22,7 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "nominal.gear_ratio",
     "uncertainty_feedback",
     "actuation_delay_s",
+    "stop_zero_hold_s",
     "lq.design",
     "use_sim_time",
     "realtime.priority",
@@ -84,6 +85,10 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         (
             "state_timeout_s".into(),
             ParamValue::Double(p.state_timeout_s),
+        ),
+        (
+            "stop_zero_hold_s".into(),
+            ParamValue::Double(p.stop_zero_hold_s),
         ),
         (
             "uncertainty_feedback".into(),
@@ -154,6 +159,11 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         trajectory: trajectory_spec(m)?,
         blend_s: f64_of(m, "trajectory.blend_s")?,
         state_timeout_s: f64_of(m, "state_timeout_s")?,
+        // Not a parameter of the law, and absent from bags recorded before it existed.
+        stop_zero_hold_s: match m.get("stop_zero_hold_s") {
+            Some(_) => f64_of(m, "stop_zero_hold_s")?,
+            None => ControllerParams::default().stop_zero_hold_s,
+        },
         uncertainty_feedback: feedback,
         actuation_delay_s: f64_of(m, "actuation_delay_s")?,
         lq_design: match get(m, "lq.design")?.as_str() {

@@ -354,6 +354,10 @@ impl<'a> ControlLoop<'a> {
             Ok(cmd) => {
                 self.stats.commanded += 1;
                 self.publish(voltage_message(&cmd));
+                if self.stats.commanded == 1 {
+                    self.logger
+                        .info("first joint state stepped: commanding /motor_voltages");
+                }
                 let stamp = Time::from_nanos(self.stream.stamp_of(t_s));
                 let response_ns = ros_now_ns().saturating_sub(s.stamp_ns);
                 self.stats
@@ -429,10 +433,12 @@ impl<'a> ControlLoop<'a> {
     /// Leaves the motors at 0 V rather than at the last command until the driver's watchdog,
     /// and prints the statistics.
     fn stop_motors(&mut self) {
-        for _ in 0..3 {
-            self.publish(zero_voltage());
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        let voltages = self.voltages;
+        self.stats.publish_failures += super::hold_zero_voltage(
+            |msg| voltages.publish(msg).is_ok(),
+            self.sigma,
+            self.ctl.params().stop_zero_hold_s,
+        );
         let summary = self
             .stats
             .json(self.voltages.renewals() + self.reference.renewals());
