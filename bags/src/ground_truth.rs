@@ -11,9 +11,12 @@
 //! The voltage of a row is the newest command the recorder had received before the next joint
 //! state (the command in force over the period that follows), or the previous row's.
 
+use std::collections::{BTreeMap, VecDeque};
+
 use nalgebra::Vector2;
 
 use crate::recorded::{self, Recorded};
+use crate::stream::RunMsg;
 
 /// One sample of a real-time run: t from the first reference's stamp, q, q_d at the same
 /// instant, the command in force.
@@ -104,6 +107,195 @@ pub fn realtime_rows(rec: &Recorded, joint_names: &[String], left_out: &mut u64)
         }
     }
     rows
+}
+
+/// The command in force as voltages stream in (log-time order): after every voltage logged
+/// before a given time.
+#[derive(Debug, Clone, Copy, Default)]
+struct InForce {
+    tail_ns: u64,
+    before_tail: Option<Vector2<f64>>,
+    at_tail: Option<Vector2<f64>>,
+}
+
+impl InForce {
+    fn push(&mut self, log_time_ns: u64, data: &[f64]) {
+        if log_time_ns > self.tail_ns {
+            self.before_tail = self.at_tail;
+            self.tail_ns = log_time_ns;
+        }
+        if let [v1, v2] = data[..] {
+            self.at_tail = Some(Vector2::new(v1, v2));
+        }
+    }
+
+    /// The command in force after every voltage logged strictly before `log_time_ns` (all seen so
+    /// far are logged at or before it: the stream is in log-time order).
+    fn before(&self, log_time_ns: u64) -> Option<Vector2<f64>> {
+        if self.tail_ns < log_time_ns {
+            self.at_tail
+        } else {
+            self.before_tail
+        }
+    }
+}
+
+/// A joint state waiting for its q_d (a reference after its stamp) and its command.
+#[derive(Debug, Clone, Copy)]
+struct Waiting {
+    m: Option<recorded::Measured>,
+    v: Option<Option<Vector2<f64>>>,
+}
+
+/// How far before the last measured state knots are kept (a later state stamped earlier still
+/// finds its references), ns.
+const KNOT_KEEP_NS: i64 = 1_000_000_000;
+
+/// The real-time rows computed as the run streams in (see the module doc): the same rows as
+/// [`realtime_rows`] with the references of a small window only. A state is measured once a
+/// reference stamped after it has arrived, or once every recorded reference has.
+#[derive(Debug, Clone)]
+pub struct RealtimePairer {
+    names: Vec<String>,
+    knots: BTreeMap<i64, Knot>,
+    origin: Option<i64>,
+    newest_knot: Option<i64>,
+    references_left: u64,
+    waiting: VecDeque<Waiting>,
+    in_force: InForce,
+    left_out: u64,
+    out_of_order: u64,
+}
+
+impl RealtimePairer {
+    /// For these joint names; `references` is how many references the bag holds.
+    pub fn new(joint_names: &[String], references: u64) -> Self {
+        RealtimePairer {
+            names: joint_names.to_vec(),
+            knots: BTreeMap::new(),
+            origin: None,
+            newest_knot: None,
+            references_left: references,
+            waiting: VecDeque::new(),
+            in_force: InForce::default(),
+            left_out: 0,
+            out_of_order: 0,
+        }
+    }
+
+    /// Takes the next message of the run; rows that became complete go to `out`, in order.
+    pub fn push(&mut self, msg: &RunMsg, out: &mut impl FnMut(Row)) {
+        match msg {
+            RunMsg::State(s) => {
+                if let Some(prev) = self.waiting.back_mut().filter(|w| w.v.is_none()) {
+                    prev.v = Some(self.in_force.before(s.log_time_ns));
+                }
+                let m = recorded::extract(&self.names, &s.msg).ok();
+                self.waiting.push_back(Waiting { m, v: None });
+            }
+            RunMsg::Voltage(v) => self.in_force.push(v.log_time_ns, &v.msg.data),
+            RunMsg::Reference(r) => {
+                self.references_left = self.references_left.saturating_sub(1);
+                if let Ok(m) = recorded::extract(&self.names, &r.msg) {
+                    self.add_knot(m);
+                }
+            }
+            RunMsg::Event(_) => {}
+        }
+        self.drain(false, out);
+    }
+
+    fn add_knot(&mut self, m: recorded::Measured) {
+        let stamp = m.stamp_ns;
+        if self.newest_knot.is_some_and(|n| stamp < n) {
+            self.out_of_order += 1;
+        }
+        self.newest_knot = Some(self.newest_knot.map_or(stamp, |n| n.max(stamp)));
+        self.origin = Some(self.origin.map_or(stamp, |o| o.min(stamp)));
+        self.knots.entry(stamp).or_insert(Knot {
+            stamp_ns: stamp,
+            q_rad: m.q_rad,
+            qdot_radps: m.qdot_radps,
+        });
+    }
+
+    /// Measures the waiting states whose inputs are all known (`end`: the stream is over).
+    fn drain(&mut self, end: bool, out: &mut impl FnMut(Row)) {
+        let no_more_knots = end || self.references_left == 0;
+        while let Some(w) = self.waiting.front().copied() {
+            let v = match (w.v, end) {
+                (Some(v), _) => v,
+                (None, true) => self.in_force.at_tail,
+                (None, false) => return,
+            };
+            let decided = match w.m {
+                None => true,
+                Some(m) => no_more_knots || self.newest_knot.is_some_and(|n| n > m.stamp_ns),
+            };
+            if !decided {
+                return;
+            }
+            self.waiting.pop_front();
+            self.measure(w.m, v, out);
+        }
+    }
+
+    fn measure(
+        &mut self,
+        m: Option<recorded::Measured>,
+        v: Option<Vector2<f64>>,
+        out: &mut impl FnMut(Row),
+    ) {
+        let q_d = m.and_then(|m| self.desired_at(m.stamp_ns));
+        match (m, q_d, v, self.origin) {
+            (Some(m), Some(q_d), Some(v), Some(origin)) => {
+                out((
+                    (m.stamp_ns - origin) as f64 * 1e-9,
+                    Vector2::from(m.q_rad),
+                    Vector2::from(q_d),
+                    v,
+                ));
+                self.forget_knots_before(m.stamp_ns - KNOT_KEEP_NS);
+            }
+            _ => self.left_out += 1,
+        }
+    }
+
+    fn desired_at(&self, t_ns: i64) -> Option<[f64; 2]> {
+        let (_, a) = self.knots.range(..=t_ns).next_back()?;
+        if a.stamp_ns == t_ns {
+            return Some(a.q_rad);
+        }
+        let (_, b) = self.knots.range(t_ns + 1..).next()?;
+        Some(hermite(a, b, t_ns))
+    }
+
+    /// Drops knots before the last one at or before `t_ns` (kept: it brackets later states).
+    fn forget_knots_before(&mut self, t_ns: i64) {
+        let Some((&keep, _)) = self.knots.range(..=t_ns).next_back() else {
+            return;
+        };
+        if self.knots.len() > 64 && self.knots.first_key_value().is_some_and(|(&k, _)| k < keep) {
+            self.knots = self.knots.split_off(&keep);
+        }
+    }
+
+    /// The rows still waiting, at the end of the stream.
+    pub fn finish(&mut self, out: &mut impl FnMut(Row)) {
+        self.drain(true, out);
+    }
+
+    /// Joint states left out (see [`realtime_rows`]).
+    pub fn left_out(&self) -> u64 {
+        self.left_out
+    }
+
+    /// References that arrived stamped before an earlier-arrived one: the window assumes they
+    /// come in stamp order (the controller stamps them so), so such a bag may differ from
+    /// [`realtime_rows`].
+    pub fn out_of_order(&self) -> u64 {
+        self.out_of_order
+    }
 }
 
 #[cfg(test)]

@@ -11,12 +11,17 @@
 //! - [`params`]: the nodes' parameters stored in the bag, and the nodes' parameter mappings;
 //! - [`report`]: the run summary of DESIGN.md from a recorded run; [`replay`]: the recorded
 //!   joint states through a fresh controller, compared bit for bit with the recorded commands;
-//!   [`recorded`]: what both read from a bag.
+//!   [`recorded`]: what both read from a bag; [`stream`] and [`feed`]: the run read as a stream
+//!   in log-time order, so `report`, `replay` and `plot` hold what their output needs, not the
+//!   bag ([`summary`]: the run summary in one pass); [`in_memory`]: the former in-memory report
+//!   and replay, the reference the streaming ones are tested against.
 
 pub mod dds;
 pub mod error;
 pub mod export;
+pub mod feed;
 pub mod ground_truth;
+pub mod in_memory;
 pub mod info;
 pub mod params;
 pub mod play;
@@ -28,6 +33,8 @@ pub mod recorded;
 pub mod replay;
 pub mod report;
 pub mod run;
+pub mod stream;
+pub mod summary;
 pub mod writer;
 
 pub use error::{BagError, Result};

@@ -11,9 +11,10 @@
 
 use msgs::{Float64MultiArray, JointState, ParameterEvent};
 
-use crate::error::{BagError, Result};
+use crate::error::Result;
 use crate::reader::{Bag, ProgressFn};
 use crate::run::RunTopics;
+use crate::stream::{RunMsg, RunStream};
 
 /// `/parameter_events`.
 pub const PARAMETER_EVENTS: &str = "/parameter_events";
@@ -54,67 +55,18 @@ pub fn unexplained_commands(answers: usize, rec: &Recorded) -> usize {
     }
 }
 
-/// Reads the run's topics (missing topics give empty lists; no joint states is an error).
-/// `progress(done, total)` counts messages.
+/// Reads the run's topics into memory (missing topics give empty lists; no joint states is an
+/// error): the whole [`RunStream`] collected. `progress(done, total)` counts messages.
 pub fn read(bag: &Bag, topics: &RunTopics, progress: ProgressFn<'_>) -> Result<Recorded> {
-    if bag.channel(&topics.joint_states).is_none() {
-        return Err(BagError::MissingData(format!(
-            "the bag has no {} topic (joint states)",
-            topics.joint_states
-        )));
-    }
-    let wanted: Vec<&str> = [
-        topics.joint_states.as_str(),
-        topics.motor_voltages.as_str(),
-        topics.reference.as_str(),
-        PARAMETER_EVENTS,
-    ]
-    .into_iter()
-    .filter(|t| bag.channel(t).is_some())
-    .collect();
-    let total: u64 = bag
-        .channels()
-        .iter()
-        .filter(|c| wanted.contains(&c.topic.as_str()))
-        .map(|c| c.message_count)
-        .sum();
     let mut out = Recorded::default();
-    let mut done = 0u64;
-    for m in bag.messages_on(&wanted)? {
-        let m = m?;
-        let (log_time_ns, publish_time_ns) = (m.log_time_ns, m.publish_time_ns);
-        let topic: &str = &m.topic;
-        if topic == topics.joint_states {
-            out.states.push(Logged {
-                log_time_ns,
-                publish_time_ns,
-                msg: m.decode()?,
-            });
-        } else if topic == topics.motor_voltages {
-            out.voltages.push(Logged {
-                log_time_ns,
-                publish_time_ns,
-                msg: m.decode()?,
-            });
-        } else if topic == topics.reference {
-            out.references.push(Logged {
-                log_time_ns,
-                publish_time_ns,
-                msg: m.decode()?,
-            });
-        } else {
-            out.events.push(Logged {
-                log_time_ns,
-                publish_time_ns,
-                msg: m.decode()?,
-            });
-        }
-        done += 1;
-        if done.is_multiple_of(4096) {
-            progress(done, total);
+    for m in RunStream::open(bag, topics, progress)? {
+        match m? {
+            RunMsg::State(s) => out.states.push(s),
+            RunMsg::Voltage(v) => out.voltages.push(v),
+            RunMsg::Reference(r) => out.references.push(r),
+            RunMsg::Event(e) => out.events.push(e),
         }
     }
-    progress(done, total);
     Ok(out)
 }
 

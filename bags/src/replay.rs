@@ -18,18 +18,25 @@
 //! applied before the first state whose recorded answer needs it (applied earlier, a change
 //! that has no visible effect yet changes nothing either). A divergence is reported only when
 //! no placement of the pending changes reproduces the recorded answer.
+//!
+//! The bag is read as a stream ([`Feed`]): memory holds the controller, the states and answers
+//! of about [`EVENT_LEAD_NS`] of receive time (while parameter events are left to place) and the
+//! pending events, not the run. [`crate::in_memory::replay`] is the former in-memory replay.
 
+use std::collections::VecDeque;
 use std::fmt;
 
-use msgs::ParameterEvent;
+use msgs::{JointState, ParameterEvent};
 use rodr_controller::{Command, RodrController, Sample};
 use serde::Serialize;
 
 use crate::error::{BagError, Result};
+use crate::feed::Feed;
 use crate::params::{self, ParamMap, ParamValue};
 use crate::reader::{Bag, ProgressFn};
-use crate::recorded::{self, bits_equal, Answer, LockstepRules, Logged, Recorded};
+use crate::recorded::{bits_equal, Answer, LockstepRules, Logged};
 use crate::run::RunTopics;
+use crate::stream::RunStream;
 
 /// How far after a state's receive time a parameter event may have been received and still be
 /// applied before that state (the node may apply a change before the recorder logs its event).
@@ -140,39 +147,39 @@ impl fmt::Display for ReplayOutcome {
 
 /// A recorded parameter change of the controller: the updates, in the node's order.
 #[derive(Debug, Clone)]
-struct Event {
-    log_time_ns: u64,
-    updates: Vec<(String, ParamValue)>,
+pub(crate) struct Event {
+    pub(crate) log_time_ns: u64,
+    pub(crate) updates: Vec<(String, ParamValue)>,
 }
 
-fn controller_events(
-    events: &[Logged<ParameterEvent>],
+/// The controller's change in a recorded event (`None`: another node's, from before the
+/// parameters were fetched, or without a value the node takes).
+pub(crate) fn controller_event(
+    e: &Logged<ParameterEvent>,
     node: &str,
     after_ns: Option<u64>,
-) -> Vec<Event> {
-    events
+) -> Option<Event> {
+    if e.msg.node != node || after_ns.is_some_and(|t| e.publish_time_ns < t) {
+        return None;
+    }
+    let updates: Vec<(String, ParamValue)> = e
+        .msg
+        .changed_parameters
         .iter()
-        .filter(|e| e.msg.node == node)
-        .filter(|e| after_ns.is_none_or(|t| e.publish_time_ns >= t))
-        .map(|e| Event {
-            log_time_ns: e.log_time_ns,
-            updates: e
-                .msg
-                .changed_parameters
-                .iter()
-                .chain(&e.msg.new_parameters)
-                .filter_map(|p| params::from_msg(&p.value).map(|v| (p.name.clone(), v)))
-                .collect(),
-        })
-        .filter(|e| !e.updates.is_empty())
-        .collect()
+        .chain(&e.msg.new_parameters)
+        .filter_map(|p| params::from_msg(&p.value).map(|v| (p.name.clone(), v)))
+        .collect();
+    (!updates.is_empty()).then_some(Event {
+        log_time_ns: e.log_time_ns,
+        updates,
+    })
 }
 
 /// Applies one poll's updates with the node's own code (`changes_from_updates` and
 /// `apply_change` of `rodr_controller/src/node/params.rs`): the parameters are updated first, then
 /// each change is applied at `t_now_s`. A change the controller refuses is skipped, as the node
 /// logs and skips it.
-fn apply_updates(
+pub(crate) fn apply_updates(
     ctl: &mut RodrController,
     params: &mut ParamMap,
     updates: &[(String, ParamValue)],
@@ -188,17 +195,35 @@ fn apply_updates(
     }
 }
 
-/// Does `cmd` reproduce the recorded answer `n`? `None` if yes, else what differs.
-fn compare(cmd: &Command, rec: &Recorded, n: usize) -> Option<String> {
+/// A recorded answer: the command, and q_d, q̇_d of the reference when recorded.
+#[derive(Debug, Clone)]
+struct RecordedAnswer {
+    v: Vec<f64>,
+    reference: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// Recorded answer `n`, `None` if the bag has no command `n`.
+fn recorded_answer(feed: &mut Feed<'_>, n: usize) -> Result<Option<RecordedAnswer>> {
+    let reference = feed
+        .reference(n)?
+        .map(|r| (r.msg.position.clone(), r.msg.velocity.clone()));
+    Ok(feed.voltage(n)?.map(|v| RecordedAnswer {
+        v: v.msg.data.clone(),
+        reference,
+    }))
+}
+
+/// Does `cmd` reproduce the recorded answer? `None` if yes, else what differs.
+fn compare(cmd: &Command, recorded: Option<&RecordedAnswer>) -> Option<String> {
     let v = [cmd.voltage_v[0], cmd.voltage_v[1]];
-    let Some(recorded) = rec.voltages.get(n) else {
+    let Some(recorded) = recorded else {
         return Some("no recorded command".into());
     };
-    let volts_differ = !bits_equal(&recorded.msg.data, &v);
-    let reference_differs = rec.references.get(n).is_some_and(|r| {
+    let volts_differ = !bits_equal(&recorded.v, &v);
+    let reference_differs = recorded.reference.as_ref().is_some_and(|(q, qd)| {
         let want_q = [cmd.desired.q_rad[0], cmd.desired.q_rad[1]];
         let want_qd = [cmd.desired.qdot_radps[0], cmd.desired.qdot_radps[1]];
-        !(bits_equal(&r.msg.position, &want_q) && bits_equal(&r.msg.velocity, &want_qd))
+        !(bits_equal(q, &want_q) && bits_equal(qd, &want_qd))
     });
     match (volts_differ, reference_differs) {
         (false, false) => None,
@@ -208,10 +233,239 @@ fn compare(cmd: &Command, rec: &Recorded, n: usize) -> Option<String> {
     }
 }
 
-/// Replays `bag` (see the module doc). `progress(done, total)` counts messages read, then
-/// states replayed.
-pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Result<ReplayOutcome> {
-    let node = opts.controller_node.as_str();
+/// What to do after a state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flow {
+    Next,
+    Stop,
+}
+
+/// The replay's state: the controller as the node runs it, and what is still to be placed.
+struct Replayer<'f, 'a> {
+    feed: &'f mut Feed<'a>,
+    node: String,
+    after_ns: Option<u64>,
+    pending: VecDeque<Event>,
+    ctl: RodrController,
+    params_now: ParamMap,
+    rules: LockstepRules,
+    sigma_s: f64,
+    last_cmd: Option<Command>,
+    out: ReplayOutcome,
+}
+
+impl Replayer<'_, '_> {
+    fn take_events(&mut self) {
+        for e in self.feed.take_events() {
+            if let Some(ev) = controller_event(&e, &self.node, self.after_ns) {
+                self.pending.push_back(ev);
+            }
+        }
+    }
+
+    fn diverged(&mut self, k: i64, n: usize, s: &Logged<JointState>, what: String, cmd: &Command) {
+        let recorded_v = self
+            .feed
+            .voltage(n)
+            .ok()
+            .flatten()
+            .map(|v| v.msg.data.clone())
+            .unwrap_or_default();
+        self.out.divergence = Some(Divergence {
+            sample: k,
+            answer: n as u64,
+            stamp_ns: s.msg.header.stamp.as_nanos(),
+            what,
+            recorded_v,
+            replayed_v: vec![cmd.voltage_v[0], cmd.voltage_v[1]],
+        });
+    }
+
+    fn answered(&mut self, k: i64, cmd: Command) {
+        self.rules.computed(k);
+        self.out.samples += 1;
+        self.out.answers += 1;
+        self.last_cmd = Some(cmd);
+        self.feed.forget_answers_before(self.out.answers as usize);
+    }
+
+    /// One recorded joint state, as the node treats it.
+    fn state(&mut self, s: &Logged<JointState>) -> Result<Flow> {
+        let n = self.out.answers as usize;
+        match self.rules.classify(&s.msg) {
+            Answer::Refused => {
+                self.out.refused += 1;
+                Ok(Flow::Next)
+            }
+            Answer::Resend { k } => self.resend(k, n, s),
+            Answer::New { k, state } => {
+                let sample = Sample {
+                    t_s: rodr_controller::sampling::sample_time_s(k, self.sigma_s),
+                    q_rad: state.q_rad.into(),
+                    qdot_radps: state.qdot_radps.into(),
+                };
+                self.new_sample(k, n, s, &sample)
+            }
+        }
+    }
+
+    fn resend(&mut self, k: i64, n: usize, s: &Logged<JointState>) -> Result<Flow> {
+        if n as u64 >= self.feed.counts().voltages {
+            return Ok(Flow::Stop); // the recording ended before this answer
+        }
+        self.out.answers += 1;
+        self.out.resent += 1;
+        if let Some(cmd) = self.last_cmd {
+            let recorded = recorded_answer(self.feed, n)?;
+            if let Some(what) = compare(&cmd, recorded.as_ref()) {
+                self.diverged(k, n, s, what, &cmd);
+                return Ok(Flow::Stop);
+            }
+        }
+        self.feed.forget_answers_before(self.out.answers as usize);
+        Ok(Flow::Next)
+    }
+
+    fn new_sample(
+        &mut self,
+        k: i64,
+        n: usize,
+        s: &Logged<JointState>,
+        sample: &Sample,
+    ) -> Result<Flow> {
+        let lead_end = s.log_time_ns.saturating_add(EVENT_LEAD_NS);
+        self.feed.read_events_until(lead_end)?;
+        self.take_events();
+        let eligible = self
+            .pending
+            .iter()
+            .take_while(|e| e.log_time_ns <= lead_end)
+            .count();
+        if n as u64 >= self.feed.counts().voltages {
+            // The recording ended before this answer: nothing left to compare.
+            return Ok(Flow::Stop);
+        }
+        let recorded = recorded_answer(self.feed, n)?;
+        if eligible == 0 {
+            // The common case: step in place, as the node does.
+            return Ok(match self.ctl.step(sample) {
+                Err(_) => {
+                    self.out.refused += 1; // the node sends no answer either
+                    Flow::Next
+                }
+                Ok(cmd) => match compare(&cmd, recorded.as_ref()) {
+                    Some(what) => {
+                        self.diverged(k, n, s, what, &cmd);
+                        Flow::Stop
+                    }
+                    None => {
+                        self.answered(k, cmd);
+                        Flow::Next
+                    }
+                },
+            });
+        }
+        self.place_changes(k, n, s, sample, eligible, recorded.as_ref())
+    }
+
+    /// Without the pending changes first (see the module doc), then with the oldest 1, 2, ...
+    fn place_changes(
+        &mut self,
+        k: i64,
+        n: usize,
+        s: &Logged<JointState>,
+        sample: &Sample,
+        eligible: usize,
+        recorded: Option<&RecordedAnswer>,
+    ) -> Result<Flow> {
+        let t_now = self.rules.last_k().map_or(0.0, |k| k as f64 * self.sigma_s);
+        let mut first: Option<Command> = None;
+        for p in 0..=eligible {
+            let mut c = self.ctl.clone();
+            let mut pm = self.params_now.clone();
+            if p > 0 {
+                let updates: Vec<(String, ParamValue)> = self
+                    .pending
+                    .iter()
+                    .take(p)
+                    .flat_map(|e| e.updates.iter().cloned())
+                    .collect();
+                apply_updates(&mut c, &mut pm, &updates, t_now);
+            }
+            let Ok(cmd) = c.step(sample) else {
+                continue;
+            };
+            if compare(&cmd, recorded).is_none() {
+                self.apply_placed(k, p, c, pm);
+                self.answered(k, cmd);
+                return Ok(Flow::Next);
+            }
+            first.get_or_insert(cmd);
+        }
+        match first {
+            Some(cmd) => {
+                let what = compare(&cmd, recorded).unwrap_or_default();
+                self.diverged(k, n, s, what, &cmd);
+                Ok(Flow::Stop)
+            }
+            // The controller refuses the sample: the node sends no answer.
+            None => {
+                self.out.refused += 1;
+                Ok(Flow::Next)
+            }
+        }
+    }
+
+    /// The oldest `p` pending changes were applied before sample k, giving `ctl` and `pm`.
+    fn apply_placed(&mut self, k: i64, p: usize, ctl: RodrController, pm: ParamMap) {
+        if p > 0 {
+            let names = self
+                .pending
+                .drain(..p)
+                .flat_map(|e| e.updates.into_iter().map(|(n, _)| n))
+                .collect();
+            self.out.changes.push(AppliedChange {
+                before_sample: k,
+                names,
+            });
+        }
+        self.ctl = ctl;
+        self.params_now = pm;
+    }
+
+    /// After the last state: unexplained commands, events never placed.
+    fn finish(mut self) -> Result<ReplayOutcome> {
+        self.feed.read_to_end()?;
+        self.take_events();
+        let n = self.out.answers as usize;
+        if self.out.divergence.is_none() && self.feed.unexplained_commands(n)? > 0 {
+            let recorded_v = self
+                .feed
+                .voltage(n)?
+                .map(|v| v.msg.data.clone())
+                .unwrap_or_default();
+            self.out.divergence = Some(Divergence {
+                sample: self.rules.last_k().map_or(0, |k| k + 1),
+                answer: n as u64,
+                stamp_ns: 0,
+                what: format!(
+                    "{} commands recorded, but the controller answers only {} of the recorded \
+                     states",
+                    self.feed.counts().voltages,
+                    n
+                ),
+                recorded_v,
+                replayed_v: vec![],
+            });
+        }
+        self.out.unused_events = self.pending.len() as u64;
+        Ok(self.out)
+    }
+}
+
+/// The controller as recorded: its parameters (completed with the defaults, which are listed)
+/// and a fresh controller; refused for a bag that is not a lockstep recording.
+fn recorded_controller(bag: &Bag, node: &str) -> Result<(ParamMap, Vec<String>, RodrController)> {
     let record = params::record_name(node);
     let recorded = params::recorded_params(bag, node)?.ok_or_else(|| BagError::Params {
         record: record.clone(),
@@ -219,7 +473,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
                  `rodr-bag record`"
             .into(),
     })?;
-    let (mut params_now, filled) = params::complete(&recorded, &params::controller_defaults());
+    let (params_now, filled) = params::complete(&recorded, &params::controller_defaults());
     if params_now.get("use_sim_time").and_then(ParamValue::as_bool) != Some(true) {
         return Err(BagError::Params {
             record,
@@ -229,179 +483,46 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
         });
     }
     let cparams = params::controller_params(&params_now)?;
-    let sigma_s = cparams.sigma_s;
-    let mut rules = LockstepRules::new(&cparams.joint_names, sigma_s);
-    let mut ctl = RodrController::new(cparams).map_err(|e| BagError::Params {
-        record: params::record_name(node),
+    let ctl = RodrController::new(cparams).map_err(|e| BagError::Params {
+        record,
         reason: e.to_string(),
     })?;
-    let rec = recorded::read(bag, &opts.topics, progress)?;
-    let mut pending =
-        controller_events(&rec.events, node, params::fetch_requested_at_ns(bag, node));
-    pending.reverse(); // pop() takes the oldest
-    let mut out = ReplayOutcome {
-        defaults_used: filled,
-        samples: 0,
-        answers: 0,
-        resent: 0,
-        refused: 0,
-        changes: Vec::new(),
-        unused_events: 0,
-        divergence: None,
-    };
-    let mut last_cmd: Option<Command> = None;
-    let total = rec.states.len() as u64;
-    for (i, s) in rec.states.iter().enumerate() {
-        if i.is_multiple_of(4096) {
-            progress(i as u64, total);
-        }
-        let n = out.answers as usize;
-        let (k, state) = match rules.classify(&s.msg) {
-            Answer::Refused => {
-                out.refused += 1;
-                continue;
-            }
-            Answer::Resend { k } => {
-                if n >= rec.voltages.len() {
-                    break; // the recording ended before this answer
-                }
-                out.answers += 1;
-                out.resent += 1;
-                if let Some(cmd) = &last_cmd {
-                    if let Some(what) = compare(cmd, &rec, n) {
-                        out.divergence = Some(divergence(k, n, s, &what, &rec, cmd));
-                        break;
-                    }
-                }
-                continue;
-            }
-            Answer::New { k, state } => (k, state),
-        };
-        let sample = Sample {
-            t_s: rodr_controller::sampling::sample_time_s(k, sigma_s),
-            q_rad: state.q_rad.into(),
-            qdot_radps: state.qdot_radps.into(),
-        };
-        let t_now = rules.last_k().map_or(0.0, |k| k as f64 * sigma_s);
-        let eligible = pending
-            .iter()
-            .rev()
-            .take_while(|e| e.log_time_ns <= s.log_time_ns.saturating_add(EVENT_LEAD_NS))
-            .count();
-        if n >= rec.voltages.len() {
-            // The recording ended before this answer: nothing left to compare.
-            break;
-        }
-        if eligible == 0 {
-            // The common case: step in place, as the node does.
-            match ctl.step(&sample) {
-                Err(_) => out.refused += 1, // the node sends no answer either
-                Ok(cmd) => {
-                    if let Some(what) = compare(&cmd, &rec, n) {
-                        out.divergence = Some(divergence(k, n, s, &what, &rec, &cmd));
-                        break;
-                    }
-                    rules.computed(k);
-                    out.samples += 1;
-                    out.answers += 1;
-                    last_cmd = Some(cmd);
-                }
-            }
-            continue;
-        }
-        // Without the pending changes first (see the module doc), then with the oldest 1, 2, ...
-        let mut chosen: Option<(RodrController, Command, usize, ParamMap)> = None;
-        let mut first: Option<Command> = None;
-        for p in 0..=eligible {
-            let mut c = ctl.clone();
-            let mut pm = params_now.clone();
-            if p > 0 {
-                let updates: Vec<(String, ParamValue)> = pending
-                    .iter()
-                    .rev()
-                    .take(p)
-                    .flat_map(|e| e.updates.iter().cloned())
-                    .collect();
-                apply_updates(&mut c, &mut pm, &updates, t_now);
-            }
-            let Ok(cmd) = c.step(&sample) else {
-                continue;
-            };
-            if compare(&cmd, &rec, n).is_none() {
-                chosen = Some((c, cmd, p, pm));
-                break;
-            }
-            first.get_or_insert(cmd);
-        }
-        match (chosen, first) {
-            (Some((c, cmd, p, pm)), _) => {
-                if p > 0 {
-                    let names = pending
-                        .iter()
-                        .rev()
-                        .take(p)
-                        .flat_map(|e| e.updates.iter().map(|(n, _)| n.clone()))
-                        .collect();
-                    out.changes.push(AppliedChange {
-                        before_sample: k,
-                        names,
-                    });
-                    pending.truncate(pending.len() - p);
-                }
-                ctl = c;
-                params_now = pm;
-                rules.computed(k);
-                out.samples += 1;
-                out.answers += 1;
-                last_cmd = Some(cmd);
-            }
-            (None, Some(cmd)) => {
-                let what = compare(&cmd, &rec, n).unwrap_or_default();
-                out.divergence = Some(divergence(k, n, s, &what, &rec, &cmd));
-                break;
-            }
-            // The controller refuses the sample: the node sends no answer.
-            (None, None) => out.refused += 1,
-        }
-    }
-    progress(total, total);
-    if out.divergence.is_none() && recorded::unexplained_commands(out.answers as usize, &rec) > 0 {
-        let n = out.answers as usize;
-        out.divergence = Some(Divergence {
-            sample: rules.last_k().map_or(0, |k| k + 1),
-            answer: n as u64,
-            stamp_ns: 0,
-            what: format!(
-                "{} commands recorded, but the controller answers only {} of the recorded states",
-                rec.voltages.len(),
-                n
-            ),
-            recorded_v: rec.voltages[n].msg.data.clone(),
-            replayed_v: vec![],
-        });
-    }
-    out.unused_events = pending.len() as u64;
-    Ok(out)
+    Ok((params_now, filled, ctl))
 }
 
-fn divergence(
-    k: i64,
-    n: usize,
-    s: &Logged<msgs::JointState>,
-    what: &str,
-    rec: &Recorded,
-    cmd: &Command,
-) -> Divergence {
-    Divergence {
-        sample: k,
-        answer: n as u64,
-        stamp_ns: s.msg.header.stamp.as_nanos(),
-        what: what.to_owned(),
-        recorded_v: rec
-            .voltages
-            .get(n)
-            .map(|v| v.msg.data.clone())
-            .unwrap_or_default(),
-        replayed_v: vec![cmd.voltage_v[0], cmd.voltage_v[1]],
+/// Replays `bag` (see the module doc), reading it as a stream. `progress(done, total)` counts
+/// messages read.
+pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Result<ReplayOutcome> {
+    let node = opts.controller_node.as_str();
+    let (params_now, filled, ctl) = recorded_controller(bag, node)?;
+    let sigma_s = ctl.params().sigma_s;
+    let rules = LockstepRules::new(&ctl.params().joint_names, sigma_s);
+    let mut feed = Feed::new(RunStream::open(bag, &opts.topics, progress)?);
+    let mut r = Replayer {
+        feed: &mut feed,
+        node: node.to_owned(),
+        after_ns: params::fetch_requested_at_ns(bag, node),
+        pending: VecDeque::new(),
+        ctl,
+        params_now,
+        rules,
+        sigma_s,
+        last_cmd: None,
+        out: ReplayOutcome {
+            defaults_used: filled,
+            samples: 0,
+            answers: 0,
+            resent: 0,
+            refused: 0,
+            changes: Vec::new(),
+            unused_events: 0,
+            divergence: None,
+        },
+    };
+    while let Some(s) = r.feed.next_state()? {
+        if r.state(&s)? == Flow::Stop {
+            break;
+        }
     }
+    r.finish()
 }

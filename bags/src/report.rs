@@ -25,15 +25,19 @@
 //! and, in lockstep, fewer commands than references recorded (every answer publishes one of
 //! each; a lost command would shift every later pairing by order).
 
-use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
+use arm_plant_sim::run_summary::{RunInfo, RunSummary};
 use nalgebra::Vector2;
 use rodr_controller::ControllerParams;
 
 use crate::error::{BagError, Result};
+use crate::feed::Feed;
+use crate::ground_truth::RealtimePairer;
 use crate::params::{self, ParamMap, PlantRun};
 use crate::reader::{Bag, ProgressFn};
-use crate::recorded::{self, Answer, LockstepRules, Recorded};
+use crate::recorded::{self, Answer, LockstepRules};
 use crate::run::RunTopics;
+use crate::stream::{RunMsg, RunStream};
+use crate::summary::StreamingSummary;
 
 /// What to report on.
 #[derive(Debug, Clone)]
@@ -121,8 +125,7 @@ pub fn recorded_losses(bag: &Bag) -> Vec<String> {
 
 /// Lockstep: every answer publishes one command and one reference (the controller may add a
 /// 0 V command when it stops), so fewer commands than references means commands were lost.
-fn lockstep_losses(rec: &Recorded) -> Vec<String> {
-    let (v, r) = (rec.voltages.len(), rec.references.len());
+pub(crate) fn lockstep_losses(v: u64, r: u64) -> Vec<String> {
     if v >= r {
         return Vec::new();
     }
@@ -222,7 +225,7 @@ impl RunParams {
     }
 }
 
-fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
+pub(crate) fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
     match v {
         [a, b] => Ok(Vector2::new(*a, *b)),
         _ => Err(BagError::MissingData(format!(
@@ -232,19 +235,98 @@ fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
     }
 }
 
-/// A sample of the summary: t, q, q_d, V.
-type Row = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
+/// The scenario name: the option, the `recording` record's, any record's `scenario`, else
+/// `recorded`.
+fn scenario_name(bag: &Bag, opts: &ReportOptions) -> String {
+    opts.scenario
+        .clone()
+        .or_else(|| {
+            let named = bag.metadata_named(params::RECORDING).into_iter();
+            named
+                .chain(bag.metadata().iter().map(|m| &m.entries))
+                .find_map(|m| m.get("scenario").filter(|s| !s.is_empty()).cloned())
+        })
+        .unwrap_or_else(|| "recorded".to_owned())
+}
 
-fn lockstep_rows(
-    rec: &Recorded,
+/// The fixed fields of the summary, with this last period.
+pub(crate) fn run_info(bag: &Bag, opts: &ReportOptions, rp: &RunParams, period_s: f64) -> RunInfo {
+    let plant = &rp.plant.params;
+    RunInfo {
+        scenario: scenario_name(bag, opts),
+        controller: "rodr".into(),
+        sigma_s: rp.controller.sigma_s,
+        seed: plant.disturbance.seed,
+        disturbance: plant.disturbance.amplitude_v > 0.0,
+        link_length_m: plant.link.length_m,
+        voltage_limit_v: rp.controller.voltage_limit_v,
+        period_s,
+    }
+}
+
+/// The trajectory period for the last-period figure, capped at the run's duration: the
+/// plant's recorded duration, else `samples`·σ.
+pub(crate) fn last_period_s(rp: &RunParams, samples: u64) -> f64 {
+    let duration_s = if rp.plant.duration_s > 0.0 {
+        rp.plant.duration_s
+    } else {
+        samples as f64 * rp.controller.sigma_s
+    };
+    rp.controller.trajectory.period_s().min(duration_s)
+}
+
+/// Seconds between two receive times.
+fn span_s(span: Option<(u64, u64)>) -> f64 {
+    span.map_or(0.0, |(a, z)| z.saturating_sub(a) as f64 * 1e-9)
+}
+
+/// A sample of the summary: t, q, q_d, V.
+pub(crate) type Row = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
+
+/// Answer `n` paired with the state of sample k; `None` if the recording lacks it.
+fn answer_row(
+    feed: &mut Feed<'_>,
+    n: usize,
+    k: i64,
+    state: &recorded::Measured,
     ctl: &ControllerParams,
+) -> Result<Option<Row>> {
+    let has_voltage = feed.voltage(n)?.is_some();
+    let Some(r) = feed.reference(n)?.filter(|_| has_voltage) else {
+        return Ok(None);
+    };
+    let reference = recorded::extract(&ctl.joint_names, &r.msg)
+        .map_err(|e| BagError::MissingData(format!("reference #{n} cannot be used: {e}")))?;
+    if reference.stamp_ns != state.stamp_ns {
+        return Err(BagError::MissingData(format!(
+            "answer #{n} does not match its joint state: the reference is stamped {} ns, the \
+             state {} ns; messages were lost (or another node answered), so commands cannot \
+             be paired with states",
+            reference.stamp_ns, state.stamp_ns
+        )));
+    }
+    let v = match feed.voltage(n)? {
+        Some(v) => vector(&v.msg.data, "command", n)?,
+        None => return Ok(None),
+    };
+    Ok(Some((
+        k as f64 * ctl.sigma_s,
+        Vector2::from(state.q_rad),
+        Vector2::from(reference.q_rad),
+        v,
+    )))
+}
+
+/// Lockstep: each state the controller answers, with its answer by order (see the module doc).
+fn lockstep_summary(
+    feed: &mut Feed<'_>,
+    ctl: &ControllerParams,
+    summary: &mut StreamingSummary,
     warnings: &mut Vec<String>,
-) -> Result<Vec<Row>> {
+) -> Result<()> {
     let mut rules = LockstepRules::new(&ctl.joint_names, ctl.sigma_s);
-    let mut rows = Vec::with_capacity(rec.states.len());
-    let mut answer = 0usize;
-    let mut refused = 0u64;
-    for s in &rec.states {
+    let (mut answer, mut refused) = (0usize, 0u64);
+    while let Some(s) = feed.next_state()? {
         let (k, state) = match rules.classify(&s.msg) {
             Answer::Refused => {
                 refused += 1;
@@ -252,38 +334,24 @@ fn lockstep_rows(
             }
             Answer::Resend { .. } => {
                 answer += 1;
+                feed.forget_answers_before(answer);
                 continue;
             }
             Answer::New { k, state } => (k, state),
         };
-        let n = answer;
-        answer += 1;
-        let (Some(v), Some(r)) = (rec.voltages.get(n), rec.references.get(n)) else {
+        let Some((t, q, q_d, v)) = answer_row(feed, answer, k, &state, ctl)? else {
+            let c = feed.counts();
             warnings.push(format!(
                 "the recording ends after {} commands and {} references: the joint states from \
                  sample {k} on have no answer and are left out",
-                rec.voltages.len(),
-                rec.references.len()
+                c.voltages, c.references
             ));
             break;
         };
-        let reference = recorded::extract(&ctl.joint_names, &r.msg)
-            .map_err(|e| BagError::MissingData(format!("reference #{n} cannot be used: {e}")))?;
-        if reference.stamp_ns != state.stamp_ns {
-            return Err(BagError::MissingData(format!(
-                "answer #{n} does not match its joint state: the reference is stamped {} ns, the \
-                 state {} ns; messages were lost (or another node answered), so commands cannot \
-                 be paired with states",
-                reference.stamp_ns, state.stamp_ns
-            )));
-        }
         rules.computed(k);
-        rows.push((
-            k as f64 * ctl.sigma_s,
-            Vector2::from(state.q_rad),
-            Vector2::from(reference.q_rad),
-            vector(&v.msg.data, "command", n)?,
-        ));
+        summary.push(t, &q, &q_d, &v);
+        answer += 1;
+        feed.forget_answers_before(answer);
     }
     if refused > 0 {
         warnings.push(format!(
@@ -291,84 +359,83 @@ fn lockstep_rows(
              are left out"
         ));
     }
-    let extra = recorded::unexplained_commands(answer, rec);
+    feed.read_to_end()?;
+    let extra = feed.unexplained_commands(answer)?;
     if extra > 0 {
         warnings.push(format!("{extra} commands more than joint states to answer"));
     }
-    Ok(rows)
+    Ok(())
 }
 
-fn realtime_rows(
-    rec: &Recorded,
+/// Real time: the ground truth, streamed ([`RealtimePairer`]); returns the joint states' span of
+/// receive times.
+fn realtime_summary(
+    stream: RunStream<'_>,
     ctl: &ControllerParams,
+    summary: &mut StreamingSummary,
     warnings: &mut Vec<String>,
-) -> Result<Vec<Row>> {
-    let mut left_out = 0u64;
-    let rows = crate::ground_truth::realtime_rows(rec, &ctl.joint_names, &mut left_out);
-    if left_out > 0 {
+) -> Result<Option<(u64, u64)>> {
+    let mut pairer = RealtimePairer::new(&ctl.joint_names, stream.counts().references);
+    let mut span: Option<(u64, u64)> = None;
+    let mut push = |(t, q, q_d, v): Row| summary.push(t, &q, &q_d, &v);
+    for m in stream {
+        let m = m?;
+        if let RunMsg::State(s) = &m {
+            let t = s.log_time_ns;
+            span = Some((span.map_or(t, |(a, _)| a), t));
+        }
+        pairer.push(&m, &mut push);
+    }
+    pairer.finish(&mut push);
+    if pairer.left_out() > 0 {
         warnings.push(format!(
-            "{left_out} joint states outside the references' span (or unusable, or before the \
-             first command) are left out"
+            "{} joint states outside the references' span (or unusable, or before the \
+             first command) are left out",
+            pairer.left_out()
         ));
     }
-    Ok(rows)
+    if pairer.out_of_order() > 0 {
+        warnings.push(format!(
+            "{} references arrived stamped before an earlier one: q_d was interpolated from \
+             the references received by then",
+            pairer.out_of_order()
+        ));
+    }
+    Ok(span)
 }
 
-/// The report of `bag` (see the module doc). `progress(done, total)` counts messages read.
+/// The report of `bag` (see the module doc), read as a stream: memory holds the summary's
+/// running figures, its last-period window and the skew between topics, not the run.
+/// `progress(done, total)` counts messages read.
 pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Result<Report> {
     let mut warnings = Vec::new();
     let rp = run_params(bag, &opts.controller_node, &opts.plant_node, &mut warnings)?;
-    let rec = recorded::read(bag, &opts.topics, progress)?;
-    let lockstep = rp
-        .lockstep()
-        .unwrap_or(rec.voltages.len() == rec.states.len());
-    let ctl = &rp.controller;
+    let stream = RunStream::open(bag, &opts.topics, progress)?;
+    let counts = stream.counts();
+    let lockstep = rp.lockstep().unwrap_or(counts.voltages == counts.states);
     let mut data_loss = recorded_losses(bag);
     if lockstep {
-        data_loss.extend(lockstep_losses(&rec));
+        data_loss.extend(lockstep_losses(counts.voltages, counts.references));
     }
-    let (rows, pairing) = if lockstep {
-        (lockstep_rows(&rec, ctl, &mut warnings)?, Pairing::Lockstep)
+    let info = run_info(bag, opts, &rp, last_period_s(&rp, u64::MAX));
+    let mut summary = StreamingSummary::new(info);
+    let (span, pairing) = if lockstep {
+        let mut feed = Feed::new(stream);
+        lockstep_summary(&mut feed, &rp.controller, &mut summary, &mut warnings)?;
+        (feed.state_log_span(), Pairing::Lockstep)
     } else {
-        (realtime_rows(&rec, ctl, &mut warnings)?, Pairing::RealTime)
+        let span = realtime_summary(stream, &rp.controller, &mut summary, &mut warnings)?;
+        (span, Pairing::RealTime)
     };
-    let duration_s = if rp.plant.duration_s > 0.0 {
-        rp.plant.duration_s
-    } else {
-        rows.len() as f64 * ctl.sigma_s
-    };
-    let scenario = opts
-        .scenario
-        .clone()
-        .or_else(|| {
-            // The `recording` record first, then any record with a `scenario` key.
-            let named = bag.metadata_named(params::RECORDING).into_iter();
-            named
-                .chain(bag.metadata().iter().map(|m| &m.entries))
-                .find_map(|m| m.get("scenario").filter(|s| !s.is_empty()).cloned())
-        })
-        .unwrap_or_else(|| "recorded".to_owned());
-    let plant = &rp.plant.params;
-    let info = RunInfo {
-        scenario,
-        controller: "rodr".into(),
-        sigma_s: ctl.sigma_s,
-        seed: plant.disturbance.seed,
-        disturbance: plant.disturbance.amplitude_v > 0.0,
-        link_length_m: plant.link.length_m,
-        voltage_limit_v: ctl.voltage_limit_v,
-        period_s: ctl.trajectory.period_s().min(duration_s),
-    };
-    let mut b = SummaryBuilder::with_capacity(info, rows.len());
-    for (t, q, q_d, v) in &rows {
-        b.push(*t, q, q_d, v);
+    if summary.times_went_back() > 0 {
+        warnings.push(format!(
+            "{} samples are timed before the sample preceding them: the last-period figure \
+             assumes samples in time order",
+            summary.times_went_back()
+        ));
     }
-    let wall = match (rec.states.first(), rec.states.last()) {
-        (Some(a), Some(z)) => z.log_time_ns.saturating_sub(a.log_time_ns) as f64 * 1e-9,
-        _ => 0.0,
-    };
     Ok(Report {
-        summary: b.finish(wall),
+        summary: summary.finish(span_s(span), last_period_s(&rp, summary.len())),
         pairing,
         warnings,
         data_loss,

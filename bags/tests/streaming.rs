@@ -1,0 +1,277 @@
+//! The streaming `report` and `replay` against the former in-memory ones (`bags::in_memory`,
+//! which read the whole run first): on the same bags they must give identical reports (every
+//! figure bit for bit, the pairing, the warnings, the lost data) and identical replay outcomes,
+//! or the same error. The bags: lockstep runs with resends, parameter changes, a tampered and a
+//! lost command, a lost reference, a bag cut in the middle (recovered), real-time bags (ground
+//! truth, with ties, duplicates, unusable messages and a controller that stops before the
+//! plant), and the committed recording of a real run.
+#![allow(clippy::unwrap_used)]
+
+mod lockstep;
+
+use std::path::{Path, PathBuf};
+
+use bags::params::{self, ParamValue};
+use bags::writer::BagWriter;
+use bags::{in_memory, replay, report, Bag};
+use lockstep::{Change, Synth};
+use msgs::{Float64MultiArray, Header, JointState, Time};
+use rodr_controller::offline;
+
+fn quiet(_: u64, _: u64) {}
+
+fn sim1(duration: f64) -> offline::Scenario {
+    offline::scenario("paper-sim1")
+        .unwrap()
+        .with_duration(duration)
+}
+
+/// Everything a report says, as text that shows every bit (`{:?}` of floats round-trips).
+fn report_text(r: bags::Result<report::Report>) -> String {
+    match r {
+        Ok(r) => format!(
+            "{:?}\n{:?}\nwarnings {:?}\nlost {:?}",
+            r.summary, r.pairing, r.warnings, r.data_loss
+        ),
+        Err(e) => format!("error: {e}"),
+    }
+}
+
+fn replay_text(r: bags::Result<replay::ReplayOutcome>) -> String {
+    match r {
+        Ok(o) => format!("{o:?}"),
+        Err(e) => format!("error: {e}"),
+    }
+}
+
+/// Streaming and in-memory agree on `bag`; returns the streaming report and replay texts.
+fn agree(path: &Path, recover: bool) -> (String, String) {
+    let bag = if recover {
+        Bag::open_recover(path).unwrap()
+    } else {
+        Bag::open(path).unwrap()
+    };
+    let ropts = report::ReportOptions::default();
+    let streamed = report_text(report::report(&bag, &ropts, &mut quiet));
+    let in_mem = report_text(in_memory::report(&bag, &ropts, &mut quiet));
+    assert_eq!(streamed, in_mem, "report of {}", path.display());
+    let popts = replay::ReplayOptions::default();
+    let streamed_r = replay_text(replay::replay(&bag, &popts, &mut quiet));
+    let in_mem_r = replay_text(in_memory::replay(&bag, &popts, &mut quiet));
+    assert_eq!(streamed_r, in_mem_r, "replay of {}", path.display());
+    (streamed, streamed_r)
+}
+
+fn lockstep_bag(dir: &Path, name: &str, duration: f64, synth: &Synth) -> PathBuf {
+    let p = dir.join(name);
+    lockstep::write(&p, &sim1(duration), synth);
+    p
+}
+
+#[test]
+fn lockstep_bags_report_and_replay_as_in_memory() {
+    let d = tempfile::tempdir().unwrap();
+    let plain = lockstep_bag(d.path(), "plain.mcap", 25.0, &Synth::default());
+    let (rep, rp) = agree(&plain, false);
+    assert!(rep.contains("samples: 25000"), "{rep}");
+    assert!(rp.contains("divergence: None"), "{rp}");
+    let resend = Synth {
+        resend: vec![0, 700, 701, 1499],
+        ..Synth::default()
+    };
+    agree(&lockstep_bag(d.path(), "resend.mcap", 1.5, &resend), false);
+    let changes = Synth {
+        changes: vec![
+            Change {
+                before_sample: 600,
+                event_lead_samples: 30,
+                amplitude: [0.5, 0.7],
+                record_event: true,
+            },
+            Change {
+                before_sample: 1400,
+                event_lead_samples: -3,
+                amplitude: [0.9, 0.2],
+                record_event: true,
+            },
+        ],
+        resend: vec![1000],
+    };
+    let (_, rp) = agree(
+        &lockstep_bag(d.path(), "changes.mcap", 2.0, &changes),
+        false,
+    );
+    assert!(rp.contains("before_sample: 1400"), "{rp}");
+    let mut unexplained = changes.clone();
+    unexplained.changes[1].record_event = false;
+    let (_, rp) = agree(
+        &lockstep_bag(d.path(), "no-ev.mcap", 2.0, &unexplained),
+        false,
+    );
+    assert!(rp.contains("sample: 1400"), "{rp}");
+}
+
+#[test]
+fn damaged_lockstep_bags_report_and_replay_as_in_memory() {
+    let d = tempfile::tempdir().unwrap();
+    let good = lockstep_bag(d.path(), "good.mcap", 3.0, &Synth::default());
+    let tampered = d.path().join("tampered.mcap");
+    lockstep::copy_bag(&good, &tampered, |topic, i, data| {
+        if topic == "/motor_voltages" && i == 777 {
+            lockstep::nudge_voltage(&data, 1)
+        } else {
+            data
+        }
+    });
+    let (_, rp) = agree(&tampered, false);
+    assert!(rp.contains("sample: 777"), "{rp}");
+    let lost_command = d.path().join("lost-command.mcap");
+    lockstep::copy_bag_keeping(&good, &lost_command, |topic, i, data| {
+        (topic != "/motor_voltages" || i != 200).then_some(data)
+    });
+    let (rep, _) = agree(&lost_command, false);
+    assert!(rep.contains("2999 commands but 3000 references"), "{rep}");
+    let lost_reference = d.path().join("lost-reference.mcap");
+    lockstep::copy_bag_keeping(&good, &lost_reference, |topic, i, data| {
+        (topic != "/rodr_controller/reference" || i != 100).then_some(data)
+    });
+    let (rep, _) = agree(&lost_reference, false);
+    assert!(rep.contains("cannot be paired"), "{rep}");
+    // Cut in the middle, as a killed recorder leaves it: the complete chunks are read.
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = d.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).unwrap();
+    let (rep, rp) = agree(&cut, true);
+    assert!(!rep.contains("samples: 3000"), "{rep}");
+    assert!(rp.contains("divergence: None"), "{rp}");
+}
+
+#[test]
+fn the_committed_recording_reports_and_replays_as_in_memory() {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample/paper-sim1-5s.mcap");
+    let (rep, rp) = agree(&sample, false);
+    assert!(rep.contains("samples: 5000"), "{rep}");
+    assert!(rp.contains("divergence: None"), "{rp}");
+}
+
+/// A real-time run written as the recorder writes it: `n` states 1 ms apart on wall-clock
+/// stamps, each answered by a reference (stamped like the state) and a command, except where
+/// `answer(k)` says no. Irregular on purpose, see [`real_time_bags_report_as_in_memory`].
+fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: bool) {
+    let mut w = BagWriter::create(path).unwrap();
+    let js = w
+        .add_channel_for::<JointState>("/joint_states", "[]")
+        .unwrap();
+    let v = w
+        .add_channel_for::<Float64MultiArray>("/motor_voltages", "[]")
+        .unwrap();
+    let r = w
+        .add_channel_for::<JointState>("/rodr_controller/reference", "[]")
+        .unwrap();
+    let mut cp = params::controller_defaults();
+    cp.insert("use_sim_time".into(), ParamValue::Bool(false));
+    w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
+        .unwrap();
+    let t0: i64 = 1_750_000_000_000_000_000;
+    let msg = |stamp: i64, q: [f64; 2], qd: [f64; 2]| JointState {
+        header: Header::new(Time::from_nanos(stamp), ""),
+        name: vec!["joint1".into(), "joint2".into()],
+        position: q.to_vec(),
+        velocity: qd.to_vec(),
+        effort: vec![],
+    };
+    for k in 0..n {
+        let t = k as f64 * 1e-3;
+        let stamp = t0 + k * 1_000_000;
+        let log = stamp as u64 + 40_000;
+        let q = [(0.3 * t).cos() + 0.002 * (7.0 * t).sin(), (0.3 * t).sin()];
+        let mut state = msg(stamp, q, [0.0, 0.0]);
+        if quirks && k % 997 == 5 {
+            state.name.pop(); // unusable: measured as left out
+        }
+        w.write(js, log, stamp as u64, &state).unwrap();
+        if !answer(k) {
+            continue;
+        }
+        let (q_d, qd_d) = (
+            [(0.3 * t).cos(), (0.3 * t).sin()],
+            [-0.3 * (0.3 * t).sin(), 0.0],
+        );
+        w.write(r, log + 300_000, log, &msg(stamp, q_d, qd_d))
+            .unwrap();
+        if quirks && k % 500 == 7 {
+            // The same stamp again, different q_d: the first one counts.
+            w.write(r, log + 310_000, log, &msg(stamp, [9.0, 9.0], qd_d))
+                .unwrap();
+        }
+        let volts = [10.0 * (0.3 * t).sin(), -3.0 + (k % 40) as f64 * 0.1];
+        let cmd = Float64MultiArray::motor_voltages(&volts);
+        // Now and then logged at the very instant of the next state: not in force for this one.
+        let at = if quirks && k % 250 == 3 {
+            log + 1_000_000
+        } else {
+            log + 320_000
+        };
+        w.write(v, at, log, &cmd).unwrap();
+        if quirks && k % 333 == 4 {
+            let bad = Float64MultiArray::motor_voltages(&[1.0, 2.0, 3.0]); // ignored
+            w.write(v, log + 330_000, log, &bad).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn real_time_bags_report_as_in_memory() {
+    let d = tempfile::tempdir().unwrap();
+    // 30 s: the 20 s last period is a window inside the run.
+    let plain = d.path().join("rt.mcap");
+    real_time_bag(&plain, 30_000, |k| k > 0, false);
+    let (rep, _) = agree(&plain, false);
+    assert!(
+        rep.contains("RealTime") && rep.contains("samples: 29999"),
+        "{rep}"
+    );
+    // Unusable states and commands, duplicated references, ties in log time, unanswered states,
+    // and a controller that stops 4 s before the plant.
+    let quirky = d.path().join("rt-quirks.mcap");
+    real_time_bag(
+        &quirky,
+        30_000,
+        |k| k > 2 && k % 101 != 50 && k < 26_000,
+        true,
+    );
+    let (rep, rp) = agree(&quirky, false);
+    assert!(rep.contains("joint states outside"), "{rep}");
+    assert!(rp.contains("lockstep"), "replay refuses real time: {rp}");
+}
+
+#[test]
+fn a_difference_is_caught() {
+    // The texts compared show what differs: a bag with one command at the limit gives another
+    // report, and one with a command off by one bit another replay.
+    let d = tempfile::tempdir().unwrap();
+    let good = lockstep_bag(d.path(), "good.mcap", 2.0, &Synth::default());
+    let (report_good, replay_good) = agree(&good, false);
+    let altered = |name: &str, change: fn(Vec<u8>) -> Vec<u8>| {
+        let p = d.path().join(name);
+        lockstep::copy_bag(&good, &p, |topic, i, data| {
+            if topic == "/motor_voltages" && i == 1500 {
+                change(data)
+            } else {
+                data
+            }
+        });
+        agree(&p, false)
+    };
+    let (report_sat, _) = altered("saturated.mcap", |data| {
+        let mut v: Float64MultiArray = msgs::from_cdr(&data).unwrap();
+        v.data[0] = 40.0;
+        msgs::to_cdr(&v).unwrap()
+    });
+    assert_ne!(report_good, report_sat);
+    assert!(report_sat.contains("saturated_samples: 1,"), "{report_sat}");
+    let (_, replay_bit) = altered("bit.mcap", |data| lockstep::nudge_voltage(&data, 0));
+    assert_ne!(replay_good, replay_bit);
+    assert!(replay_bit.contains("sample: 1500"), "{replay_bit}");
+}
