@@ -146,9 +146,16 @@ fn resends_and_duplicate_drops_keep_the_run_bit_identical() {
         resends > 0,
         "the short timeout should force resends: {stats}"
     );
-    assert!(ctl_stats["resent"].as_u64().unwrap() > 0, "{ctl_stats}");
-    // Every resend's second answer is dropped, but for the few still in flight at the end.
-    assert!(dropped <= resends && resends - dropped <= 5, "{stats}");
+    let repeated = ctl_stats["resent"].as_u64().unwrap();
+    eprintln!("plant: {stats}\ncontroller: {ctl_stats}");
+    assert!(repeated > 0, "{ctl_stats}");
+    // Every repeated answer the controller sent is dropped, but for the few still in flight at
+    // the end; nothing else is. (A resend the controller never saw — its reader keeps the newest
+    // state — gets one answer only, so the repeats are fewer than the resends.)
+    assert!(
+        dropped <= repeated && repeated - dropped <= 5,
+        "{stats}\n{ctl_stats}"
+    );
 }
 
 #[test]
@@ -323,4 +330,118 @@ fn samples_of_a_plant_with_a_smaller_sigma_are_counted_and_warned() {
         "{}",
         ctl.stderr()
     );
+}
+
+/// The answer the fake lockstep controller gives sample `k`: both motors at the limit (the same
+/// bytes every sample) on [40, 130], a sample-dependent value elsewhere, so a command applied to
+/// the wrong sample shows in the plant's command log.
+fn fake_answer(k: i64) -> [f64; 2] {
+    if (40..=130).contains(&k) {
+        [40.0, -40.0]
+    } else {
+        [k as f64 * 0.01, -(k as f64) * 0.01]
+    }
+}
+
+/// Issue 12 item 6: after a resend of a state the controller never got, the plant used to wait
+/// for a repeat of the answer that never came and drop the next byte-identical command — on a
+/// saturated stretch every later sample then cost a timeout (this test with the old rule:
+/// 81 resends, 80 dropped "repeats", 24.7 s for 200 samples; now 2, 1 and 0.9 s). An in-process fake controller in lockstep
+/// ignores the first copy of sample 50 (→ one answer to 50, the next answer identical) and holds
+/// its answer to sample 120 past the timeout (→ two identical answers to 120, one a real
+/// repeat). The plant tells them apart by the references' stamps: two resends, one dropped
+/// repeat, every sample got its own answer.
+#[test]
+fn a_resend_the_controller_never_saw_does_not_drop_the_next_identical_answer() {
+    use msgs::{Float64MultiArray, JointState};
+    use rodr_ros::{context_with, ros_args, DdsConfig, DiscoveryRange, NodeSpec, RosNode};
+    if !dds_allowed("a_resend_the_controller_never_saw_does_not_drop_the_next_identical_answer") {
+        return;
+    }
+    let dir = scratch("lockstep-phantom-duplicate");
+    let domain: u16 = 68;
+    let ctx = context_with(&DdsConfig {
+        domain_id: domain,
+        range: DiscoveryRange::Localhost,
+        warnings: vec![],
+    })
+    .unwrap();
+    let args = ros_args::parse(&[], "fake_lockstep_controller").unwrap();
+    let mut node = RosNode::new(&ctx, NodeSpec::new("fake_lockstep_controller"), &args).unwrap();
+    let states = node
+        .subscription::<JointState>("/joint_states", &rodr_ros::qos::joint_states_qos())
+        .unwrap();
+    let voltages = node
+        .publisher::<Float64MultiArray>("/motor_voltages", &rodr_ros::qos::motor_voltages_qos())
+        .unwrap();
+    let references = node
+        .publisher::<JointState>(
+            "/rodr_controller/reference",
+            &rodr_ros::qos::reference_qos(),
+        )
+        .unwrap();
+    let log = dir.join("commands.csv");
+    let log_param = format!("command_log_path:={}", log.display());
+    let mut plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &[
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "duration_s:=0.2",
+            "-p",
+            "lockstep_timeout_s:=0.3",
+            "-p",
+            &log_param,
+        ],
+        u32::from(domain),
+        &dir,
+    );
+    let sigma_ns = 1_000_000i64;
+    let mut seen_50 = false;
+    let mut held_120 = false;
+    let give_up = std::time::Instant::now() + Duration::from_secs(180);
+    while !plant.exited() {
+        assert!(
+            std::time::Instant::now() < give_up,
+            "the plant did not finish: {}",
+            plant.stderr()
+        );
+        let Ok(Some((state, _))) = states.take() else {
+            std::thread::sleep(Duration::from_micros(200));
+            continue;
+        };
+        let k = state.header.stamp.as_nanos() / sigma_ns;
+        if k == 50 && !seen_50 {
+            seen_50 = true; // "lost": never answered
+            continue;
+        }
+        if k == 120 && !held_120 {
+            held_120 = true;
+            std::thread::sleep(Duration::from_millis(500)); // past the plant's timeout
+        }
+        let v = fake_answer(k);
+        voltages
+            .publish(Float64MultiArray::motor_voltages(&v))
+            .unwrap();
+        let mut reference = state.clone();
+        reference.position = v.to_vec();
+        references.publish(reference).unwrap();
+    }
+    let status = plant.wait(Duration::from_secs(10));
+    assert!(status.success(), "plant: {}", plant.stderr());
+    let p = plant.last_json();
+    eprintln!("plant: {p}");
+    assert_eq!(p["samples"], 200, "{p}");
+    assert_eq!(p["resends"], 2, "{p}");
+    assert_eq!(p["dropped_duplicates"], 1, "{p}");
+    let applied = parse_log(&std::fs::read_to_string(&log).unwrap());
+    assert_eq!(applied.len(), 200);
+    for (k, v0, v1) in applied {
+        let want = fake_answer(k as i64);
+        assert_eq!([v0, v1], want, "sample {k} got another sample's answer");
+    }
+    node.shutdown();
 }

@@ -6,11 +6,13 @@
 //! t_k = k·σ (exact integer nanoseconds), wait for the command answering k (the first command
 //! after the state: the command carries no stamp), hold it over [t_k, t_k + σ), integrate. If none
 //! comes within `lockstep_timeout_s`, publish state k again and warn; the controller's second
-//! answer then comes too, and one later command byte-identical to the one applied for k is dropped.
-//! No sample is skipped or applied twice. The actuation contract (`actuation.mode`) is simulated
+//! answer may come too: a later command byte-identical to the one applied for k is a repeat or
+//! the answer to k + 1, told apart by the controller's `/rodr_controller/reference` stamps
+//! ([`super::answers`]). No sample is skipped or applied twice. The actuation contract (`actuation.mode`) is simulated
 //! as the offline runner does: V_{k-1} over [t_k, t_k + d), V_k after it (d = 0, σ or the delay). A command that cannot be used (wrong size, NaN) is still
 //! the answer to k: the limiter makes it 0 V, and the refusal is logged.
 
+use super::answers::{AnswerTracker, Verdict};
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
 use arm_plant_sim::ArmPlant;
@@ -27,6 +29,8 @@ use std::time::{Duration, Instant};
 /// refused publishes in a row (a reader that died without leaving, a SIGKILLed recorder, fills the
 /// send window after 8192 samples and RustDDS keeps it matched for 50 s).
 const STUCK_AFTER: u32 = 2;
+/// The controller's reference topic, whose stamps tell a repeated answer from a new one.
+const REFERENCE_TOPIC: &str = "/rodr_controller/reference";
 /// The stop flag is looked at this often while waiting for an answer.
 const STOP_POLL: Duration = Duration::from_millis(50);
 
@@ -40,6 +44,10 @@ pub fn run(
     let states = rodr_ros::RenewablePublisher::new(io.states, STUCK_AFTER);
     let clock = rodr_ros::RenewablePublisher::new(io.clock, STUCK_AFTER);
     let commands = io.commands;
+    // The controller's references tell its repeated answers from new ones (module doc).
+    let references = node
+        .subscription::<msgs::JointState>(REFERENCE_TOPIC, &rodr_ros::qos::reference_qos())
+        .map_err(|e| format!("cannot subscribe to {REFERENCE_TOPIC}: {e}"))?;
     let logger = node.logger().clone();
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let mut log = match settings.command_log_path.as_str() {
@@ -97,8 +105,7 @@ pub fn run(
     let mut round_trip = MicrosHistogram::new(100_000);
     let (mut resends, mut dropped_duplicates, mut refused, mut publish_failures) =
         (0u64, 0u64, 0u64, 0u64);
-    // (remaining duplicates to drop, the command applied for the sample they answer)
-    let mut duplicates: (u64, Vec<f64>) = (0, Vec::new());
+    let mut tracker = AnswerTracker::default();
     let started = Instant::now();
     let mut last_params = Instant::now();
     let mut done = 0u64;
@@ -109,6 +116,7 @@ pub fn run(
     );
     let mut previous_v = Vector2::zeros();
     let mut stream = std::pin::pin!(commands.async_stream());
+    let mut reference_stream = std::pin::pin!(references.async_stream());
     let result: Result<(), String> = smol::block_on(async {
         let mut timer = smol::Timer::after(lockstep_timeout);
         for k in 0..samples {
@@ -136,14 +144,40 @@ pub fn run(
                 futures::select! {
                     r = stream.select_next_some() => match r {
                         Ok((msg, _)) => {
-                            if duplicates.0 > 0 && bits_equal(&msg.data, &duplicates.1) {
-                                duplicates.0 -= 1;
+                            let has_references = tracker.pending() > 0
+                                && references.get_publisher_count(node.node()) > 0;
+                            let verdict = match tracker.judge(&msg.data, stamp.as_nanos(), has_references) {
+                                Verdict::Undecided => {
+                                    let mut give_up = smol::Timer::after(lockstep_timeout);
+                                    loop {
+                                        futures::select! {
+                                            r = reference_stream.select_next_some() => {
+                                                if let Ok((m, _)) = r {
+                                                    tracker.reference(m.header.stamp.as_nanos());
+                                                }
+                                                match tracker.judge(&msg.data, stamp.as_nanos(), true) {
+                                                    Verdict::Undecided => continue,
+                                                    v => break v,
+                                                }
+                                            }
+                                            _ = FutureExt::fuse(&mut give_up) => break tracker.give_up(),
+                                        }
+                                    }
+                                }
+                                v => v,
+                            };
+                            if verdict == Verdict::Duplicate {
                                 dropped_duplicates += 1;
                                 continue;
                             }
                             break Some(msg);
                         }
                         Err(e) => limiter.log(&logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
+                    },
+                    r = reference_stream.select_next_some() => {
+                        if let Ok((m, _)) = r {
+                            tracker.reference(m.header.stamp.as_nanos());
+                        }
                     },
                     _ = timeout => {
                         if stop.load(Ordering::Relaxed) {
@@ -181,9 +215,7 @@ pub fn run(
                 writeln!(w, "{k},{},{}", v[0], v[1])
                     .map_err(|e| format!("writing the command log failed: {e}"))?;
             }
-            if resends_k > 0 {
-                duplicates = (resends_k, msg.data.clone());
-            }
+            tracker.answered(stamp.as_nanos(), resends_k, &msg.data);
             // The actuation contract: V_{k-1} over the first d of the period, V_k after it.
             let v = Vector2::new(v[0], v[1]);
             plant
@@ -227,8 +259,4 @@ pub fn run(
         std::thread::sleep(Duration::from_millis(20));
     }
     Ok(())
-}
-
-fn bits_equal(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }

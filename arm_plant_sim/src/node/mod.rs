@@ -4,6 +4,7 @@
 //! the wall clock, every command applied when the actuation contract says (`actuation.mode`),
 //! 0 V after `command_timeout_s` without one (the watchdog a driver has).
 
+mod answers;
 mod lockstep;
 pub mod params;
 mod realtime;
