@@ -20,6 +20,7 @@ pub mod dds;
 pub mod error;
 pub mod export;
 pub mod feed;
+pub mod figures;
 pub mod ground_truth;
 pub mod in_memory;
 pub mod info;

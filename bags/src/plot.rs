@@ -3,6 +3,10 @@
 //! - fig. 3: the end-point error norm |P_d − P| over time, log scale;
 //! - fig. 4: the two commanded motor voltages over time.
 //!
+//! The bag is read once, as a stream, into [`RunFigures`]: the series are thinned to what the
+//! figure's pixels can show (min/max decimation per column, a spike anywhere stays visible), so
+//! memory does not grow with the run.
+//!
 //! Text is rendered by plotters' pure-Rust `ab_glyph` path from a TrueType font read at run
 //! time: `$RODR_PLOT_FONT`, else DejaVu Sans (Debian package `fonts-dejavu-core`), else a few
 //! other common sans fonts. No fontconfig or freetype is needed to build or run.
@@ -15,8 +19,9 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::error::{BagError, Result};
+use crate::figures::RunFigures;
 use crate::reader::Bag;
-use crate::run::{load_run, RunData, RunTopics};
+use crate::run::RunTopics;
 
 /// Font files tried in order after `$RODR_PLOT_FONT`.
 pub const FONT_CANDIDATES: &[&str] = &[
@@ -88,35 +93,23 @@ const BLUE_P: RGBColor = RGBColor(31, 119, 180);
 const RED_D: RGBColor = RGBColor(214, 39, 40);
 const GREEN_2: RGBColor = RGBColor(44, 160, 44);
 
+/// The bounding box of both paths: (x0, x1, y0, y1).
+fn paths_bbox(f: &RunFigures) -> Option<(f64, f64, f64, f64)> {
+    let boxes = [f.actual.bbox(), f.desired.bbox()];
+    boxes
+        .into_iter()
+        .flatten()
+        .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)))
+}
+
 /// Fig. 2: the end-point path P(q) and the desired path P_d = P(q_d) in the x-y plane.
-pub fn plot_path(run: &RunData, path: &Path) -> Result<()> {
+pub fn plot_path(f: &RunFigures, path: &Path) -> Result<()> {
     load_font()?;
-    if run.states.is_empty() {
+    let (Some(start), Some((x0, x1, y0, y1))) = (f.start, paths_bbox(f)) else {
         return Err(BagError::MissingData(
             "no joint states to draw the path".into(),
         ));
-    }
-    let l = run.link_lengths;
-    let actual: Vec<(f64, f64)> = run
-        .states
-        .iter()
-        .map(|s| crate::run::end_point(s.q, l))
-        .map(|p| (p[0], p[1]))
-        .collect();
-    let desired: Vec<(f64, f64)> = run
-        .references
-        .iter()
-        .map(|s| crate::run::end_point(s.q, l))
-        .map(|p| (p[0], p[1]))
-        .collect();
-    let all = actual.iter().chain(&desired);
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in all {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
+    };
     // Equal scales on both axes: a square window around the data.
     let half = ((x1 - x0).max(y1 - y0) * 0.55).max(1e-3);
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
@@ -138,16 +131,17 @@ pub fn plot_path(run: &RunData, path: &Path) -> Result<()> {
         .axis_desc_style(("sans-serif", 20))
         .draw()
         .map_err(&e)?;
-    if !desired.is_empty() {
+    if !f.desired.is_empty() {
+        let runs = f.desired.runs().iter();
         chart
-            .draw_series(LineSeries::new(desired, RED_D.stroke_width(3)))
+            .draw_series(runs.map(|r| PathElement::new(r.clone(), RED_D.stroke_width(3))))
             .map_err(&e)?
             .label("desired path P_d")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], RED_D.stroke_width(3)));
     }
-    let start = actual[0];
+    let runs = f.actual.runs().iter();
     chart
-        .draw_series(LineSeries::new(actual, BLUE_P.stroke_width(1)))
+        .draw_series(runs.map(|r| PathElement::new(r.clone(), BLUE_P.stroke_width(1))))
         .map_err(&e)?
         .label("end point P")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLUE_P.stroke_width(2)));
@@ -175,32 +169,20 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
 }
 
 /// Fig. 3: |P_d − P| over time, on a log scale (states paired with references by stamp).
-pub fn plot_error(run: &RunData, path: &Path) -> Result<()> {
+pub fn plot_error(f: &RunFigures, path: &Path) -> Result<()> {
     load_font()?;
-    if run.tracking.is_empty() {
+    let (Some((t0, t1)), Some((_, max))) = (f.error.t_range(), f.error.y_range()) else {
         return Err(BagError::MissingData(
             "no joint state has a reference of the same stamp: cannot compute |P_d - P|".into(),
         ));
-    }
-    let positive = run
-        .tracking
-        .iter()
-        .map(|s| s.error_norm)
-        .filter(|v| *v > 0.0 && v.is_finite());
-    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
-    for v in positive {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if lo > hi {
-        // All errors exactly zero.
-        lo = 1e-12;
-        hi = 1e-11;
-    }
+    };
+    let (lo, hi) = match f.error_min_positive {
+        Some(lo) => (lo, max),
+        None => (1e-12, 1e-11), // all errors exactly zero
+    };
     let lo = 10f64.powf(lo.log10().floor()).max(1e-16);
     let hi = 10f64.powf(hi.log10().ceil()).max(lo * 10.0);
-    let t0 = run.tracking.first().map_or(0.0, |s| s.t);
-    let t1 = run.tracking.last().map_or(1.0, |s| s.t).max(t0 + 1e-3);
+    let t1 = t1.max(t0 + 1e-3);
     let e = plot_err(path);
     let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
@@ -222,7 +204,7 @@ pub fn plot_error(run: &RunData, path: &Path) -> Result<()> {
         .map_err(&e)?;
     chart
         .draw_series(LineSeries::new(
-            run.tracking.iter().map(|s| (s.t, s.error_norm.max(lo))),
+            f.error.points().into_iter().map(|(t, e)| (t, e.max(lo))),
             BLUE_P.stroke_width(1),
         ))
         .map_err(&e)?
@@ -234,22 +216,27 @@ pub fn plot_error(run: &RunData, path: &Path) -> Result<()> {
 }
 
 /// Fig. 4: the commanded motor voltages over time.
-pub fn plot_voltages(run: &RunData, path: &Path) -> Result<()> {
+pub fn plot_voltages(f: &RunFigures, path: &Path) -> Result<()> {
     load_font()?;
-    if run.voltages.is_empty() {
+    if f.commands == 0 {
         return Err(BagError::MissingData("no motor voltage commands".into()));
     }
-    let n = run.voltages.iter().map(|v| v.v.len()).max().unwrap_or(0);
-    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
-    for v in run.voltages.iter().flat_map(|s| s.v.iter()) {
-        if v.is_finite() {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
-    }
+    let n = f.voltages.len();
+    let span = |r: fn(&crate::figures::Decimator) -> Option<(f64, f64)>| {
+        f.voltages
+            .iter()
+            .filter_map(r)
+            .fold((f64::MAX, f64::MIN), |(a, b), (lo, hi)| {
+                (a.min(lo), b.max(hi))
+            })
+    };
+    let (lo, hi) = span(crate::figures::Decimator::y_range);
     let (lo, hi) = padded(lo, hi, 0.08);
-    let t0 = run.voltages.first().map_or(0.0, |s| s.t);
-    let t1 = run.voltages.last().map_or(1.0, |s| s.t).max(t0 + 1e-3);
+    let (t0, t1) = match span(crate::figures::Decimator::t_range) {
+        (t0, t1) if t0 <= t1 => (t0, t1),
+        _ => (0.0, 1.0),
+    };
+    let t1 = t1.max(t0 + 1e-3);
     let e = plot_err(path);
     let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
@@ -272,12 +259,7 @@ pub fn plot_voltages(run: &RunData, path: &Path) -> Result<()> {
     for k in 0..n {
         let c = colors[k % colors.len()];
         chart
-            .draw_series(LineSeries::new(
-                run.voltages
-                    .iter()
-                    .filter_map(|s| s.v.get(k).map(|v| (s.t, *v))),
-                c.stroke_width(1),
-            ))
+            .draw_series(LineSeries::new(f.voltages[k].points(), c.stroke_width(1)))
             .map_err(&e)?
             .label(format!("v{} (motor {})", k + 1, k + 1))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
@@ -305,11 +287,11 @@ pub const FIG4: &str = "fig4_voltages.png";
 
 /// Writes figs. 2-4 into `dir` (created if missing). A figure whose data is missing is skipped
 /// and listed; it is an error only if none can be drawn or a drawing fails.
-pub fn plot_run(run: &RunData, dir: &Path) -> Result<PlotOutput> {
+pub fn plot_run(run: &RunFigures, dir: &Path) -> Result<PlotOutput> {
     load_font()?;
     std::fs::create_dir_all(dir).map_err(|e| BagError::io(dir, e))?;
     let mut out = PlotOutput::default();
-    type Fig = fn(&RunData, &Path) -> Result<()>;
+    type Fig = fn(&RunFigures, &Path) -> Result<()>;
     let figs: [(&str, Fig); 3] = [(FIG2, plot_path), (FIG3, plot_error), (FIG4, plot_voltages)];
     for (name, f) in figs {
         let p = dir.join(name);
@@ -333,13 +315,13 @@ pub fn plot_run(run: &RunData, dir: &Path) -> Result<PlotOutput> {
     Ok(out)
 }
 
-/// [`load_run`] then [`plot_run`].
+/// [`RunFigures::read`] (one pass over the bag) then [`plot_run`].
 pub fn plot_bag(
     bag: &Bag,
     dir: &Path,
     topics: &RunTopics,
     link_lengths: Option<[f64; 2]>,
 ) -> Result<PlotOutput> {
-    let run = load_run(bag, topics, link_lengths)?;
-    plot_run(&run, dir)
+    let figures = RunFigures::read(bag, topics, link_lengths)?;
+    plot_run(&figures, dir)
 }

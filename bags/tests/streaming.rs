@@ -275,3 +275,66 @@ fn a_difference_is_caught() {
     assert_ne!(replay_good, replay_bit);
     assert!(replay_bit.contains("sample: 1500"), "{replay_bit}");
 }
+
+/// The streamed, thinned figure data against `load_run` (the former in-memory plot data):
+/// the same number of paired samples, the same extremes (the figures' axes), the same start.
+fn figures_agree(path: &Path) {
+    use bags::figures::RunFigures;
+    use bags::run::{end_point, load_run, RunTopics};
+    let bag = Bag::open_recover(path).unwrap();
+    let f = RunFigures::read(&bag, &RunTopics::default(), None).unwrap();
+    let run = load_run(&bag, &RunTopics::default(), None).unwrap();
+    assert_eq!(f.error.len(), run.tracking.len() as u64);
+    let norms = run.tracking.iter().map(|s| s.error_norm);
+    let max = norms.clone().fold(f64::MIN, f64::max);
+    let min_pos = norms.filter(|e| *e > 0.0).fold(f64::MAX, f64::min);
+    assert_eq!(f.error.y_range().map(|r| r.1), Some(max));
+    assert_eq!(f.error_min_positive, Some(min_pos));
+    let ts = run.tracking.iter().map(|s| s.t);
+    let t_range = (
+        ts.clone().fold(f64::MAX, f64::min),
+        ts.fold(f64::MIN, f64::max),
+    );
+    assert_eq!(f.error.t_range(), Some(t_range));
+    assert!(f.error.points().len() <= 4 * bags::figures::COLUMNS);
+    for (k, d) in f.voltages.iter().enumerate() {
+        let vs = run.voltages.iter().filter_map(|v| v.v.get(k).copied());
+        let range = (
+            vs.clone().fold(f64::MAX, f64::min),
+            vs.fold(f64::MIN, f64::max),
+        );
+        assert_eq!(d.y_range(), Some(range), "motor {k}");
+    }
+    let p0 = end_point(run.states[0].q, run.link_lengths);
+    assert_eq!(f.start, Some((p0[0], p0[1])));
+    let xs = run
+        .states
+        .iter()
+        .map(|s| end_point(s.q, run.link_lengths)[0]);
+    let x_range = (
+        xs.clone().fold(f64::MAX, f64::min),
+        xs.fold(f64::MIN, f64::max),
+    );
+    let bbox = f.actual.bbox().unwrap();
+    assert_eq!((bbox.0, bbox.1), x_range);
+}
+
+#[test]
+fn plot_data_streamed_match_the_in_memory_run() {
+    let d = tempfile::tempdir().unwrap();
+    figures_agree(&lockstep_bag(
+        d.path(),
+        "plain.mcap",
+        25.0,
+        &Synth::default(),
+    ));
+    let quirky = d.path().join("rt-quirks.mcap");
+    real_time_bag(
+        &quirky,
+        30_000,
+        |k| k > 2 && k % 101 != 50 && k < 26_000,
+        true,
+    );
+    figures_agree(&quirky);
+    figures_agree(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sample/paper-sim1-5s.mcap"));
+}
