@@ -12,9 +12,11 @@ use byteorder::{BigEndian, LittleEndian};
 use serde::{de::DeserializeOwned, Serialize};
 
 pub mod defs;
+mod outgoing;
 mod time;
 mod types;
 
+pub use outgoing::{JointState2, MotorVoltages2, Publishable};
 pub use time::Time;
 pub use types::{
     Clock, Float64MultiArray, Header, JointState, Log, MultiArrayDimension, MultiArrayLayout,
@@ -169,13 +171,13 @@ pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
 /// Serializes `m` as ROS 2 does on the wire and in bags: [`CDR_LE_HEADER`], then the
 /// little-endian CDR body with alignment counted from the end of the header.
-pub fn to_cdr<T: RosMessage>(m: &T) -> Result<Vec<u8>, MsgError> {
+pub fn to_cdr<T: Publishable>(m: &T) -> Result<Vec<u8>, MsgError> {
     let mut buf = Vec::with_capacity(64);
     buf.extend_from_slice(&CDR_LE_HEADER);
     // The serializer counts alignment from its own first byte, i.e. after the header.
     cdr_encoding::to_writer::<T, LittleEndian, _>(&mut buf, m).map_err(|source| {
         MsgError::Encode {
-            ros_type: T::ROS_TYPE,
+            ros_type: T::TOPIC_TYPE,
             source,
         }
     })?;

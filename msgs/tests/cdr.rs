@@ -335,3 +335,40 @@ fn garbage_and_mutations_never_panic() {
     }
     assert!(start.elapsed() < Duration::from_secs(20));
 }
+
+#[test]
+fn the_allocation_free_messages_have_the_owned_messages_bytes() {
+    let names: std::sync::Arc<[String]> = vec!["joint1".to_string(), "j2".to_string()].into();
+    for (i, v) in [
+        [0.0, -0.0],
+        [40.0, -40.0],
+        [1.25e-7, 3.5],
+        [f64::MIN_POSITIVE, -123.456],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let volts = MotorVoltages2(v);
+        assert_eq!(
+            to_cdr(&volts).unwrap(),
+            to_cdr(&Float64MultiArray::motor_voltages(&v)).unwrap(),
+            "{v:?}"
+        );
+        let reference = JointState2 {
+            stamp: Time::new(17 + i as i32, 999_999_999 - i as u32),
+            names: names.clone(),
+            position: v,
+            velocity: [v[1], v[0] * 0.5],
+        };
+        let owned = reference.to_joint_state();
+        assert_eq!(owned.name, ["joint1", "j2"]);
+        assert_eq!(
+            to_cdr(&reference).unwrap(),
+            to_cdr(&owned).unwrap(),
+            "{v:?}"
+        );
+        // And they read back as the owned types.
+        let back: JointState = from_cdr(&to_cdr(&reference).unwrap()).unwrap();
+        assert_eq!(back, owned);
+    }
+}

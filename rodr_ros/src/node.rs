@@ -407,12 +407,12 @@ impl RosNode {
 
     /// A publisher of `M` on `name` (remapped) with `qos` (also the writer's QoS: never the
     /// crate's best-effort default).
-    pub fn publisher<M: RosMessage>(
+    pub fn publisher<M: msgs::Publishable>(
         &mut self,
         name: &str,
         qos: &QosProfile,
     ) -> Result<Publisher<M>, RosError> {
-        let topic = self.topic(name, M::ROS_TYPE, qos)?;
+        let topic = self.topic(name, M::TOPIC_TYPE, qos)?;
         self.node
             .create_publisher(&topic, Some(qos.clone()))
             .map_err(|e| RosError::Dds(format!("cannot create a publisher on {name}: {e}")))

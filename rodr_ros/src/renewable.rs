@@ -94,7 +94,7 @@ impl<M: serde::Serialize> RenewablePublisher<M> {
 
 /// If `publisher` asks for it, creates a fresh writer for `topic` on `node` and hands it over,
 /// with a warning on the node's log. Call it from the thread that owns the node, between ticks.
-pub fn renew_if_stuck<M: msgs::RosMessage>(
+pub fn renew_if_stuck<M: msgs::Publishable>(
     node: &mut crate::RosNode,
     publisher: &RenewablePublisher<M>,
     topic: &str,

@@ -7,7 +7,7 @@
 
 use super::{apply_change, changes_from_updates, reference_message, voltage_message, Io, JointMap};
 use futures::StreamExt;
-use msgs::{Float64MultiArray, JointState};
+use msgs::{JointState, JointState2, MotorVoltages2};
 use rodr_controller::{RodrController, Sample};
 use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -44,7 +44,7 @@ pub fn run(
     let sigma_ns = sigma_in_ns(sigma_s);
     let map = JointMap::new(&ctl.params().joint_names);
     // The sample last answered: (k, its stamp, the answer).
-    let mut last: Option<(i64, i64, Float64MultiArray, JointState)> = None;
+    let mut last: Option<(i64, i64, MotorVoltages2, JointState2)> = None;
     let mut counters = Counters::default();
     let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
     let mut state_timeout_s = ctl.params().state_timeout_s;
@@ -77,7 +77,7 @@ pub fn run(
                                 limiter.log_with(&logger, LogLevel::Warn, "merged", || format!(
                                     "joint states stamped {stamp} ns and {} ns both round to sample {k}: the plant's σ is smaller than sigma_s = {sigma_s} s; answering with sample {k}'s command", s.stamp_ns));
                             }
-                            (v.clone(), r.clone())
+                            (*v, r.clone())
                         }
                         Some((last_k, _, _, _)) if k == 0 && *last_k > 0 => {
                             // A plant that starts again from sample 0: a new run, a fresh controller.
@@ -93,7 +93,7 @@ pub fn run(
                             match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
-                                    last = Some((k, s.stamp_ns, v.clone(), r.clone()));
+                                    last = Some((k, s.stamp_ns, v, r.clone()));
                                     (v, r)
                                 }
                                 Err(e) => {
@@ -119,7 +119,7 @@ pub fn run(
                             match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
-                                    last = Some((k, s.stamp_ns, v.clone(), r.clone()));
+                                    last = Some((k, s.stamp_ns, v, r.clone()));
                                     (v, r)
                                 }
                                 Err(e) => {
@@ -156,10 +156,7 @@ pub fn run(
     // Leave a plant still running at 0 V rather than at the last answer: one 0 V (a lockstep
     // plant takes each command as the answer to a state), then the writer stays for
     // stop_zero_hold_s so the reliable protocol can repair it if it was lost.
-    if voltages
-        .publish(Float64MultiArray::motor_voltages(&[0.0, 0.0]))
-        .is_err()
-    {
+    if voltages.publish(MotorVoltages2([0.0, 0.0])).is_err() {
         counters.publish_failures += 1;
     }
     std::thread::sleep(Duration::from_secs_f64(ctl.params().stop_zero_hold_s));
@@ -185,7 +182,7 @@ fn answer(
     s: &super::MeasuredState,
     k: i64,
     sigma_s: f64,
-) -> Result<(Float64MultiArray, JointState), rodr_controller::ControllerError> {
+) -> Result<(MotorVoltages2, JointState2), rodr_controller::ControllerError> {
     let cmd = ctl.step(&Sample {
         t_s: sample_time_s(k, sigma_s),
         q_rad: s.q_rad.into(),

@@ -11,9 +11,10 @@ mod realtime;
 
 pub use params::{apply_change, changes_from_updates, Change};
 
-use msgs::{Float64MultiArray, Header, JointState, Time};
+use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::{Command, ControllerParams, RodrController};
 use rodr_ros::{qos, ParamValue};
+use std::sync::Arc;
 
 const NODE_NAME: &str = "rodr_controller";
 
@@ -74,7 +75,7 @@ ENVIRONMENT
 /// Maps joint states onto the controller's joint order by name.
 #[derive(Debug, Clone)]
 pub struct JointMap {
-    names: Vec<String>,
+    names: Arc<[String]>,
 }
 
 /// A joint state the controller can use.
@@ -88,7 +89,7 @@ pub struct MeasuredState {
 impl JointMap {
     pub fn new(names: &[String]) -> Self {
         Self {
-            names: names.to_vec(),
+            names: names.into(),
         }
     }
 
@@ -130,7 +131,7 @@ impl JointMap {
         })
     }
 
-    pub fn names(&self) -> &[String] {
+    pub fn names(&self) -> &Arc<[String]> {
         &self.names
     }
 }
@@ -141,14 +142,14 @@ impl JointMap {
 /// ros2-client 0.12's `Publisher` cannot wait for acknowledgements, so the hold is timed; returns
 /// how many 0 V were refused.
 pub fn hold_zero_voltage(
-    mut publish: impl FnMut(Float64MultiArray) -> bool,
+    mut publish: impl FnMut(MotorVoltages2) -> bool,
     sigma: std::time::Duration,
     hold_s: f64,
 ) -> u64 {
     let end = std::time::Instant::now() + std::time::Duration::from_secs_f64(hold_s.max(0.0));
     let mut refused = 0;
     loop {
-        if !publish(Float64MultiArray::motor_voltages(&[0.0, 0.0])) {
+        if !publish(MotorVoltages2([0.0, 0.0])) {
             refused += 1;
         }
         if std::time::Instant::now() + sigma > end {
@@ -158,28 +159,27 @@ pub fn hold_zero_voltage(
     }
 }
 
-pub fn voltage_message(cmd: &Command) -> Float64MultiArray {
-    Float64MultiArray::motor_voltages(&[cmd.voltage_v[0], cmd.voltage_v[1]])
+/// The command's `/motor_voltages` (no heap allocation: [`MotorVoltages2`]).
+pub fn voltage_message(cmd: &Command) -> MotorVoltages2 {
+    MotorVoltages2([cmd.voltage_v[0], cmd.voltage_v[1]])
 }
 
-pub fn reference_message(cmd: &Command, stamp: Time, names: &[String]) -> JointState {
-    JointState {
-        header: Header {
-            stamp,
-            frame_id: String::new(),
-        },
-        name: names.to_vec(),
-        position: vec![cmd.desired.q_rad[0], cmd.desired.q_rad[1]],
-        velocity: vec![cmd.desired.qdot_radps[0], cmd.desired.qdot_radps[1]],
-        effort: vec![],
+/// The command's `/rodr_controller/reference`: q_d and q̇_d stamped `stamp` (no heap
+/// allocation: [`JointState2`] shares the names).
+pub fn reference_message(cmd: &Command, stamp: Time, names: &Arc<[String]>) -> JointState2 {
+    JointState2 {
+        stamp,
+        names: Arc::clone(names),
+        position: [cmd.desired.q_rad[0], cmd.desired.q_rad[1]],
+        velocity: [cmd.desired.qdot_radps[0], cmd.desired.qdot_radps[1]],
     }
 }
 
 /// What the node's loops share.
 pub struct Io {
     pub states: ros2_client::Subscription<JointState>,
-    pub voltages: ros2_client::Publisher<Float64MultiArray>,
-    pub reference: ros2_client::Publisher<JointState>,
+    pub voltages: ros2_client::Publisher<MotorVoltages2>,
+    pub reference: ros2_client::Publisher<JointState2>,
 }
 
 /// The node's entry point; `argv` without the program name. Returns the exit status.
@@ -213,10 +213,10 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
             .subscription::<JointState>("/joint_states", &qos::joint_states_qos())
             .map_err(|e| (1, e.to_string()))?,
         voltages: node
-            .publisher::<Float64MultiArray>("/motor_voltages", &qos::motor_voltages_qos())
+            .publisher::<MotorVoltages2>("/motor_voltages", &qos::motor_voltages_qos())
             .map_err(|e| (1, e.to_string()))?,
         reference: node
-            .publisher::<JointState>("/rodr_controller/reference", &qos::reference_qos())
+            .publisher::<JointState2>("/rodr_controller/reference", &qos::reference_qos())
             .map_err(|e| (1, e.to_string()))?,
     };
     let controller =
@@ -243,6 +243,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use msgs::Header;
 
     fn js(names: &[&str], q: &[f64], v: &[f64]) -> JointState {
         JointState {

@@ -12,7 +12,7 @@
 
 use super::{apply_change, changes_from_updates, reference_message, voltage_message, Change, Io};
 use super::{JointMap, MeasuredState};
-use msgs::{Float64MultiArray, JointState, Time};
+use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::sample_stream::{Arrival, SampleStream};
 use rodr_controller::{RodrController, Sample};
 use rodr_ros::readiness::{take_logged, ReaderWait};
@@ -33,8 +33,8 @@ fn ros_now_ns() -> i64 {
 /// clock runs ahead would otherwise never look stale, and later true stamps would look backwards).
 const MAX_FUTURE_NS: i64 = 50_000_000;
 
-type Voltages = RenewablePublisher<Float64MultiArray>;
-type References = RenewablePublisher<JointState>;
+type Voltages = RenewablePublisher<MotorVoltages2>;
+type References = RenewablePublisher<JointState2>;
 
 pub fn run(
     node: &mut RosNode,
@@ -104,8 +104,8 @@ pub fn run(
     }
 }
 
-fn zero_voltage() -> Float64MultiArray {
-    Float64MultiArray::motor_voltages(&[0.0, 0.0])
+fn zero_voltage() -> MotorVoltages2 {
+    MotorVoltages2([0.0, 0.0])
 }
 
 /// The loop's counters and histograms, printed as one JSON line at exit.
@@ -166,7 +166,7 @@ struct ControlLoop<'a> {
     state_timeout_s: f64,
     voltages: &'a Voltages,
     reference: &'a References,
-    names: Vec<String>,
+    names: Arc<[String]>,
     logger: &'a RosLogger,
     limiter: RateLimitedLog,
     stats: Stats,
@@ -195,7 +195,7 @@ impl<'a> ControlLoop<'a> {
             stream: SampleStream::new(sigma_ns, MAX_FUTURE_NS),
             sigma: Duration::from_secs_f64(p.sigma_s),
             state_timeout_s: p.state_timeout_s,
-            names: p.joint_names.clone(),
+            names: p.joint_names.clone().into(),
             voltages,
             reference,
             logger,
@@ -381,7 +381,7 @@ impl<'a> ControlLoop<'a> {
         }
     }
 
-    fn publish(&mut self, msg: Float64MultiArray) {
+    fn publish(&mut self, msg: MotorVoltages2) {
         if self.voltages.publish(msg).is_err() {
             self.stats.publish_failures += 1;
         }
