@@ -7,8 +7,10 @@
 # controller and plant over DDS inside launch_scripts/netns.sh, as paper_sim.sh starts them; a
 # 2000 s run gives ~2 M samples, ~8 M messages, ~380 MB), into --keep DIR if given (else a
 # temporary folder, removed at the end). Then it runs `rodr-bag info|report|replay|plot|export`
-# on it N times each under /usr/bin/time -v and prints one line per run: wall seconds and max
-# RSS in MB. --bin picks the rodr-bag binaries (default target/release; e.g. an older build).
+# on it N times each under /usr/bin/time -v and prints one line per run: wall seconds, max RSS
+# in MB and the exit status (report exits 1 on a bag that lost data: record again on a quieter
+# machine). --bin DIR takes DIR/rodr-bag for the measured tools (default target/release; e.g.
+# an older build for a before/after comparison); the recording always uses target/release.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 duration=2000; bag=""; runs=1; bin="$root/target/release"; keep=""
@@ -24,9 +26,13 @@ while [ $# -gt 0 ]; do
   esac
 done
 [ -x /usr/bin/time ] || { echo "bag_memory.sh: /usr/bin/time missing: apt-get install time" >&2; exit 2; }
-for b in rodr-bag rodr_controller arm_plant_sim; do
-  [ -x "$bin/$b" ] || [ "$b" != rodr-bag ] || { echo "bag_memory.sh: $bin/$b missing" >&2; exit 2; }
-done
+[ -x "$bin/rodr-bag" ] || { echo "bag_memory.sh: $bin/rodr-bag missing" >&2; exit 2; }
+if [ -z "$bag" ]; then
+  for b in rodr-bag rodr_controller arm_plant_sim; do
+    [ -x "$root/target/release/$b" ] || {
+      echo "bag_memory.sh: target/release/$b missing: cargo build --release --workspace" >&2; exit 2; }
+  done
+fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 
