@@ -67,6 +67,7 @@ pub struct Feed<'a> {
     newest_log_ns: Option<u64>,
     state_log_span: Option<(u64, u64)>,
     ended: bool,
+    peak_held: usize,
 }
 
 impl std::fmt::Debug for Feed<'_> {
@@ -95,6 +96,7 @@ impl<'a> Feed<'a> {
             newest_log_ns: None,
             state_log_span: None,
             ended: false,
+            peak_held: 0,
         }
     }
 
@@ -132,6 +134,8 @@ impl<'a> Feed<'a> {
                 self.events.push(e);
             }
         }
+        let held = self.states.len() + self.voltages.items.len() + self.references.items.len();
+        self.peak_held = self.peak_held.max(held);
         Ok(true)
     }
 
@@ -202,6 +206,11 @@ impl<'a> Feed<'a> {
     /// Receive times of the first and the last joint state read so far.
     pub fn state_log_span(&self) -> Option<(u64, u64)> {
         self.state_log_span
+    }
+
+    /// The most states and answers held at once (what the feed's memory grows with).
+    pub fn peak_held(&self) -> usize {
+        self.peak_held
     }
 
     /// Whether the stream is read to its end.

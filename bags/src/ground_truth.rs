@@ -165,6 +165,7 @@ pub struct RealtimePairer {
     in_force: InForce,
     left_out: u64,
     out_of_order: u64,
+    peak_held: usize,
 }
 
 impl RealtimePairer {
@@ -180,6 +181,7 @@ impl RealtimePairer {
             in_force: InForce::default(),
             left_out: 0,
             out_of_order: 0,
+            peak_held: 0,
         }
     }
 
@@ -203,6 +205,13 @@ impl RealtimePairer {
             RunMsg::Event(_) => {}
         }
         self.drain(false, out);
+        let held = self.waiting.len() + self.knots.len();
+        self.peak_held = self.peak_held.max(held);
+    }
+
+    /// The most states and references held at once (what the pairer's memory grows with).
+    pub fn peak_held(&self) -> usize {
+        self.peak_held
     }
 
     fn add_knot(&mut self, m: recorded::Measured) {

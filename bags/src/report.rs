@@ -1,5 +1,8 @@
 //! `rodr-bag report`: the run summary of DESIGN.md ("The run summary") from a recorded run,
-//! computed by [`arm_plant_sim::run_summary::SummaryBuilder`], the code the offline runner uses.
+//! the figures of [`arm_plant_sim::run_summary::SummaryBuilder`] (the offline runner's code)
+//! computed in one pass ([`StreamingSummary`]) as the bag streams in: memory holds running
+//! figures, the last period's window and the answers not yet paired, not the run
+//! ([`crate::in_memory::report`] is the former in-memory report, the streaming one's reference).
 //!
 //! One sample per recorded joint state that got a command, in order: t_k, q from
 //! `/joint_states`, q_d from the reference with the same stamp, V = the command that answered

@@ -338,3 +338,50 @@ fn plot_data_streamed_match_the_in_memory_run() {
     figures_agree(&quirky);
     figures_agree(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sample/paper-sim1-5s.mcap"));
 }
+
+#[test]
+fn a_feed_holds_the_skew_between_topics_not_the_run() {
+    use bags::feed::Feed;
+    use bags::run::RunTopics;
+    use bags::stream::RunStream;
+    let d = tempfile::tempdir().unwrap();
+    let path = lockstep_bag(d.path(), "long.mcap", 25.0, &Synth::default());
+    let bag = Bag::open(&path).unwrap();
+    let mut progress = quiet;
+    let stream = RunStream::open(&bag, &RunTopics::default(), &mut progress).unwrap();
+    let mut feed = Feed::new(stream);
+    let mut n = 0;
+    while let Some(s) = feed.next_state().unwrap() {
+        let r = feed.reference(n).unwrap().unwrap();
+        assert_eq!(r.msg.header.stamp, s.msg.header.stamp);
+        assert!(feed.voltage(n).unwrap().is_some());
+        n += 1;
+        feed.forget_answers_before(n);
+    }
+    assert_eq!(n, 25_000);
+    assert!(feed.peak_held() <= 8, "{}", feed.peak_held());
+    assert_eq!(feed.unexplained_commands(n).unwrap(), 0);
+}
+
+#[test]
+fn the_ground_truth_holds_a_window_of_references_not_the_run() {
+    use bags::ground_truth::RealtimePairer;
+    use bags::run::RunTopics;
+    use bags::stream::RunStream;
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("rt.mcap");
+    real_time_bag(&path, 30_000, |k| k > 2 && k < 26_000, true);
+    let bag = Bag::open(&path).unwrap();
+    let mut progress = quiet;
+    let stream = RunStream::open(&bag, &RunTopics::default(), &mut progress).unwrap();
+    let names = vec!["joint1".to_string(), "joint2".to_string()];
+    let mut pairer = RealtimePairer::new(&names, stream.counts().references);
+    let mut rows = 0u64;
+    for m in stream {
+        pairer.push(&m.unwrap(), &mut |_| rows += 1);
+    }
+    pairer.finish(&mut |_| rows += 1);
+    assert_eq!(rows + pairer.left_out(), 30_000);
+    // 1 s of references (1,000) kept behind the newest state, a few states waiting.
+    assert!(pairer.peak_held() < 1_200, "{}", pairer.peak_held());
+}
