@@ -7,7 +7,7 @@
 //! run's duration, known only then): any period up to the one given at the start is exact.
 //!
 //! Exactness assumes sample times that do not go back (lockstep: k increases; real time: the
-//! plant's stamps in receive order); samples that do are counted ([`Self::times_went_back`]).
+//! plant's stamps in receive order); samples that do are counted ([`StreamingSummary::times_went_back`]).
 
 use std::collections::VecDeque;
 
