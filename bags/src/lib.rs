@@ -3,8 +3,9 @@
 //! - [`writer::BagWriter`]: writes a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read;
 //! - [`reader::Bag`]: opens a `.mcap` or a rosbag2 directory, lists topics, iterates messages in
 //!   log-time order, decodes them with `msgs`, and reads what survives of a damaged file;
-//! - [`export`]: one CSV per topic; [`plot`]: the paper's figures 2-4; [`info`]: the summary
-//!   `rodr-bag info` prints;
+//! - [`export`]: one CSV per topic; [`plot`]: the paper's figures 2-4 (from [`figures`]: the
+//!   run streamed and thinned to the figures' pixels); [`info`]: the summary `rodr-bag info`
+//!   prints;
 //! - [`qos`]: the rosbag2 `offered_qos_profiles` YAML;
 //! - [`record`] and [`play`]: the DDS half of `rodr-bag` (record topics as received, play them
 //!   back with their recorded timing); [`dds`]: the topic table and a raw writer;
