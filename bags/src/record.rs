@@ -59,8 +59,14 @@ use crate::error::{BagError, Result};
 use crate::params::{self, ParamMap};
 use crate::writer::{BagWriter, ChannelId, Compression, WriterOptions};
 
-/// History depth of the recorder's readers.
-pub const READER_DEPTH: usize = 20_000;
+/// History depth of the recorder's readers: how many samples of a topic may arrive while the
+/// recorder is not taking (about 1.3 s of a lockstep run at 3,000 samples/s, 4 s at 1 kHz) before
+/// the oldest untaken one is overwritten (and counted lost). It is also the recorder's memory:
+/// RustDDS 0.15.1 keeps the last `depth` samples of each topic in its topic cache after they are
+/// taken (`TopicCache::remove_changes_before` trims only beyond the history depth), about 300 bytes
+/// each plus the 256 KiB receive buffers their payloads share. At 20,000 the recorder of a lockstep
+/// run held 24 MB of taken samples and 11 MB of receive buffers (heaptrack, peak), 55-72 MB RSS.
+pub const READER_DEPTH: usize = 4_096;
 /// How often the file is flushed.
 pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
 /// How often a parameter request is sent again while unanswered.
