@@ -75,3 +75,69 @@ impl MotorParams {
         Vector2::from_fn(|i, _| self.rotor_damping[i] / (self.gear_ratio[i] * self.gear_ratio[i]))
     }
 }
+
+/// The motor constants as the integrator uses them, computed once (products, not divisions).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorTerms {
+    /// 1/L, 1/H.
+    inv_inductance: Vector2<f64>,
+    /// R, Ω.
+    resistance_ohm: Vector2<f64>,
+    /// K_b/r: back emf per joint speed (θ̇_m = q̇/r, eq. 3), V·s/rad.
+    back_emf_joint: Vector2<f64>,
+    /// K_m/r: motor torque at the joint per ampere, N·m/A.
+    pub torque_joint: Vector2<f64>,
+    /// J_m/r², kg·m².
+    pub reflected_inertia: Vector2<f64>,
+    /// B_m/r², N·m·s/rad.
+    pub reflected_damping: Vector2<f64>,
+}
+
+impl MotorTerms {
+    /// The constants of `motor`.
+    pub fn new(motor: &MotorParams) -> Self {
+        let per_joint = |k: [f64; 2]| Vector2::from_fn(|i, _| k[i] / motor.gear_ratio[i]);
+        Self {
+            inv_inductance: Vector2::from_fn(|i, _| 1.0 / motor.inductance_h[i]),
+            resistance_ohm: Vector2::from(motor.resistance_ohm),
+            back_emf_joint: per_joint(motor.back_emf),
+            torque_joint: per_joint(motor.torque_constant),
+            reflected_inertia: motor.reflected_inertia(),
+            reflected_damping: motor.reflected_damping(),
+        }
+    }
+
+    /// İ_a of eq. (1), as [`MotorParams::current_rate`]: (v − R I_a − (K_b/r) q̇) / L.
+    #[inline]
+    pub fn current_rate(
+        &self,
+        terminal_voltage_v: &Vector2<f64>,
+        current_a: &Vector2<f64>,
+        qdot: &Vector2<f64>,
+    ) -> Vector2<f64> {
+        (terminal_voltage_v
+            - self.resistance_ohm.component_mul(current_a)
+            - self.back_emf_joint.component_mul(qdot))
+        .component_mul(&self.inv_inductance)
+    }
+
+    /// Power converted to mechanical, K_b·θ̇_m·I_a = (K_b/r)·q̇·I_a (a term of eq. 37), W.
+    #[inline]
+    pub fn mechanical_power_w(
+        &self,
+        current_a: &Vector2<f64>,
+        qdot: &Vector2<f64>,
+    ) -> Vector2<f64> {
+        self.back_emf_joint
+            .component_mul(qdot)
+            .component_mul(current_a)
+    }
+
+    /// Winding losses R·I_a² (a term of eq. 37), W.
+    #[inline]
+    pub fn resistive_power_w(&self, current_a: &Vector2<f64>) -> Vector2<f64> {
+        self.resistance_ohm
+            .component_mul(current_a)
+            .component_mul(current_a)
+    }
+}

@@ -4,7 +4,8 @@
 //! Motor side, eq. (1)-(4); arm side, eq. (5). Dividing eq. (4) by r and eliminating τ:
 //! (D(q) + J_m r⁻²) q̈ = K_m r⁻¹ I_a − (B_m r⁻² + C(q, q̇)) q̇ − g(q), the symmetric form of eq. (6).
 
-use crate::arm_dynamics::ArmDynamics;
+use crate::arm_dynamics::{ArmDynamics, Eq56Terms, JointTrig};
+use crate::dc_motor::MotorTerms;
 use crate::disturbance::Disturbance;
 use crate::kinematics;
 use crate::voltage_limiter::{Limited, VoltageLimiter};
@@ -48,10 +49,9 @@ pub struct ArmPlant {
     step: u64,
     electrical_open: bool,
     last_terminal_v: Vector2<f64>,
-    /// Precomputed J_m/r², B_m/r², K_m/r.
-    reflected_inertia: Vector2<f64>,
-    reflected_damping: Vector2<f64>,
-    joint_torque_per_amp: Vector2<f64>,
+    /// The constants of eq. (56) and of the motors, computed once.
+    eq56: Eq56Terms,
+    motor: MotorTerms,
 }
 
 impl ArmPlant {
@@ -76,11 +76,12 @@ impl ArmPlant {
         x.fixed_rows_mut::<2>(0).copy_from(&q0);
         x.fixed_rows_mut::<2>(2)
             .copy_from(&Vector2::from(params.initial.velocities_radps));
+        let arm = ArmDynamics {
+            links: params.link,
+            gravity_mps2: params.gravity_mps2,
+        };
         Ok(Self {
-            arm: ArmDynamics {
-                links: params.link,
-                gravity_mps2: params.gravity_mps2,
-            },
+            arm,
             limiter: VoltageLimiter::new(params.voltage_limit_v),
             disturbance: Disturbance::new(params.disturbance),
             params,
@@ -88,9 +89,8 @@ impl ArmPlant {
             step: 0,
             electrical_open: false,
             last_terminal_v: Vector2::zeros(),
-            reflected_inertia: params.motor.reflected_inertia(),
-            reflected_damping: params.motor.reflected_damping(),
-            joint_torque_per_amp: params.motor.joint_torque(&Vector2::new(1.0, 1.0)),
+            eq56: arm.eq56_terms(),
+            motor: MotorTerms::new(&params.motor),
         })
     }
 
@@ -169,35 +169,53 @@ impl ArmPlant {
         self.last_terminal_v
     }
 
-    /// State derivative for a terminal voltage held constant.
-    fn derivative(&self, x: &X, terminal_v: &Vector2<f64>) -> X {
-        let motor = &self.params.motor;
-        let q: Vector2<f64> = x.fixed_rows::<2>(0).into();
+    /// State derivative for a terminal voltage held constant, with the sines and cosines of
+    /// q = x[0..2] given. Inlined into [`rk4_step`](Self::rk4_step): its stages then pass
+    /// their values in registers, not through memory.
+    #[inline(always)]
+    fn derivative(&self, x: &X, trig: &JointTrig, terminal_v: &Vector2<f64>) -> X {
         let qdot: Vector2<f64> = x.fixed_rows::<2>(2).into();
         let current: Vector2<f64> = x.fixed_rows::<2>(4).into();
         let current_rate = if self.electrical_open {
             Vector2::zeros()
         } else {
-            motor.current_rate(terminal_v, &current, &qdot)
+            self.motor.current_rate(terminal_v, &current, &qdot)
         };
-        let (d, c_qdot, gravity) = self.arm.terms(&q, &qdot);
-        let inertia = d + Matrix2::from_diagonal(&self.reflected_inertia);
-        let drive = self.joint_torque_per_amp.component_mul(&current)
-            - self.reflected_damping.component_mul(&qdot)
+        let (d, c_qdot, gravity) = self.eq56.terms(trig, &qdot);
+        let inertia = d + Matrix2::from_diagonal(&self.motor.reflected_inertia);
+        let drive = self.motor.torque_joint.component_mul(&current)
+            - self.motor.reflected_damping.component_mul(&qdot)
             - c_qdot
             - gravity;
-        let qddot = solve_spd2(&inertia, &drive);
         let mut dx = X::zeros();
         dx.fixed_rows_mut::<2>(0).copy_from(&qdot);
-        dx.fixed_rows_mut::<2>(2).copy_from(&qddot);
+        dx.fixed_rows_mut::<2>(2)
+            .copy_from(&solve_spd2(&inertia, &drive));
         dx.fixed_rows_mut::<2>(4).copy_from(&current_rate);
-        for k in 0..2 {
-            let rotor_speed = qdot[k] / motor.gear_ratio[k];
-            dx[6 + k] = terminal_v[k] * current[k];
-            dx[8 + k] = motor.resistance_ohm[k] * current[k] * current[k];
-            dx[10 + k] = motor.back_emf[k] * rotor_speed * current[k];
-        }
+        dx.fixed_rows_mut::<2>(6)
+            .copy_from(&terminal_v.component_mul(&current));
+        dx.fixed_rows_mut::<2>(8)
+            .copy_from(&self.motor.resistive_power_w(&current));
+        dx.fixed_rows_mut::<2>(10)
+            .copy_from(&self.motor.mechanical_power_w(&current, &qdot));
         dx
+    }
+
+    /// One classical RK4 step of length h. Every stage takes the sines and cosines of its q from
+    /// those at the period's start, q0 ([`JointTrig::shifted`]): one `sin_cos` per angle and σ.
+    #[inline(always)]
+    fn rk4_step(&self, x: &X, q0: &Vector2<f64>, trig0: &JointTrig, v: &Vector2<f64>, h: f64) -> X {
+        let k1 = self.stage(x, q0, trig0, v);
+        let k2 = self.stage(&(x + k1 * (0.5 * h)), q0, trig0, v);
+        let k3 = self.stage(&(x + k2 * (0.5 * h)), q0, trig0, v);
+        let k4 = self.stage(&(x + k3 * h), q0, trig0, v);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+
+    /// The derivative at one RK4 stage x, its trigonometric values shifted from those at q0.
+    #[inline(always)]
+    fn stage(&self, x: &X, q0: &Vector2<f64>, trig0: &JointTrig, v: &Vector2<f64>) -> X {
+        self.derivative(x, &trig0.shifted(q0, &joint_angles(x)), v)
     }
 
     /// Integrates one period σ with the command held (zero-order hold): the command passes the
@@ -236,18 +254,15 @@ impl ArmPlant {
         let substeps = self.params.integrator.substeps;
         let sigma = self.params.sigma_s;
         let h = sigma / f64::from(substeps);
+        let q0 = joint_angles(&self.x);
+        let trig0 = JointTrig::of(&q0);
         for j in 0..substeps {
             let (applied, _) = self.limiter.apply(&command_v(j));
             let t_sub = (self.step as f64 + f64::from(j) / f64::from(substeps)) * sigma;
             let xi = self.disturbance.at(t_sub);
             let v = applied - xi;
             self.last_terminal_v = v;
-            let x = self.x;
-            let k1 = self.derivative(&x, &v);
-            let k2 = self.derivative(&(x + k1 * (0.5 * h)), &v);
-            let k3 = self.derivative(&(x + k2 * (0.5 * h)), &v);
-            let k4 = self.derivative(&(x + k3 * h), &v);
-            self.x = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            self.x = self.rk4_step(&self.x, &q0, &trig0, &v, h);
         }
         self.step += 1;
         if self.x.iter().all(|v| v.is_finite()) {
@@ -258,11 +273,19 @@ impl ArmPlant {
     }
 }
 
-/// Solves m·x = b for a symmetric positive definite 2×2 m (closed form).
+/// q, the first two entries of the integration state.
+#[inline]
+fn joint_angles(x: &X) -> Vector2<f64> {
+    x.fixed_rows::<2>(0).into()
+}
+
+/// Solves m·x = b for a symmetric positive definite 2×2 m (closed form). The one division
+/// depends on m alone (on q), not on b, so it need not wait for b.
+#[inline(always)]
 fn solve_spd2(m: &Matrix2<f64>, b: &Vector2<f64>) -> Vector2<f64> {
-    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
     Vector2::new(
-        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
-        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
+        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) * inv_det,
+        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) * inv_det,
     )
 }

@@ -3,10 +3,12 @@
 
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
-use arm_plant_sim::arm_dynamics::ArmDynamics;
+use arm_plant_sim::arm_dynamics::{ArmDynamics, JointTrig, SERIES_STEP_MAX_RAD};
 use arm_plant_sim::kinematics::{self, ElbowBranch};
 use arm_plant_sim::{ArmPlant, PlantParams};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn arm() -> ArmDynamics {
     let p = PlantParams::default();
@@ -190,4 +192,119 @@ fn combined_terms_equal_the_separate_ones() {
         assert!((cq - arm.coriolis(&q, &qdot) * qdot).amax() < 1e-12);
         assert!((g - arm.gravity(&q)).amax() < 1e-12);
     }
+}
+
+/// Eq. (56) written out as in the paper, each term with its own sin or cos.
+fn eq56_direct(
+    arm: &ArmDynamics,
+    q: &Vector2<f64>,
+    qdot: &Vector2<f64>,
+) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+    let [m1, m2] = arm.links.mass_kg;
+    let [l1, _] = arm.links.length_m;
+    let [lc1, lc2] = arm.links.com_m;
+    let [i1, i2] = arm.links.inertia_kgm2;
+    let g = arm.gravity_mps2;
+    let d11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * q[1].cos()) + i1 + i2;
+    let d12 = m2 * (lc2 * lc2 + l1 * lc2 * q[1].cos()) + i2;
+    let d22 = m2 * lc2 * lc2 + i2;
+    let c = Matrix2::new(
+        -m2 * l1 * lc2 * qdot[1] * q[1].sin(),
+        -m2 * l1 * lc2 * (qdot[0] + qdot[1]) * q[1].sin(),
+        m2 * l1 * lc2 * qdot[0] * q[1].sin(),
+        0.0,
+    );
+    let g2 = m2 * lc2 * g * (q[0] + q[1]).cos();
+    let gravity = Vector2::new((m1 * lc1 + m2 * l1) * g * q[0].cos() + g2, g2);
+    (Matrix2::new(d11, d12, d12, d22), c * qdot, gravity)
+}
+
+/// Largest relative difference of D, C·q̇, g from the direct eq. (56). Each term is measured
+/// against its size at full trigonometric weight (|sin|, |cos| = 1), which C·q̇ and g reach
+/// wherever sin q2 or cos q1, cos(q1 + q2) are not near 0.
+fn eq56_relative_error(
+    arm: &ArmDynamics,
+    q: &Vector2<f64>,
+    qdot: &Vector2<f64>,
+    terms: (Matrix2<f64>, Vector2<f64>, Vector2<f64>),
+) -> f64 {
+    let [m1, m2] = arm.links.mass_kg;
+    let [l1, _] = arm.links.length_m;
+    let [lc1, lc2] = arm.links.com_m;
+    let (d, cq, g) = eq56_direct(arm, q, qdot);
+    let c_scale = m2 * l1 * lc2 * qdot.amax().powi(2) * 2.0;
+    let g_scale = (m1 * lc1 + m2 * l1 + m2 * lc2) * arm.gravity_mps2;
+    let rel_d = (terms.0 - d).amax() / d.amax();
+    let rel_c = (terms.1 - cq).amax() / c_scale.max(f64::MIN_POSITIVE);
+    let rel_g = (terms.2 - g).amax() / g_scale;
+    rel_d.max(rel_c).max(rel_g)
+}
+
+fn random_state(rng: &mut ChaCha8Rng) -> (Vector2<f64>, Vector2<f64>) {
+    let q = Vector2::new(rng.gen_range(-10.0..10.0), rng.gen_range(-10.0..10.0));
+    let qdot = Vector2::new(rng.gen_range(-5.0..5.0), rng.gen_range(-5.0..5.0));
+    (q, qdot)
+}
+
+#[test]
+fn eq56_terms_from_one_sin_cos_per_angle_match_the_direct_evaluation() {
+    let arm = arm();
+    let mut rng = ChaCha8Rng::seed_from_u64(56);
+    let mut worst = 0.0_f64;
+    for _ in 0..20_000 {
+        let (q, qdot) = random_state(&mut rng);
+        worst = worst.max(eq56_relative_error(&arm, &q, &qdot, arm.terms(&q, &qdot)));
+    }
+    assert!(worst < 1e-12, "largest relative difference {worst:e}");
+}
+
+#[test]
+fn eq56_terms_at_an_rk4_stage_step_match_the_direct_evaluation() {
+    // The integrator's stages take the sines and cosines of q0 + δ from those of q0.
+    let arm = arm();
+    let eq56 = arm.eq56_terms();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut worst = 0.0_f64;
+    for n in 0..20_000 {
+        let (q0, qdot) = random_state(&mut rng);
+        // Mostly series steps (up to the limit, small ones as in RK4), some direct fallbacks.
+        let reach = [1e-6, 1e-3, SERIES_STEP_MAX_RAD, 0.5][n % 4];
+        let step = Vector2::new(rng.gen_range(-reach..reach), rng.gen_range(-reach..reach));
+        let q = q0 + step;
+        let trig = JointTrig::of(&q0).shifted(&q0, &q);
+        worst = worst.max(eq56_relative_error(
+            &arm,
+            &q,
+            &qdot,
+            eq56.terms(&trig, &qdot),
+        ));
+    }
+    assert!(worst < 1e-12, "largest relative difference {worst:e}");
+}
+
+#[test]
+fn shifted_sines_and_cosines_match_sin_cos_of_the_angle() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut worst, mut worst_sum) = (0.0_f64, 0.0_f64);
+    for _ in 0..20_000 {
+        let q0 = Vector2::new(rng.gen_range(-10.0..10.0), rng.gen_range(-10.0..10.0));
+        let r = SERIES_STEP_MAX_RAD;
+        let q = q0 + Vector2::new(rng.gen_range(-r..=r), rng.gen_range(-r..=r));
+        let t = JointTrig::of(&q0).shifted(&q0, &q);
+        let exact = [q[0].sin(), q[0].cos(), q[1].sin(), q[1].cos()];
+        for (got, want) in [t.s1, t.c1, t.s2, t.c2].iter().zip(exact) {
+            worst = worst.max((got - want).abs());
+        }
+        // sin, cos of the rounded sum q1 + q2 carry its rounding, up to ½ ulp of |q1 + q2|.
+        let sum = q[0] + q[1];
+        let (s12, c12) = t.sum();
+        let sum_error = (s12 - sum.sin()).abs().max((c12 - sum.cos()).abs());
+        worst_sum = worst_sum.max(sum_error - 0.5 * f64::EPSILON * sum.abs());
+    }
+    // |sin|, |cos| ≤ 1: a few units in the last place of 1.
+    assert!(worst < 1e-15, "largest difference {worst:e}");
+    assert!(
+        worst_sum < 1e-15,
+        "largest difference of the sums {worst_sum:e}"
+    );
 }
