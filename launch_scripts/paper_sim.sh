@@ -3,7 +3,7 @@
 # processes over DDS), records it with rodr-bag, and writes the summary and the figures beside the
 # bag in a new run folder:  bags/<time>-<scenario>/{run.mcap, summary.json, summary.txt, fig*.png, logs/}
 #
-#   launch_scripts/paper_sim.sh [--scenario paper-sim1|paper-sim2] [--duration S] [--seed N]
+#   launch_scripts/paper_sim.sh [--scenario paper-sim1|paper-sim2|paper-sim3] [--duration S] [--seed N]
 #                               [--realtime] [--params-file FILE] [--out DIR] [--lan] [--host-network]
 #
 # By default everything runs inside a private network namespace with only loopback (DDS cannot
@@ -60,8 +60,8 @@ if [ "$host_network" = 0 ] && [ "${RODR_IN_NETNS:-}" != 1 ]; then
 fi
 
 case "$scenario" in
-  paper-sim1|paper-sim2) ;;
-  *) echo "paper_sim.sh: unknown scenario $scenario (paper-sim1, paper-sim2)" >&2; exit 2 ;;
+  paper-sim1|paper-sim2|paper-sim3) ;;
+  *) echo "paper_sim.sh: unknown scenario $scenario (paper-sim1, paper-sim2, paper-sim3)" >&2; exit 2 ;;
 esac
 bin="${RODR_BIN:-$root/target/release}"
 for b in rodr_controller arm_plant_sim rodr-bag; do

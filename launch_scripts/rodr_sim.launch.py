@@ -29,7 +29,7 @@ def generate_launch_description():
     )
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="paper-sim1",
-                              description="paper-sim1 or paper-sim2"),
+                              description="paper-sim1, paper-sim2 or paper-sim3"),
         node("rodr_controller"),
         node("arm_plant_sim"),
     ])

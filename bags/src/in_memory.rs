@@ -6,7 +6,7 @@
 
 use msgs::ParameterEvent;
 use nalgebra::Vector2;
-use rodr_controller::{Command, ControllerParams, RodrController, Sample};
+use rodr_controller::{Command, Controller, ControllerParams, Sample};
 
 use arm_plant_sim::run_summary::SummaryBuilder;
 
@@ -195,7 +195,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
     let cparams = params::controller_params(&params_now)?;
     let sigma_s = cparams.sigma_s;
     let mut rules = LockstepRules::new(&cparams.joint_names, sigma_s);
-    let mut ctl = RodrController::new(cparams).map_err(|e| BagError::Params {
+    let mut ctl = rodr_controller::build(cparams).map_err(|e| BagError::Params {
         record: params::record_name(node),
         reason: e.to_string(),
     })?;
@@ -274,7 +274,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
             continue;
         }
         // Without the pending changes first (see the module doc), then with the oldest 1, 2, ...
-        let mut chosen: Option<(RodrController, Command, usize, ParamMap)> = None;
+        let mut chosen: Option<(Controller, Command, usize, ParamMap)> = None;
         let mut first: Option<Command> = None;
         for p in 0..=eligible {
             let mut c = ctl.clone();

@@ -1,4 +1,4 @@
-//! `rodr-bag replay`: feeds a lockstep recording's joint states to a fresh [`RodrController`]
+//! `rodr-bag replay`: feeds a lockstep recording's joint states to a fresh control law ([`rodr_controller::build`] of the recorded `controller`)
 //! built from the recorded controller parameters, and compares every answer with the recorded
 //! one, bit for bit (voltages, and q_d, q̇_d of the reference when recorded).
 //!
@@ -27,7 +27,7 @@ use std::collections::VecDeque;
 use std::fmt;
 
 use msgs::{JointState, ParameterEvent};
-use rodr_controller::{Command, RodrController, Sample};
+use rodr_controller::{Command, Controller, Sample};
 use serde::Serialize;
 
 use crate::error::{BagError, Result};
@@ -180,7 +180,7 @@ pub(crate) fn controller_event(
 /// each change is applied at `t_now_s`. A change the controller refuses is skipped, as the node
 /// logs and skips it.
 pub(crate) fn apply_updates(
-    ctl: &mut RodrController,
+    ctl: &mut Controller,
     params: &mut ParamMap,
     updates: &[(String, ParamValue)],
     t_now_s: f64,
@@ -191,7 +191,7 @@ pub(crate) fn apply_updates(
     // The real-time staleness limit is not part of a replay; the node's code wants a slot for it.
     let mut state_timeout_s = ctl.params().state_timeout_s;
     for change in params::changes_from_updates(params, updates) {
-        params::apply_change(ctl, &change, t_now_s, &mut state_timeout_s);
+        params::apply_change(ctl.as_mut(), &change, t_now_s, &mut state_timeout_s);
     }
 }
 
@@ -246,7 +246,7 @@ struct Replayer<'f, 'a> {
     node: String,
     after_ns: Option<u64>,
     pending: VecDeque<Event>,
-    ctl: RodrController,
+    ctl: Controller,
     params_now: ParamMap,
     rules: LockstepRules,
     sigma_s: f64,
@@ -417,7 +417,7 @@ impl Replayer<'_, '_> {
     }
 
     /// The oldest `p` pending changes were applied before sample k, giving `ctl` and `pm`.
-    fn apply_placed(&mut self, k: i64, p: usize, ctl: RodrController, pm: ParamMap) {
+    fn apply_placed(&mut self, k: i64, p: usize, ctl: Controller, pm: ParamMap) {
         if p > 0 {
             let names = self
                 .pending
@@ -465,7 +465,7 @@ impl Replayer<'_, '_> {
 
 /// The controller as recorded: its parameters (completed with the defaults, which are listed)
 /// and a fresh controller; refused for a bag that is not a lockstep recording.
-fn recorded_controller(bag: &Bag, node: &str) -> Result<(ParamMap, Vec<String>, RodrController)> {
+fn recorded_controller(bag: &Bag, node: &str) -> Result<(ParamMap, Vec<String>, Controller)> {
     let record = params::record_name(node);
     let recorded = params::recorded_params(bag, node)?.ok_or_else(|| BagError::Params {
         record: record.clone(),
@@ -483,7 +483,7 @@ fn recorded_controller(bag: &Bag, node: &str) -> Result<(ParamMap, Vec<String>, 
         });
     }
     let cparams = params::controller_params(&params_now)?;
-    let ctl = RodrController::new(cparams).map_err(|e| BagError::Params {
+    let ctl = rodr_controller::build(cparams).map_err(|e| BagError::Params {
         record,
         reason: e.to_string(),
     })?;

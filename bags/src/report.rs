@@ -257,7 +257,7 @@ pub(crate) fn run_info(bag: &Bag, opts: &ReportOptions, rp: &RunParams, period_s
     let plant = &rp.plant.params;
     RunInfo {
         scenario: scenario_name(bag, opts),
-        controller: "rodr".into(),
+        controller: rp.controller.controller.name().into(),
         sigma_s: rp.controller.sigma_s,
         seed: plant.disturbance.seed,
         disturbance: plant.disturbance.amplitude_v > 0.0,

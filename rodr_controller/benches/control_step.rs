@@ -1,9 +1,10 @@
-//! Criterion benchmarks: one controller step, and the full 40 s paper-sim1 offline run.
+//! Criterion benchmarks: one controller step, the full 40 s paper-sim1 offline run, and one step
+//! of each law (rodr, rtomndr, pd) through the controller interface.
 //! Run: `cargo bench -p rodr_controller --bench control_step`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rodr_controller::offline;
-use rodr_controller::{ControllerParams, RodrController, Sample};
+use rodr_controller::{ControllerKind, ControllerParams, RodrController, Sample};
 use std::time::Duration;
 
 fn controller_step(c: &mut Criterion) {
@@ -54,5 +55,31 @@ fn offline_run(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controller_step, offline_run);
+/// One step of each law behind the controller interface (what the node calls), on the same
+/// samples: the cost behind the paper's "less computational".
+fn each_law_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("law_step");
+    for kind in ControllerKind::ALL {
+        let mut law = rodr_controller::build(ControllerParams {
+            controller: kind,
+            ..ControllerParams::default()
+        })
+        .expect("default parameters");
+        let mut k = 0u64;
+        g.bench_function(kind.name(), |b| {
+            b.iter(|| {
+                let t = k as f64 * 1e-3;
+                k += 1;
+                black_box(law.step(black_box(&Sample {
+                    t_s: t,
+                    q_rad: [t.cos(), 1.0 + 0.1 * t.sin()].into(),
+                    qdot_radps: [0.1, 0.0].into(),
+                })))
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, controller_step, offline_run, each_law_step);
 criterion_main!(benches);

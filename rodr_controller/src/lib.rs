@@ -9,17 +9,24 @@
 //! - [`offline`] (feature `offline`): the closed loop with the simulated arm in one process.
 
 pub mod error;
+pub mod law;
 pub mod nominal_model;
 #[cfg(feature = "offline")]
 pub mod offline;
 pub mod params;
+pub mod pd;
 pub mod riccati_gain;
 pub mod rodr;
+pub mod rtomndr;
 pub mod sample_stream;
 pub mod sampling;
 pub mod trajectory;
 
 pub use error::ControllerError;
-pub use params::{ControllerParams, LqDesign, LqWeights, UncertaintyFeedback};
+pub use law::{build, ControlLaw, Controller};
+pub use params::{
+    ControllerKind, ControllerParams, LqDesign, LqWeights, NominalLinks, PdGains,
+    UncertaintyFeedback,
+};
 pub use rodr::{Command, RodrController, Sample};
 pub use trajectory::{DesiredState, TrajectorySpec};

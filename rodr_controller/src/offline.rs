@@ -1,10 +1,12 @@
-//! The offline closed loop: the RODR controller and the simulated arm in one process, no DDS.
+//! The offline closed loop: a control law ([`crate::law`]) and the simulated arm in one process,
+//! no DDS.
 //! Sample k: the plant's state at t_k = k·σ goes to the controller, whose V_k the plant holds over
 //! [t_k, t_k + σ). The lockstep node pair does exactly this over DDS and must give the same bits.
 
 use crate::error::ControllerError;
+use crate::params::ControllerKind;
 use crate::params::ControllerParams;
-use crate::rodr::{RodrController, Sample};
+use crate::rodr::Sample;
 use crate::trajectory::DesiredState;
 use arm_plant_sim::kinematics;
 use arm_plant_sim::run_summary::{RunInfo, RunSummary, SummaryBuilder};
@@ -16,7 +18,7 @@ use std::time::Instant;
 pub const MAX_SAMPLES: u64 = 100_000_000;
 
 /// Names of the scenarios of DESIGN.md.
-pub const SCENARIOS: &[&str] = &["paper-sim1", "paper-sim2"];
+pub const SCENARIOS: &[&str] = &["paper-sim1", "paper-sim2", "paper-sim3"];
 
 /// A closed-loop run: the real system, the controller and the duration.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,12 +33,15 @@ pub struct Scenario {
 }
 
 /// DESIGN.md's scenarios: `paper-sim1` (P(0) = [1, 1] m at rest) and `paper-sim2` (zero initial
-/// error), both with the disturbance on (seed 0), 40 s, σ = 1 ms.
+/// error), both with the disturbance on (seed 0), 40 s, σ = 1 ms; `paper-sim3` is Simulation 1's
+/// conditions with the RTOMNDR law (section 6: "all conditions including the initial errors are
+/// given the same as simulation 1").
 pub fn scenario(name: &str) -> Result<Scenario, ControllerError> {
-    let controller = ControllerParams::default();
+    let mut controller = ControllerParams::default();
     let mut plant = PlantParams::default();
     match name {
         "paper-sim1" => {}
+        "paper-sim3" => controller.controller = ControllerKind::Rtomndr,
         "paper-sim2" => {
             let d = crate::trajectory::ReferenceGenerator::new(controller.trajectory.clone())?
                 .sample(0.0);
@@ -101,7 +106,7 @@ impl Scenario {
     pub fn run_info(&self) -> RunInfo {
         RunInfo {
             scenario: self.name.clone(),
-            controller: "rodr".into(),
+            controller: self.controller.controller.name().into(),
             sigma_s: self.controller.sigma_s,
             seed: self.plant.disturbance.seed,
             disturbance: self.plant.disturbance.amplitude_v > 0.0,
@@ -146,7 +151,7 @@ pub fn run(
     let started = Instant::now();
     let mut plant =
         ArmPlant::new(scenario.plant).map_err(|e| ControllerError::Plant(e.to_string()))?;
-    let mut controller = RodrController::new(scenario.controller.clone())?;
+    let mut controller = crate::law::build(scenario.controller.clone())?;
     let n = scenario.samples();
     if n > MAX_SAMPLES {
         return Err(crate::error::invalid(

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "rodr_controller offline")]
 struct Args {
-    /// Scenario: paper-sim1 (P(0) = [1, 1] m) or paper-sim2 (zero initial error).
+    /// Scenario: paper-sim1 (P(0) = [1, 1] m), paper-sim2 (zero initial error) or paper-sim3
+    /// (Simulation 1's conditions with the RTOMNDR law).
     #[arg(long, default_value = "paper-sim1")]
     scenario: String,
     /// Sampling period σ, s.
@@ -32,6 +33,9 @@ struct Args {
     /// with --compensate-delay).
     #[arg(long, default_value = "paper")]
     lq_design: String,
+    /// The control law: rodr, rtomndr or pd (default: the scenario's).
+    #[arg(long)]
+    controller: Option<String>,
     /// Turn the disturbance off.
     #[arg(long)]
     no_disturbance: bool,
@@ -81,6 +85,10 @@ fn run(args: &Args) -> Result<(), String> {
         "delay_augmented" => rodr_controller::LqDesign::DelayAugmented,
         other => return Err(format!("--lq-design {other}: use paper or delay_augmented")),
     };
+    if let Some(name) = &args.controller {
+        scenario.controller.controller = rodr_controller::ControllerKind::parse(name)
+            .map_err(|e| format!("--controller: {e}"))?;
+    }
     if args.no_disturbance {
         scenario = scenario.without_disturbance();
     }

@@ -12,6 +12,9 @@ pub const MAX_TIMEOUT_S: f64 = 3600.0;
 /// The longest 0 V hold at stop, s (a launch system kills a node that takes much longer).
 pub const MAX_STOP_ZERO_HOLD_S: f64 = 5.0;
 
+/// Default of `rtomndr.lag_s`, s (see [`ControllerParams::rtomndr_lag_s`]).
+pub const DEFAULT_RTOMNDR_LAG_S: f64 = 0.00045;
+
 /// The LQ weights of eq. (30): Q = diag(q_diag), R = diag(r_diag).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -56,6 +59,108 @@ pub enum LqDesign {
     DelayAugmented,
 }
 
+/// Which control law runs (parameter `controller`, fixed after start).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The paper's RODR law, eq. (34) ([`crate::rodr`]).
+    #[default]
+    Rodr,
+    /// The RTOMNDR comparison law of section 6, reconstructed ([`crate::rtomndr`]).
+    Rtomndr,
+    /// A model-free PD baseline per joint ([`crate::pd`]).
+    Pd,
+}
+
+impl ControllerKind {
+    /// Every kind, in the order the documentation lists them.
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Rodr,
+        ControllerKind::Rtomndr,
+        ControllerKind::Pd,
+    ];
+
+    /// The parameter value: `rodr`, `rtomndr` or `pd`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Rodr => "rodr",
+            ControllerKind::Rtomndr => "rtomndr",
+            ControllerKind::Pd => "pd",
+        }
+    }
+
+    /// The kind named `name`; the error lists the known ones.
+    pub fn parse(name: &str) -> Result<ControllerKind, ControllerError> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| invalid("controller", format!("`{name}`: not rodr, rtomndr or pd")))
+    }
+}
+
+/// The PD baseline's gains: V = kp·e + kd·ė per joint (e = q_d − q).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdGains {
+    /// V/rad.
+    pub kp_v_per_rad: [f64; 2],
+    /// V·s/rad.
+    pub kd_v_s_per_rad: [f64; 2],
+}
+
+impl Default for PdGains {
+    /// The naive baseline: V = 500·e + 10·ė.
+    fn default() -> Self {
+        Self {
+            kp_v_per_rad: [500.0; 2],
+            kd_v_s_per_rad: [10.0; 2],
+        }
+    }
+}
+
+/// The link data RTOMNDR's nominal model uses for D̂(q) (eq. 56).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NominalLinks {
+    /// m̂_i, kg.
+    pub mass_kg: [f64; 2],
+    /// l̂_i, m.
+    pub length_m: [f64; 2],
+    /// l̂_ci, m.
+    pub com_m: [f64; 2],
+    /// Î_i about the centre of mass, kg·m².
+    pub inertia_kgm2: [f64; 2],
+}
+
+impl Default for NominalLinks {
+    /// 0.95 × Table 1 (the same 95 % the paper takes for the nominal motors).
+    fn default() -> Self {
+        let s = 0.95;
+        Self {
+            mass_kg: [s * 15.0, s * 6.0],
+            length_m: [s * 1.0, s * 1.0],
+            com_m: [s * 0.5, s * 0.5],
+            inertia_kgm2: [s * 5.0, s * 2.0],
+        }
+    }
+}
+
+impl NominalLinks {
+    fn validate(&self) -> Result<(), ControllerError> {
+        for (name, v) in [
+            ("rtomndr.link_mass_kg", self.mass_kg),
+            ("rtomndr.link_length_m", self.length_m),
+            ("rtomndr.link_com_m", self.com_m),
+            ("rtomndr.link_inertia_kgm2", self.inertia_kgm2),
+        ] {
+            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                return Err(invalid(name, format!("{x} must be finite and > 0")));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// All controller parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -84,6 +189,18 @@ pub struct ControllerParams {
     pub actuation_delay_s: f64,
     /// The model the LQ gain is designed on.
     pub lq_design: LqDesign,
+    /// The control law.
+    pub controller: ControllerKind,
+    /// `controller: pd` gains.
+    pub pd: PdGains,
+    /// `controller: rtomndr` link data for D̂(q).
+    pub rtomndr_links: NominalLinks,
+    /// `controller: rtomndr`: the lag (0 ≤ lag ≤ σ) after which a command acts, which the
+    /// deadbeat gain then knows, s. 0 is the bare reconstruction of the paper's law, which
+    /// chatters at the limit against the armature's unmodelled L/R = 0.625 ms; the default
+    /// 0.45 ms (the middle of the window 0.35-0.50 ms measured to work, docs/RTOMNDR.md) is
+    /// near that lag's equivalent dead time within a period, τ(1 − e^(−σ/τ)) = 0.50 ms.
+    pub rtomndr_lag_s: f64,
 }
 
 impl Default for ControllerParams {
@@ -101,6 +218,10 @@ impl Default for ControllerParams {
             uncertainty_feedback: UncertaintyFeedback::Applied,
             actuation_delay_s: 0.0,
             lq_design: LqDesign::Paper,
+            controller: ControllerKind::Rodr,
+            pd: PdGains::default(),
+            rtomndr_links: NominalLinks::default(),
+            rtomndr_lag_s: DEFAULT_RTOMNDR_LAG_S,
         }
     }
 }
@@ -200,6 +321,26 @@ impl ControllerParams {
                 ),
             ));
         }
-        Ok(())
+        for (name, gains) in [
+            ("pd.kp", self.pd.kp_v_per_rad),
+            ("pd.kd", self.pd.kd_v_s_per_rad),
+        ] {
+            if let Some(x) = gains.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+                return Err(invalid(name, format!("{x} must be finite and >= 0")));
+            }
+        }
+        if !(self.rtomndr_lag_s.is_finite()
+            && self.rtomndr_lag_s >= 0.0
+            && self.rtomndr_lag_s <= self.sigma_s)
+        {
+            return Err(invalid(
+                "rtomndr.lag_s",
+                format!(
+                    "{} must lie in [0, sigma_s = {}]",
+                    self.rtomndr_lag_s, self.sigma_s
+                ),
+            ));
+        }
+        self.rtomndr_links.validate()
     }
 }

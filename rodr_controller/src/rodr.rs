@@ -146,25 +146,13 @@ impl RodrController {
 
     /// Changes the blend time used by later trajectory changes.
     pub fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
-        if !(blend_s.is_finite() && blend_s >= 0.0) {
-            return Err(crate::error::invalid(
-                "trajectory.blend_s",
-                format!("{blend_s} must be finite and >= 0"),
-            ));
-        }
-        self.params.blend_s = blend_s;
+        self.params.blend_s = crate::law::checked_blend_s(blend_s)?;
         Ok(())
     }
 
     /// Changes the controller's clip, V (finite and > 0).
     pub fn set_voltage_limit_v(&mut self, limit_v: f64) -> Result<(), ControllerError> {
-        if !(limit_v.is_finite() && limit_v > 0.0) {
-            return Err(crate::error::invalid(
-                "voltage_limit_v",
-                format!("{limit_v} must be finite and > 0"),
-            ));
-        }
-        self.params.voltage_limit_v = limit_v;
+        self.params.voltage_limit_v = crate::law::checked_voltage_limit_v(limit_v)?;
         Ok(())
     }
 
@@ -214,29 +202,7 @@ impl RodrController {
     /// Answers sample k with V_k. A refused sample leaves the controller's state untouched.
     pub fn step(&mut self, sample: &Sample) -> Result<Command, ControllerError> {
         let t = sample.t_s;
-        if !t.is_finite() {
-            return Err(ControllerError::NonFiniteSample {
-                what: "time",
-                t_s: t,
-            });
-        }
-        if !sample.q_rad.iter().all(|v| v.is_finite()) {
-            return Err(ControllerError::NonFiniteSample {
-                what: "position",
-                t_s: t,
-            });
-        }
-        if !sample.qdot_radps.iter().all(|v| v.is_finite()) {
-            return Err(ControllerError::NonFiniteSample {
-                what: "velocity",
-                t_s: t,
-            });
-        }
-        if let Some(previous_s) = self.last_t_s {
-            if t <= previous_s {
-                return Err(ControllerError::TimeWentBackwards { t_s: t, previous_s });
-            }
-        }
+        crate::law::check_sample(sample, self.last_t_s)?;
         let desired = self.reference.sample(t);
         let x_d = Vector4::new(
             desired.q_rad[0],
@@ -360,4 +326,45 @@ pub fn clip(v: &Vector2<f64>, limit_v: f64) -> (Vector2<f64>, [bool; 2]) {
         };
     }
     (out, sat)
+}
+
+impl crate::law::ControlLaw for RodrController {
+    fn kind(&self) -> crate::params::ControllerKind {
+        crate::params::ControllerKind::Rodr
+    }
+    fn params(&self) -> &ControllerParams {
+        RodrController::params(self)
+    }
+    fn step(&mut self, sample: &Sample) -> Result<Command, ControllerError> {
+        RodrController::step(self, sample)
+    }
+    fn set_built_trajectory(
+        &mut self,
+        spec: TrajectorySpec,
+        built: crate::trajectory::Trajectory,
+        t_now_s: f64,
+    ) -> Result<(), ControllerError> {
+        RodrController::set_built_trajectory(self, spec, built, t_now_s)
+    }
+    fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
+        RodrController::set_blend_s(self, blend_s)
+    }
+    fn set_voltage_limit_v(&mut self, limit_v: f64) -> Result<(), ControllerError> {
+        RodrController::set_voltage_limit_v(self, limit_v)
+    }
+    fn reset_memory(&mut self) {
+        RodrController::reset_memory(self)
+    }
+    fn bridge_gap(&mut self) {
+        RodrController::bridge_gap(self)
+    }
+    fn desired_at(&mut self, t_s: f64) -> DesiredState {
+        RodrController::desired_at(self, t_s)
+    }
+    fn samples(&self) -> u64 {
+        RodrController::samples(self)
+    }
+    fn clone_law(&self) -> Box<dyn crate::law::ControlLaw> {
+        Box::new(self.clone())
+    }
 }

@@ -149,7 +149,16 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     let _serial = serial();
     let dir = scratch("faults-kill-controller");
     let domain = 112;
-    let (mut plant, mut ctl) = realtime_pair(domain, &dir);
+    // A command timeout of 0.5 s (default 0.1 s): a loaded 2-core machine can stall the pair
+    // for 100 ms (seen beside a soak run), which would trip the watchdog while still controlled.
+    let mut plant = Proc::spawn(
+        "plant",
+        &bin("arm_plant_sim"),
+        &["--ros-args", "-p", "command_timeout_s:=0.5"],
+        domain,
+        &dir,
+    );
+    let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &[], domain, &dir);
     echo_voltages("no control", 1000, domain, &dir, &[&plant, &ctl]);
     let plant_log_before = plant.stderr().len();
     assert!(
@@ -176,12 +185,12 @@ fn a_killed_controller_trips_the_plant_watchdog() {
     let since_watchdog_s = (t_stop - t_watchdog) as f64 * 1e-9;
     let to_watchdog_s = (t_watchdog - t_kill) as f64 * 1e-9;
     eprintln!(
-        "killed controller -> plant watchdog after {:.1} ms (command_timeout_s 0.1); 0 V for {watchdog_s:.2} s in all (start-up included), {since_watchdog_s:.2} s since the trip\nplant: {p}",
+        "killed controller -> plant watchdog after {:.1} ms (command_timeout_s 0.5); 0 V for {watchdog_s:.2} s in all (start-up included), {since_watchdog_s:.2} s since the trip\nplant: {p}",
         to_watchdog_s * 1e3
     );
     assert!(
-        to_watchdog_s < 1.0,
-        "watchdog {to_watchdog_s:.3} s after the kill"
+        (0.45..2.0).contains(&to_watchdog_s),
+        "watchdog {to_watchdog_s:.3} s after the kill (command_timeout_s 0.5)"
     );
     assert!(p["watchdog_substeps"].as_u64().unwrap() > 0);
     assert!(

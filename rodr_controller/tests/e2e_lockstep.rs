@@ -5,7 +5,7 @@
 
 mod support;
 
-use rodr_controller::offline;
+use rodr_controller::{offline, ControllerKind};
 use std::time::Duration;
 use support::*;
 
@@ -444,4 +444,27 @@ fn a_resend_the_controller_never_saw_does_not_drop_the_next_identical_answer() {
         assert_eq!([v0, v1], want, "sample {k} got another sample's answer");
     }
     node.shutdown();
+}
+
+#[test]
+fn every_law_in_lockstep_matches_its_offline_run_bit_for_bit() {
+    // The law is chosen by the parameter `controller`; the node, like the offline runner, knows
+    // it only through the ControlLaw interface.
+    if !dds_allowed("every_law_in_lockstep_matches_its_offline_run_bit_for_bit") {
+        return;
+    }
+    for (kind, domain) in [(ControllerKind::Rtomndr, 69u32), (ControllerKind::Pd, 70)] {
+        let mut scenario = offline::scenario("paper-sim1").unwrap().with_duration(3.0);
+        scenario.controller.controller = kind;
+        let param = format!("controller:={}", kind.name());
+        let (stats, ctl_stats) = run_contract_against_offline(
+            &format!("lockstep-{}", kind.name()),
+            domain,
+            &scenario,
+            &[],
+            &[&param],
+        );
+        assert_eq!(stats["samples"], 3_000, "{kind:?}");
+        assert_eq!(ctl_stats["answered"].as_u64().unwrap(), 3_000, "{kind:?}");
+    }
 }

@@ -8,7 +8,7 @@
 use super::{apply_change, changes_from_updates, reference_message, voltage_message, Io, JointMap};
 use futures::StreamExt;
 use msgs::{JointState, JointState2, MotorVoltages2};
-use rodr_controller::{RodrController, Sample};
+use rodr_controller::{ControlLaw, Controller, Sample};
 use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -34,7 +34,7 @@ const STUCK_AFTER: u32 = 2;
 pub fn run(
     node: &mut RosNode,
     io: Io,
-    mut ctl: RodrController,
+    mut ctl: Controller,
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let voltages = RenewablePublisher::new(io.voltages, STUCK_AFTER);
@@ -82,7 +82,7 @@ pub fn run(
                         Some((last_k, _, _, _)) if k == 0 && *last_k > 0 => {
                             // A plant that starts again from sample 0: a new run, a fresh controller.
                             logger.warn(&format!("joint state of sample 0 after sample {last_k}: a new run starts, the controller restarts"));
-                            match RodrController::new(ctl.params().clone()) {
+                            match rodr_controller::build(ctl.params().clone()) {
                                 Ok(fresh) => ctl = fresh,
                                 Err(e) => {
                                     logger.error(&format!("cannot restart the controller: {e}"));
@@ -90,7 +90,7 @@ pub fn run(
                                 }
                             }
                             last = None;
-                            match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
+                            match answer(ctl.as_mut(), &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
                                     last = Some((k, s.stamp_ns, v, r.clone()));
@@ -116,7 +116,7 @@ pub fn run(
                                         "sample {k} follows sample {last_k}: the plant's σ differs from sigma_s = {sigma_s} s or samples were lost; the nominal model assumes one σ per sample"));
                                 }
                             }
-                            match answer(&mut ctl, &map, &msg, &s, k, sigma_s) {
+                            match answer(ctl.as_mut(), &map, &msg, &s, k, sigma_s) {
                                 Ok((v, r)) => {
                                     counters.answered += 1;
                                     last = Some((k, s.stamp_ns, v, r.clone()));
@@ -145,7 +145,7 @@ pub fn run(
                     if !updates.is_empty() {
                         let t_now = last.as_ref().map_or(0.0, |(k, _, _, _)| *k as f64 * sigma_s);
                         for change in changes_from_updates(node.params(), &updates) {
-                            let line = apply_change(&mut ctl, &change, t_now, &mut state_timeout_s);
+                            let line = apply_change(ctl.as_mut(), &change, t_now, &mut state_timeout_s);
                             logger.info(&line);
                         }
                     }
@@ -176,7 +176,7 @@ pub fn run(
 
 /// Computes the answer to sample k.
 fn answer(
-    ctl: &mut RodrController,
+    ctl: &mut dyn ControlLaw,
     map: &JointMap,
     msg: &JointState,
     s: &super::MeasuredState,

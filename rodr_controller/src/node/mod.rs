@@ -1,4 +1,4 @@
-//! The `rodr_controller` node: a thin shell around [`RodrController`].
+//! The `rodr_controller` node: a thin shell around a control law ([`rodr_controller::law`]).
 //!
 //! Subscribes `/joint_states`, publishes `/motor_voltages` and `/rodr_controller/reference`
 //! (DESIGN.md). Lockstep (`use_sim_time:=true`): every joint state is answered with exactly one
@@ -12,7 +12,7 @@ mod realtime;
 pub use params::{apply_change, changes_from_updates, Change};
 
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
-use rodr_controller::{Command, ControllerParams, RodrController};
+use rodr_controller::{Command, ControllerParams};
 use rodr_ros::{qos, ParamValue};
 use std::sync::Arc;
 
@@ -20,11 +20,14 @@ const NODE_NAME: &str = "rodr_controller";
 
 pub const HELP: &str = "\
 rodr_controller: the Robust Optimal Discrete Repetitive (RODR) controller node for a two-joint
-electrically driven arm (voltage control: the command is motor voltages).
+electrically driven arm (voltage control: the command is motor voltages). The law is chosen by
+the parameter `controller`: rodr (the paper's, default), rtomndr (section 6's comparison law,
+reconstructed: docs/RTOMNDR.md) or pd (a model-free baseline).
 
 USAGE
   rodr_controller [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]
-  rodr_controller offline --scenario paper-sim1|paper-sim2 [...]   (the closed loop in one process)
+  rodr_controller offline --scenario paper-sim1|paper-sim2|paper-sim3 [--controller rodr|rtomndr|pd] [...]
+                                                 (the closed loop in one process)
 
 TOPICS (remap with -r /joint_states:=/my_arm/joint_states)
   subscribes  /joint_states               sensor_msgs/msg/JointState   reliable, keep last 10
@@ -39,8 +42,8 @@ TIME
                        σ while the newest state is older than state_timeout_s
 
 PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names,
-            uncertainty_feedback, actuation_delay_s, stop_zero_hold_s, realtime.*,
-            use_sim_time)
+            uncertainty_feedback, actuation_delay_s, stop_zero_hold_s, controller, pd.*,
+            rtomndr.*, realtime.*, use_sim_time)
   sigma_s                   double    0.001   sampling period σ, s
   lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
   voltage_limit_v           double    40      the command is clipped to ±this
@@ -62,6 +65,11 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
                                               driver's fixed delay, or σ for a next_tick driver
   lq.design                 string    paper   paper | delay_augmented (the LQ gain on the model
                                               augmented with the previous command, for d near σ)
+  controller                string    rodr    rodr | rtomndr | pd
+  pd.kp, pd.kd              double[2] [500, 500], [10, 10]   pd: V = kp·e + kd·ė per joint
+  rtomndr.link_mass_kg, rtomndr.link_length_m, rtomndr.link_com_m, rtomndr.link_inertia_kgm2
+                            double[2] 0.95 × Table 1   rtomndr: the link data of D̂(q), eq. (56)
+  rtomndr.lag_s             double    0.00045 rtomndr: the command's lag the deadbeat knows (≤ σ)
   realtime.priority         int       0       SCHED_FIFO 1-99 for every thread (0 = off)
   realtime.cpu              int       -1      pin the control thread to this CPU (-1 = any)
   realtime.lock_memory      bool      false   mlockall
@@ -220,7 +228,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
             .map_err(|e| (1, e.to_string()))?,
     };
     let controller =
-        RodrController::new(controller_params.clone()).map_err(|e| (2, e.to_string()))?;
+        rodr_controller::build(controller_params.clone()).map_err(|e| (2, e.to_string()))?;
     node.logger().info(&format!(
         "RODR controller up: σ = {} s, {} mode, joints {:?}, limit ±{} V; subscribing {}, publishing {}",
         controller_params.sigma_s,

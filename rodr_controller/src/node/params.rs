@@ -3,7 +3,10 @@
 //! service answers with.
 
 use rodr_controller::nominal_model::NominalMotorParams;
-use rodr_controller::{ControllerParams, RodrController, TrajectorySpec, UncertaintyFeedback};
+use rodr_controller::{
+    ControlLaw, ControllerKind, ControllerParams, NominalLinks, PdGains, TrajectorySpec,
+    UncertaintyFeedback,
+};
 use rodr_ros::param_map::{f64_array as array, f64_of, get};
 use rodr_ros::ParamValue;
 use std::collections::BTreeMap;
@@ -24,6 +27,14 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "actuation_delay_s",
     "stop_zero_hold_s",
     "lq.design",
+    "controller",
+    "pd.kp",
+    "pd.kd",
+    "rtomndr.link_mass_kg",
+    "rtomndr.link_length_m",
+    "rtomndr.link_com_m",
+    "rtomndr.link_inertia_kgm2",
+    "rtomndr.lag_s",
     "use_sim_time",
     "realtime.priority",
     "realtime.cpu",
@@ -99,10 +110,33 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             ParamValue::Double(p.actuation_delay_s),
         ),
         ("lq.design".into(), ParamValue::String("paper".into())),
+        ("controller".into(), ParamValue::String("rodr".into())),
+        ("pd.kp".into(), d2(p.pd.kp_v_per_rad)),
+        ("pd.kd".into(), d2(p.pd.kd_v_s_per_rad)),
+        ("rtomndr.link_mass_kg".into(), d2(p.rtomndr_links.mass_kg)),
+        ("rtomndr.link_length_m".into(), d2(p.rtomndr_links.length_m)),
+        ("rtomndr.link_com_m".into(), d2(p.rtomndr_links.com_m)),
+        (
+            "rtomndr.link_inertia_kgm2".into(),
+            d2(p.rtomndr_links.inertia_kgm2),
+        ),
+        ("rtomndr.lag_s".into(), ParamValue::Double(p.rtomndr_lag_s)),
     ]
     .into_iter()
     .chain(rodr_ros::realtime::declared())
     .collect()
+}
+
+/// `name` as a double[2], or `default` when absent (bags recorded before the parameter existed).
+fn array_or(
+    m: &BTreeMap<String, ParamValue>,
+    name: &str,
+    default: [f64; 2],
+) -> Result<[f64; 2], String> {
+    match m.get(name) {
+        None => Ok(default),
+        Some(_) => array(m, name),
+    }
 }
 
 /// The trajectory the `trajectory.*` parameters describe.
@@ -140,6 +174,8 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         Some("unclipped") => UncertaintyFeedback::Unclipped,
         _ => return Err("`uncertainty_feedback` must be \"applied\" or \"unclipped\"".into()),
     };
+    // Defaults for parameters absent from bags recorded before they existed.
+    let d = ControllerParams::default();
     let p = ControllerParams {
         sigma_s: f64_of(m, "sigma_s")?,
         lq: rodr_controller::LqWeights {
@@ -162,7 +198,7 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         // Not a parameter of the law, and absent from bags recorded before it existed.
         stop_zero_hold_s: match m.get("stop_zero_hold_s") {
             Some(_) => f64_of(m, "stop_zero_hold_s")?,
-            None => ControllerParams::default().stop_zero_hold_s,
+            None => d.stop_zero_hold_s,
         },
         uncertainty_feedback: feedback,
         actuation_delay_s: f64_of(m, "actuation_delay_s")?,
@@ -170,6 +206,25 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
             Some("paper") => rodr_controller::LqDesign::Paper,
             Some("delay_augmented") => rodr_controller::LqDesign::DelayAugmented,
             _ => return Err("`lq.design` must be \"paper\" or \"delay_augmented\"".into()),
+        },
+        controller: match m.get("controller") {
+            None => ControllerKind::Rodr,
+            Some(v) => ControllerKind::parse(v.as_str().ok_or("`controller` must be a string")?)
+                .map_err(|e| e.to_string())?,
+        },
+        pd: PdGains {
+            kp_v_per_rad: array_or(m, "pd.kp", d.pd.kp_v_per_rad)?,
+            kd_v_s_per_rad: array_or(m, "pd.kd", d.pd.kd_v_s_per_rad)?,
+        },
+        rtomndr_links: NominalLinks {
+            mass_kg: array_or(m, "rtomndr.link_mass_kg", d.rtomndr_links.mass_kg)?,
+            length_m: array_or(m, "rtomndr.link_length_m", d.rtomndr_links.length_m)?,
+            com_m: array_or(m, "rtomndr.link_com_m", d.rtomndr_links.com_m)?,
+            inertia_kgm2: array_or(m, "rtomndr.link_inertia_kgm2", d.rtomndr_links.inertia_kgm2)?,
+        },
+        rtomndr_lag_s: match m.get("rtomndr.lag_s") {
+            Some(_) => f64_of(m, "rtomndr.lag_s")?,
+            None => d.rtomndr_lag_s,
         },
     };
     p.validate().map_err(|e| e.to_string())?;
@@ -301,7 +356,7 @@ pub fn changes_from_updates(
 
 /// Applies a change at controller time `t_now_s`; returns a line for the log.
 pub fn apply_change(
-    ctl: &mut RodrController,
+    ctl: &mut dyn ControlLaw,
     change: &Change,
     t_now_s: f64,
     state_timeout_s: &mut f64,

@@ -3,7 +3,7 @@
 //! as soon as it arrives, at the time of its stamp ([`SampleStream`]): t = stamp − the first
 //! stamp, so q_d is the path at the instant the arm was sampled. A repeated or early sample is
 //! not stepped (no windup on a frozen state); after a gap the law holds its last uncertainty
-//! estimate instead of reading the gap as uncertainty ([`RodrController::bridge_gap`]). A
+//! estimate instead of reading the gap as uncertainty ([`rodr_controller::ControlLaw::bridge_gap`]). A
 //! timer runs only as the watchdog: while the newest state is older than `state_timeout_s`
 //! (by its stamp against ROS time, or by its receipt) the thread commands 0 V every σ, and the
 //! law's memory restarts when data returns. References are stamped with the instant their q_d is
@@ -14,7 +14,7 @@ use super::{apply_change, changes_from_updates, reference_message, voltage_messa
 use super::{JointMap, MeasuredState};
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::sample_stream::{Arrival, SampleStream};
-use rodr_controller::{RodrController, Sample};
+use rodr_controller::{Controller, Sample};
 use rodr_ros::readiness::{take_logged, ReaderWait};
 use rodr_ros::{qos, LogLevel, MicrosHistogram, RateLimitedLog, RealtimeSettings};
 use rodr_ros::{RenewablePublisher, RosLogger, RosNode};
@@ -39,7 +39,7 @@ type References = RenewablePublisher<JointState2>;
 pub fn run(
     node: &mut RosNode,
     io: Io,
-    ctl: RodrController,
+    ctl: Controller,
     stop: Arc<AtomicBool>,
     sched: RealtimeSettings,
 ) -> Result<(), String> {
@@ -159,7 +159,7 @@ impl Stats {
 }
 
 struct ControlLoop<'a> {
-    ctl: RodrController,
+    ctl: Controller,
     map: JointMap,
     stream: SampleStream,
     sigma: Duration,
@@ -182,7 +182,7 @@ struct ControlLoop<'a> {
 
 impl<'a> ControlLoop<'a> {
     fn new(
-        ctl: RodrController,
+        ctl: Controller,
         voltages: &'a Voltages,
         reference: &'a References,
         logger: &'a RosLogger,
@@ -245,7 +245,7 @@ impl<'a> ControlLoop<'a> {
             }
             while let Ok(change) = changes.try_recv() {
                 let said = apply_change(
-                    &mut self.ctl,
+                    self.ctl.as_mut(),
                     &change,
                     self.last_t_s,
                     &mut self.state_timeout_s,
