@@ -25,7 +25,7 @@ pub mod trajectory;
 pub use error::ControllerError;
 pub use law::{build, ControlLaw, Controller};
 pub use params::{
-    ControllerKind, ControllerParams, LqDesign, LqWeights, NominalLinks, PdGains,
+    ControllerKind, ControllerParams, JointLimits, LqDesign, LqWeights, NominalLinks, PdGains,
     UncertaintyFeedback,
 };
 pub use rodr::{Command, RodrController, Sample};

@@ -98,6 +98,24 @@ impl ControllerKind {
     }
 }
 
+/// The joint range a trajectory must stay in (parameters `joint_limits.*`), rad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimits {
+    pub lower_rad: [f64; 2],
+    pub upper_rad: [f64; 2],
+}
+
+impl Default for JointLimits {
+    /// ±π on both joints: admits the paper's path (|q_d| ≤ 1 rad) and its start q(0) = [0, π/2].
+    fn default() -> Self {
+        Self {
+            lower_rad: [-std::f64::consts::PI; 2],
+            upper_rad: [std::f64::consts::PI; 2],
+        }
+    }
+}
+
 /// The PD baseline's gains: V = kp·e + kd·ė per joint (e = q_d − q).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -189,6 +207,8 @@ pub struct ControllerParams {
     pub actuation_delay_s: f64,
     /// The model the LQ gain is designed on.
     pub lq_design: LqDesign,
+    /// The range every trajectory must stay in.
+    pub joint_limits: JointLimits,
     /// The control law.
     pub controller: ControllerKind,
     /// `controller: pd` gains.
@@ -218,6 +238,7 @@ impl Default for ControllerParams {
             uncertainty_feedback: UncertaintyFeedback::Applied,
             actuation_delay_s: 0.0,
             lq_design: LqDesign::Paper,
+            joint_limits: JointLimits::default(),
             controller: ControllerKind::Rodr,
             pd: PdGains::default(),
             rtomndr_links: NominalLinks::default(),
@@ -227,6 +248,26 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
+    fn check_joint_limits(&self) -> Result<(), ControllerError> {
+        let l = &self.joint_limits;
+        for i in 0..2 {
+            if !(l.lower_rad[i].is_finite() && l.upper_rad[i].is_finite())
+                || l.lower_rad[i] >= l.upper_rad[i]
+            {
+                return Err(invalid(
+                    "joint_limits.lower_rad",
+                    format!(
+                        "joint {}: [{}, {}] must be finite with lower < upper (joint_limits.upper_rad)",
+                        i + 1,
+                        l.lower_rad[i],
+                        l.upper_rad[i]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every value; the error names the ROS parameter.
     pub fn validate(&self) -> Result<(), ControllerError> {
         if !(self.sigma_s.is_finite() && self.sigma_s > 0.0 && self.sigma_s <= MAX_SIGMA_S) {
@@ -281,7 +322,14 @@ impl ControllerParams {
             ));
         }
         self.nominal.validate()?;
-        self.trajectory.build()?;
+        self.check_joint_limits()?;
+        let built = self.trajectory.build()?;
+        crate::trajectory::check_followable(
+            &self.trajectory,
+            &built,
+            self.sigma_s,
+            &self.joint_limits,
+        )?;
         if !(self.blend_s.is_finite() && self.blend_s >= 0.0) {
             return Err(invalid(
                 "trajectory.blend_s",

@@ -109,6 +109,77 @@ impl TrajectorySpec {
     }
 }
 
+/// Points per period at which a trajectory's range is checked (a spline may overshoot its
+/// waypoints between them).
+const RANGE_CHECK_POINTS: usize = 4096;
+
+/// Refuses a trajectory a law sampled every σ cannot follow: a harmonic at or above the Nyquist
+/// limit 1/(2σ) (the sampled reference is aliased), waypoints less than 2σ apart in time, or a
+/// path that leaves the joint limits anywhere on its period.
+pub fn check_followable(
+    spec: &TrajectorySpec,
+    built: &Trajectory,
+    sigma_s: f64,
+    limits: &crate::params::JointLimits,
+) -> Result<(), ControllerError> {
+    let nyquist_hz = 0.5 / sigma_s;
+    match spec {
+        TrajectorySpec::Harmonic { frequency_hz, .. } => {
+            if let Some(f) = frequency_hz.iter().find(|f| **f >= nyquist_hz) {
+                return Err(invalid(
+                    "trajectory.frequency_hz",
+                    format!("{f} Hz is at or above the Nyquist limit 1/(2σ) = {nyquist_hz} Hz"),
+                ));
+            }
+        }
+        TrajectorySpec::Waypoints {
+            waypoints_rad,
+            period_s,
+        } => {
+            let spacing_s = period_s / (waypoints_rad.len() / 2).max(1) as f64;
+            if spacing_s < 2.0 * sigma_s {
+                return Err(invalid(
+                    "trajectory.period_s",
+                    format!(
+                        "waypoints {spacing_s} s apart: at least 2σ = {} s needed",
+                        2.0 * sigma_s
+                    ),
+                ));
+            }
+        }
+    }
+    check_range(built, spec.period_s(), limits)
+}
+
+fn check_range(
+    built: &Trajectory,
+    period_s: f64,
+    limits: &crate::params::JointLimits,
+) -> Result<(), ControllerError> {
+    // A constant trajectory (infinite period) is checked at t = 0.
+    let span_s = if period_s.is_finite() { period_s } else { 0.0 };
+    for i in 0..=RANGE_CHECK_POINTS {
+        let t_s = span_s * i as f64 / RANGE_CHECK_POINTS as f64;
+        let q = built.sample(t_s).q_rad;
+        for j in 0..2 {
+            if q[j] < limits.lower_rad[j] || q[j] > limits.upper_rad[j] {
+                return Err(invalid(
+                    "trajectory",
+                    format!(
+                        "q{} = {:.4} rad at t = {t_s:.3} s leaves the joint limits [{}, {}] rad \
+                         (joint_limits.lower_rad, joint_limits.upper_rad)",
+                        j + 1,
+                        q[j],
+                        limits.lower_rad[j],
+                        limits.upper_rad[j]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// q = offset + amplitude·cos(ω t + phase).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Harmonic {

@@ -251,3 +251,67 @@ fn the_pd_baseline_never_reaches_the_tube_on_paper_sim1() {
     assert!(r.settle_time_s.is_none(), "{r:?}");
     assert!(r.max_error_norm_last_period_m > 1e-2, "{r:?}");
 }
+
+fn harmonic(amplitude: f64, frequency_hz: f64) -> rodr_controller::TrajectorySpec {
+    rodr_controller::TrajectorySpec::Harmonic {
+        offset_rad: [0.0, 0.0],
+        amplitude_rad: [amplitude, 1.0],
+        frequency_hz: [frequency_hz, 0.05],
+        phase_rad: [0.0, 0.0],
+    }
+}
+
+#[test]
+fn trajectories_a_sampled_law_cannot_follow_are_refused_by_name() {
+    let with = |trajectory| ControllerParams {
+        trajectory,
+        ..ControllerParams::default()
+    };
+    // The paper's path passes; so do the limits' defaults with it.
+    assert!(with(harmonic(1.0, 0.05)).validate().is_ok());
+    // 1000 Hz at σ = 1 ms (accepted over rclpy before): above the 500 Hz Nyquist limit.
+    let e = with(harmonic(1.0, 1000.0))
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("trajectory.frequency_hz") && e.contains("500"),
+        "{e}"
+    );
+    assert!(with(harmonic(1.0, 500.0)).validate().is_err());
+    assert!(with(harmonic(1.0, 499.0)).validate().is_ok());
+    // An amplitude of 100 rad leaves the joint limits.
+    let e = with(harmonic(100.0, 0.05))
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("joint limits") && e.contains("q1"), "{e}");
+    // Waypoints: a spline that overshoots past a limit between points is caught too.
+    // Every waypoint of q1 is within ±2 rad; between the two 2 rad points the curve bulges above.
+    let mut p = with(rodr_controller::TrajectorySpec::Waypoints {
+        waypoints_rad: vec![0.0, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0, -2.0, 0.0, -2.0, 0.0],
+        period_s: 6.0,
+    });
+    p.joint_limits.lower_rad = [-2.001, -1.0];
+    p.joint_limits.upper_rad = [2.001, 1.0];
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("joint limits") && e.contains("q1"), "{e}");
+    p.joint_limits.lower_rad = [-3.0, -1.0];
+    p.joint_limits.upper_rad = [3.0, 1.0];
+    assert!(p.validate().is_ok());
+    // Waypoints closer than 2σ in time.
+    let e = with(rodr_controller::TrajectorySpec::Waypoints {
+        waypoints_rad: vec![0.0, 0.0, 0.5, 0.0, 0.0, 0.0, -0.5, 0.0],
+        period_s: 0.004,
+    })
+    .validate()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("trajectory.period_s"), "{e}");
+    // Limits themselves are checked.
+    let mut p = ControllerParams::default();
+    p.joint_limits.lower_rad = [1.0, -1.0];
+    p.joint_limits.upper_rad = [0.5, 1.0];
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("joint_limits.lower_rad"), "{e}");
+}

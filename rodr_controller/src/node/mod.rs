@@ -65,6 +65,9 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
                                               driver's fixed delay, or σ for a next_tick driver
   lq.design                 string    paper   paper | delay_augmented (the LQ gain on the model
                                               augmented with the previous command, for d near σ)
+  joint_limits.lower_rad, joint_limits.upper_rad
+                            double[2] [-π, -π], [π, π]   a trajectory must stay inside (also
+                                              at run time); frequencies ≥ 1/(2σ) are refused
   controller                string    rodr    rodr | rtomndr | pd
   pd.kp, pd.kd              double[2] [500, 500], [10, 10]   pd: V = kp·e + kd·ė per joint
   rtomndr.link_mass_kg, rtomndr.link_length_m, rtomndr.link_com_m, rtomndr.link_inertia_kgm2

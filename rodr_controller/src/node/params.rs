@@ -4,8 +4,8 @@
 
 use rodr_controller::nominal_model::NominalMotorParams;
 use rodr_controller::{
-    ControlLaw, ControllerKind, ControllerParams, NominalLinks, PdGains, TrajectorySpec,
-    UncertaintyFeedback,
+    ControlLaw, ControllerKind, ControllerParams, JointLimits, NominalLinks, PdGains,
+    TrajectorySpec, UncertaintyFeedback,
 };
 use rodr_ros::param_map::{f64_array as array, f64_of, get};
 use rodr_ros::ParamValue;
@@ -27,6 +27,8 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "actuation_delay_s",
     "stop_zero_hold_s",
     "lq.design",
+    "joint_limits.lower_rad",
+    "joint_limits.upper_rad",
     "controller",
     "pd.kp",
     "pd.kd",
@@ -110,6 +112,14 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             ParamValue::Double(p.actuation_delay_s),
         ),
         ("lq.design".into(), ParamValue::String("paper".into())),
+        (
+            "joint_limits.lower_rad".into(),
+            d2(p.joint_limits.lower_rad),
+        ),
+        (
+            "joint_limits.upper_rad".into(),
+            d2(p.joint_limits.upper_rad),
+        ),
         ("controller".into(), ParamValue::String("rodr".into())),
         ("pd.kp".into(), d2(p.pd.kp_v_per_rad)),
         ("pd.kd".into(), d2(p.pd.kd_v_s_per_rad)),
@@ -206,6 +216,10 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
             Some("paper") => rodr_controller::LqDesign::Paper,
             Some("delay_augmented") => rodr_controller::LqDesign::DelayAugmented,
             _ => return Err("`lq.design` must be \"paper\" or \"delay_augmented\"".into()),
+        },
+        joint_limits: JointLimits {
+            lower_rad: array_or(m, "joint_limits.lower_rad", d.joint_limits.lower_rad)?,
+            upper_rad: array_or(m, "joint_limits.upper_rad", d.joint_limits.upper_rad)?,
         },
         controller: match m.get("controller") {
             None => ControllerKind::Rodr,
