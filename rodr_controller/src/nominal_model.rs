@@ -137,6 +137,26 @@ impl NominalModel {
         let xdot_d = Vector4::new(qdot_d[0], qdot_d[1], qddot_d[0], qddot_d[1]);
         self.n_pinv * (xdot_d - self.m * x_d)
     }
+
+    /// The largest |V_d| (eq. 14) per joint that `trajectory` asks for over `period_s`
+    /// (sampled at 4,096 points; a constant trajectory at t = 0), V.
+    pub fn peak_desired_voltage_v(
+        &self,
+        trajectory: &crate::trajectory::Trajectory,
+        period_s: f64,
+    ) -> [f64; 2] {
+        const POINTS: usize = 4096;
+        let span_s = if period_s.is_finite() { period_s } else { 0.0 };
+        let mut peak = [0.0f64; 2];
+        for i in 0..=POINTS {
+            let d = trajectory.sample(span_s * i as f64 / POINTS as f64);
+            let v = self.desired_voltage(&d.q_rad, &d.qdot_radps, &d.qddot_radps2);
+            for j in 0..2 {
+                peak[j] = peak[j].max(v[j].abs());
+            }
+        }
+        peak
+    }
 }
 
 fn pseudo_inverse(n: &Matrix4x2<f64>) -> Result<Matrix2x4<f64>, ControllerError> {

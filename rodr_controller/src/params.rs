@@ -248,6 +248,26 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
+    /// A warning when the nominal model's V_d (eq. 14) for `built` (this trajectory, built)
+    /// exceeds `voltage_limit_v` somewhere on its period: no law can follow it without
+    /// saturating. `None` when it stays inside (or the model cannot be built).
+    pub fn nominal_voltage_warning(&self, built: &crate::trajectory::Trajectory) -> Option<String> {
+        let model = crate::nominal_model::NominalModel::new(&self.nominal, self.sigma_s).ok()?;
+        let peak = model.peak_desired_voltage_v(built, self.trajectory.period_s());
+        let over: Vec<String> = (0..2)
+            .filter(|&j| peak[j] > self.voltage_limit_v)
+            .map(|j| format!("joint {} needs up to {:.1} V", j + 1, peak[j]))
+            .collect();
+        (!over.is_empty()).then(|| {
+            format!(
+                "the nominal model's V_d for this trajectory exceeds voltage_limit_v = {} V: {} \
+                 (the arm will saturate; slow the trajectory down)",
+                self.voltage_limit_v,
+                over.join(", ")
+            )
+        })
+    }
+
     fn check_joint_limits(&self) -> Result<(), ControllerError> {
         let l = &self.joint_limits;
         for i in 0..2 {

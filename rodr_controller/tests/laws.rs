@@ -315,3 +315,28 @@ fn trajectories_a_sampled_law_cannot_follow_are_refused_by_name() {
     let e = p.validate().unwrap_err().to_string();
     assert!(e.contains("joint_limits.lower_rad"), "{e}");
 }
+
+#[test]
+fn a_trajectory_whose_nominal_voltage_exceeds_the_limit_is_warned_with_the_figure() {
+    // The paper's path needs well under 40 V of the nominal model: no warning.
+    let p = ControllerParams::default();
+    let built = p.trajectory.build().unwrap();
+    assert_eq!(p.nominal_voltage_warning(&built), None);
+    // 1 rad at 2 Hz on joint 1: q̈ up to (2π·2)² ≈ 158 rad/s² — far above what 40 V gives.
+    let fast = ControllerParams {
+        trajectory: harmonic(1.0, 2.0),
+        ..ControllerParams::default()
+    };
+    assert!(
+        fast.validate().is_ok(),
+        "followable, only too fast for the motors"
+    );
+    let w = fast
+        .nominal_voltage_warning(&fast.trajectory.build().unwrap())
+        .unwrap();
+    assert!(
+        w.contains("joint 1 needs up to") && w.contains("40 V"),
+        "{w}"
+    );
+    assert!(!w.contains("joint 2"), "{w}");
+}

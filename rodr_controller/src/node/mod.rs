@@ -232,8 +232,14 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     };
     let controller =
         rodr_controller::build(controller_params.clone()).map_err(|e| (2, e.to_string()))?;
+    if let Ok(built) = controller_params.trajectory.build() {
+        if let Some(w) = controller_params.nominal_voltage_warning(&built) {
+            node.logger().warn(&w);
+        }
+    }
     node.logger().info(&format!(
-        "RODR controller up: σ = {} s, {} mode, joints {:?}, limit ±{} V; subscribing {}, publishing {}",
+        "{} controller up: σ = {} s, {} mode, joints {:?}, limit ±{} V; subscribing {}, publishing {}",
+        controller_params.controller.name().to_uppercase(),
         controller_params.sigma_s,
         if use_sim_time { "lockstep (use_sim_time)" } else { "real-time" },
         controller_params.joint_names,

@@ -379,10 +379,14 @@ pub fn apply_change(
         Change::Trajectory(spec, built) => ctl
             .set_built_trajectory(spec.clone(), (**built).clone(), t_now_s)
             .map(|_| {
-                format!(
+                let line = format!(
                     "new trajectory from t = {t_now_s:.3} s, blending over {} s",
                     ctl.params().blend_s
-                )
+                );
+                match ctl.params().nominal_voltage_warning(built) {
+                    Some(w) => format!("{line}; warning: {w}"),
+                    None => line,
+                }
             }),
         Change::BlendS(b) => ctl
             .set_blend_s(*b)
