@@ -39,20 +39,15 @@ impl Default for MotorParams {
 }
 
 impl MotorParams {
-    /// Armature current derivative from eq. (1): L İ_a = v − R I_a − K_b θ̇_m, with θ̇_m = q̇ / r (eq. 3).
+    /// Armature current derivative from eq. (1): L İ_a = v − R I_a − K_b θ̇_m, with θ̇_m = q̇ / r
+    /// (eq. 3); the plant's hot path keeps the constants in a [`MotorTerms`].
     pub fn current_rate(
         &self,
         terminal_voltage_v: &Vector2<f64>,
         current_a: &Vector2<f64>,
         qdot: &Vector2<f64>,
     ) -> Vector2<f64> {
-        Vector2::from_fn(|i, _| {
-            let rotor_speed = qdot[i] / self.gear_ratio[i];
-            (terminal_voltage_v[i]
-                - self.resistance_ohm[i] * current_a[i]
-                - self.back_emf[i] * rotor_speed)
-                / self.inductance_h[i]
-        })
+        MotorTerms::new(self).current_rate(terminal_voltage_v, current_a, qdot)
     }
 
     /// Motor torque τ_m = K_m I_a (eq. 2).
@@ -107,7 +102,7 @@ impl MotorTerms {
         }
     }
 
-    /// İ_a of eq. (1), as [`MotorParams::current_rate`]: (v − R I_a − (K_b/r) q̇) / L.
+    /// İ_a of eq. (1): (v − R I_a − (K_b/r) q̇) / L.
     #[inline]
     pub fn current_rate(
         &self,

@@ -139,17 +139,15 @@ impl NominalModel {
     }
 
     /// The largest |V_d| (eq. 14) per joint that `trajectory` asks for over `period_s`
-    /// (sampled at 4,096 points; a constant trajectory at t = 0), V.
+    /// (at [`crate::trajectory::period_check_times`]), V.
     pub fn peak_desired_voltage_v(
         &self,
         trajectory: &crate::trajectory::Trajectory,
         period_s: f64,
     ) -> [f64; 2] {
-        const POINTS: usize = 4096;
-        let span_s = if period_s.is_finite() { period_s } else { 0.0 };
         let mut peak = [0.0f64; 2];
-        for i in 0..=POINTS {
-            let d = trajectory.sample(span_s * i as f64 / POINTS as f64);
+        for t_s in crate::trajectory::period_check_times(period_s) {
+            let d = trajectory.sample(t_s);
             let v = self.desired_voltage(&d.q_rad, &d.qdot_radps, &d.qddot_radps2);
             for j in 0..2 {
                 peak[j] = peak[j].max(v[j].abs());

@@ -120,17 +120,8 @@ impl RodrController {
         self.samples
     }
 
-    /// Changes the trajectory at run time, blending over `trajectory.blend_s` from `t_now_s`.
-    pub fn set_trajectory(
-        &mut self,
-        spec: TrajectorySpec,
-        t_now_s: f64,
-    ) -> Result<(), ControllerError> {
-        let built = spec.build()?;
-        self.set_built_trajectory(spec, built, t_now_s)
-    }
-
-    /// As [`set_trajectory`](Self::set_trajectory) with `spec` already built (`spec.build()`).
+    /// Changes the trajectory at run time, blending over `trajectory.blend_s` from `t_now_s`
+    /// (`built` = `spec.build()`; [`crate::ControlLaw::set_trajectory`] builds it).
     pub fn set_built_trajectory(
         &mut self,
         spec: TrajectorySpec,

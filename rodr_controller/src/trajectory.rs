@@ -109,9 +109,16 @@ impl TrajectorySpec {
     }
 }
 
-/// Points per period at which a trajectory's range is checked (a spline may overshoot its
-/// waypoints between them).
-const RANGE_CHECK_POINTS: usize = 4096;
+/// Points per period at which a whole period of a trajectory is checked (a spline may overshoot
+/// its waypoints between them).
+const PERIOD_CHECK_POINTS: usize = 4096;
+
+/// The times at which a whole period is checked: `PERIOD_CHECK_POINTS + 1` instants over
+/// [0, period_s] (only t = 0 for a constant trajectory, whose period is infinite).
+pub fn period_check_times(period_s: f64) -> impl Iterator<Item = f64> {
+    let span_s = if period_s.is_finite() { period_s } else { 0.0 };
+    (0..=PERIOD_CHECK_POINTS).map(move |i| span_s * i as f64 / PERIOD_CHECK_POINTS as f64)
+}
 
 /// Refuses a trajectory a law sampled every σ cannot follow: a harmonic at or above the Nyquist
 /// limit 1/(2σ) (the sampled reference is aliased), waypoints less than 2σ apart in time, or a
@@ -156,10 +163,7 @@ fn check_range(
     period_s: f64,
     limits: &crate::params::JointLimits,
 ) -> Result<(), ControllerError> {
-    // A constant trajectory (infinite period) is checked at t = 0.
-    let span_s = if period_s.is_finite() { period_s } else { 0.0 };
-    for i in 0..=RANGE_CHECK_POINTS {
-        let t_s = span_s * i as f64 / RANGE_CHECK_POINTS as f64;
+    for t_s in period_check_times(period_s) {
         let q = built.sample(t_s).q_rad;
         for j in 0..2 {
             if q[j] < limits.lower_rad[j] || q[j] > limits.upper_rad[j] {

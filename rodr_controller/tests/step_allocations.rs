@@ -4,7 +4,7 @@
 
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
-use rodr_controller::{ControllerParams, RodrController, Sample, TrajectorySpec};
+use rodr_controller::{ControlLaw, ControllerParams, RodrController, Sample, TrajectorySpec};
 
 /// Allocations made by `n` steps from sample `k0` on.
 fn allocations_in_steps(ctl: &mut RodrController, k0: u64, n: u64) -> u64 {

@@ -16,7 +16,7 @@ use msgs::{
     RosMessage, Time,
 };
 use rodr_controller::offline::Scenario;
-use rodr_controller::{RodrController, Sample, TrajectorySpec};
+use rodr_controller::{ControlLaw, RodrController, Sample, TrajectorySpec};
 
 pub const WALL0: u64 = 1_800_000_000_000_000_000;
 /// Wall time between two samples in the synthetic recording.
