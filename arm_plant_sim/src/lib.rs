@@ -8,6 +8,10 @@
 //! - [`kinematics`]: forward (eq. 58) and inverse kinematics of the end point.
 //! - [`plant`]: the full state [q, q̇, I_a], integrated by fixed-step RK4 with a zero-order hold.
 //! - [`run_summary`]: the run figures of DESIGN.md, shared by the offline runner and `rodr-bag report`.
+//! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
+//!   [`PlantParams`], the one home the node and `rodr-bag` both read.
+//!
+//! With `--no-default-features` the library has no ROS 2 or DDS dependency.
 
 pub mod actuation;
 pub mod arm_dynamics;
@@ -17,6 +21,8 @@ pub mod error;
 pub mod kinematics;
 pub mod params;
 pub mod plant;
+#[cfg(feature = "node")]
+pub mod ros_params;
 pub mod run_summary;
 pub mod voltage_limiter;
 

@@ -13,9 +13,9 @@
 //! - `recording`: `start_time_ns`, `ros_domain_id`, `topics`, `parameter_nodes`, `scenario` (if
 //!   given), `rodr_bag_version`.
 //!
-//! The node-parameter → library-parameter mappings are the nodes' own source files
-//! (`rodr_controller/src/node/params.rs`, `arm_plant_sim/src/node/params.rs`), compiled into this
-//! crate as modules: a bag is read with exactly the rules the node applied when it started.
+//! The node-parameter → library-parameter mappings are the nodes' own:
+//! [`rodr_controller::ros_params`] and [`arm_plant_sim::ros_params`] (feature `node` of each
+//! library), so a bag is read with exactly the rules the node applied when it started.
 
 use std::collections::BTreeMap;
 
@@ -27,14 +27,8 @@ pub use rodr_ros::ParamValue;
 use crate::error::{BagError, Result};
 use crate::reader::Bag;
 
-// The nodes' parameter tables and mappings (see the module doc). Items the bags crate does not
-// call (`declared`, `check_change`, ...) are compiled but unused here.
-#[allow(dead_code, unreachable_pub, clippy::all, clippy::unwrap_used)]
-#[path = "../../rodr_controller/src/node/params.rs"]
-mod controller_node;
-#[allow(dead_code, unreachable_pub, clippy::all, clippy::unwrap_used)]
-#[path = "../../arm_plant_sim/src/node/params.rs"]
-mod plant_node;
+use arm_plant_sim::ros_params as plant_node;
+use rodr_controller::ros_params as controller_node;
 
 /// How the controller node applies accepted parameter updates (the node's own code).
 pub(crate) use controller_node::{apply_change, changes_from_updates};
@@ -133,7 +127,7 @@ fn params_error(node: &str, reason: String) -> BagError {
 }
 
 /// The controller's library parameters from its node parameters (the node's mapping and
-/// validation, `rodr_controller/src/node/params.rs`).
+/// validation, `rodr_controller::ros_params`).
 pub fn controller_params(map: &ParamMap) -> Result<ControllerParams> {
     controller_node::controller_params(map).map_err(|r| params_error(CONTROLLER_NODE, r))
 }
@@ -155,7 +149,7 @@ pub struct PlantRun {
 }
 
 /// The plant's library parameters and settings from its node parameters (the node's mapping,
-/// `arm_plant_sim/src/node/params.rs`).
+/// `arm_plant_sim::ros_params`).
 pub fn plant_params(map: &ParamMap) -> Result<PlantRun> {
     let (params, settings) =
         plant_node::plant_params(map).map_err(|r| params_error(PLANT_NODE, r))?;

@@ -176,7 +176,7 @@ pub(crate) fn controller_event(
 }
 
 /// Applies one poll's updates with the node's own code (`changes_from_updates` and
-/// `apply_change` of `rodr_controller/src/node/params.rs`): the parameters are updated first, then
+/// `apply_change` of `rodr_controller::ros_params`): the parameters are updated first, then
 /// each change is applied at `t_now_s`. A change the controller refuses is skipped, as the node
 /// logs and skips it.
 pub(crate) fn apply_updates(

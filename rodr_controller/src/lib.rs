@@ -7,6 +7,11 @@
 //! - [`rodr`]: the time-delay estimate of the lumped uncertainty, eq. (24)-(26), and the law, eq. (34).
 //! - [`trajectory`]: desired trajectories (harmonic, periodic spline) and run-time blends.
 //! - [`offline`] (feature `offline`): the closed loop with the simulated arm in one process.
+//! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
+//!   [`ControllerParams`], the one home the node and `rodr-bag` both read.
+//!
+//! With `--no-default-features` the library depends on nalgebra, serde and thiserror only: no
+//! ROS 2, no DDS, no simulator (CI checks the dependency tree).
 
 pub mod error;
 pub mod law;
@@ -17,6 +22,8 @@ pub mod params;
 pub mod pd;
 pub mod riccati_gain;
 pub mod rodr;
+#[cfg(feature = "node")]
+pub mod ros_params;
 pub mod rtomndr;
 pub mod sample_stream;
 pub mod sampling;

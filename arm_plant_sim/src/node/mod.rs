@@ -6,7 +6,7 @@
 
 mod answers;
 mod lockstep;
-pub mod params;
+pub use arm_plant_sim::ros_params as params;
 mod realtime;
 
 use arm_plant_sim::ArmPlant;

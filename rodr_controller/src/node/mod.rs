@@ -6,7 +6,7 @@
 //! absolute deadlines every σ uses the newest joint state, and commands 0 V while it is stale.
 
 mod lockstep;
-pub mod params;
+pub use rodr_controller::ros_params as params;
 mod realtime;
 
 pub use params::{apply_change, changes_from_updates, Change};

@@ -2,8 +2,8 @@
 //! library's [`ControllerParams`]. Every check the library makes is the one the parameter
 //! service answers with.
 
-use rodr_controller::nominal_model::NominalMotorParams;
-use rodr_controller::{
+use crate::nominal_model::NominalMotorParams;
+use crate::{
     ControlLaw, ControllerKind, ControllerParams, JointLimits, NominalLinks, PdGains,
     TrajectorySpec, UncertaintyFeedback,
 };
@@ -188,7 +188,7 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
     let d = ControllerParams::default();
     let p = ControllerParams {
         sigma_s: f64_of(m, "sigma_s")?,
-        lq: rodr_controller::LqWeights {
+        lq: crate::LqWeights {
             q_diag: array(m, "lq.q_diag")?,
             r_diag: array(m, "lq.r_diag")?,
         },
@@ -213,8 +213,8 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         uncertainty_feedback: feedback,
         actuation_delay_s: f64_of(m, "actuation_delay_s")?,
         lq_design: match get(m, "lq.design")?.as_str() {
-            Some("paper") => rodr_controller::LqDesign::Paper,
-            Some("delay_augmented") => rodr_controller::LqDesign::DelayAugmented,
+            Some("paper") => crate::LqDesign::Paper,
+            Some("delay_augmented") => crate::LqDesign::DelayAugmented,
             _ => return Err("`lq.design` must be \"paper\" or \"delay_augmented\"".into()),
         },
         joint_limits: JointLimits {
@@ -324,7 +324,7 @@ pub fn check_change(
 pub enum Change {
     /// The new spec and its trajectory, built where the change was read (a spline of many
     /// waypoints is not built in the control thread).
-    Trajectory(TrajectorySpec, Box<rodr_controller::trajectory::Trajectory>),
+    Trajectory(TrajectorySpec, Box<crate::trajectory::Trajectory>),
     BlendS(f64),
     VoltageLimitV(f64),
     StateTimeoutS(f64),

@@ -1,8 +1,8 @@
 //! The plant node's ROS parameters (DESIGN.md, node `arm_plant_sim`) and their mapping onto
 //! [`PlantParams`].
 
-use arm_plant_sim::kinematics::ElbowBranch;
-use arm_plant_sim::PlantParams;
+use crate::kinematics::ElbowBranch;
+use crate::PlantParams;
 use rodr_ros::ParamValue;
 use std::collections::BTreeMap;
 
@@ -25,7 +25,7 @@ pub struct NodeSettings {
     pub command_log_path: String,
     pub use_sim_time: bool,
     /// When a command acts (the actuation contract), in both modes.
-    pub actuation: arm_plant_sim::actuation::ActuationMode,
+    pub actuation: crate::actuation::ActuationMode,
     /// Real time: each arriving command is held back by an extra delay drawn uniformly from
     /// this range (an emulated network), s.
     pub extra_delay_s: [f64; 2],
@@ -119,16 +119,13 @@ pub fn declared() -> Vec<(String, ParamValue)> {
 fn actuation(
     m: &BTreeMap<String, ParamValue>,
     sigma_s: f64,
-) -> Result<(arm_plant_sim::actuation::ActuationMode, [f64; 2]), String> {
+) -> Result<(crate::actuation::ActuationMode, [f64; 2]), String> {
     let mode = get(m, "actuation.mode")?
         .as_str()
         .ok_or("`actuation.mode` must be a string")?;
-    let mode = arm_plant_sim::actuation::ActuationMode::parse(
-        mode,
-        f64_of(m, "actuation.delay_s")?,
-        sigma_s,
-    )
-    .map_err(|e| e.to_string())?;
+    let mode =
+        crate::actuation::ActuationMode::parse(mode, f64_of(m, "actuation.delay_s")?, sigma_s)
+            .map_err(|e| e.to_string())?;
     let extra = array2(m, "actuation.extra_delay_s")?;
     if !(extra
         .iter()
@@ -176,10 +173,10 @@ fn positive(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<f64, String>
 pub fn plant_params(
     m: &BTreeMap<String, ParamValue>,
 ) -> Result<(PlantParams, NodeSettings), String> {
-    use arm_plant_sim::arm_dynamics::LinkParams;
-    use arm_plant_sim::dc_motor::MotorParams;
-    use arm_plant_sim::disturbance::DisturbanceParams;
-    use arm_plant_sim::params::{InitialParams, IntegratorParams};
+    use crate::arm_dynamics::LinkParams;
+    use crate::dc_motor::MotorParams;
+    use crate::disturbance::DisturbanceParams;
+    use crate::params::{InitialParams, IntegratorParams};
     let seed = get(m, "disturbance.seed")?
         .as_i64()
         .ok_or("`disturbance.seed` must be an integer")?;
@@ -233,7 +230,7 @@ pub fn plant_params(
         },
     };
     p.validate().map_err(|e| e.to_string())?;
-    arm_plant_sim::ArmPlant::new(p).map_err(|e| e.to_string())?;
+    crate::ArmPlant::new(p).map_err(|e| e.to_string())?;
     let joint_names = get(m, "joint_names")?
         .as_string_array()
         .ok_or("`joint_names` must be a string array")?
