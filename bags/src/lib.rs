@@ -17,6 +17,7 @@
 //!   bag ([`summary`]: the run summary in one pass); [`in_memory`]: the former in-memory report
 //!   and replay, the reference the streaming ones are tested against.
 
+pub mod compare;
 pub mod dds;
 pub mod error;
 pub mod export;

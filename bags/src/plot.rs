@@ -70,7 +70,7 @@ pub fn load_font() -> Result<PathBuf> {
     .map_err(BagError::NoFont)
 }
 
-fn plot_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> BagError + '_ {
+pub(crate) fn plot_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> BagError + '_ {
     move |e| BagError::Plot {
         path: path.to_owned(),
         reason: e.to_string(),
@@ -156,7 +156,7 @@ pub fn plot_path(f: &RunFigures, path: &Path) -> Result<()> {
 }
 
 /// The legend all three figures share: upper right, on a translucent white box.
-fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart

@@ -88,6 +88,26 @@ enum Command {
         #[arg(long, default_value = bags::params::PLANT_NODE)]
         plant_node: String,
     },
+    /// Runs side by side, as the paper's Simulation 3: the table of the run summaries' figures
+    /// and each law's step cost, and figs. 7 (error norms, log scale) and 8 (motor voltages).
+    Compare {
+        /// Bags (.mcap files or rosbag2 directories) or summary files (JSON lines, as
+        /// `rodr_controller offline --json` and `rodr-bag report --json` print them).
+        runs: Vec<PathBuf>,
+        /// Also run a scenario offline, in this process (repeatable): paper-sim1, paper-sim2 or
+        /// paper-sim3, optionally with another law as SCENARIO:LAW (rodr, rtomndr, pd).
+        #[arg(long, value_name = "SCENARIO[:LAW]")]
+        offline: Vec<String>,
+        /// Duration of the offline runs, s (default: the scenario's, 40 s).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Directory for figs. 7-8 (without it no figure is drawn).
+        #[arg(short, long, value_name = "DIR")]
+        output: Option<PathBuf>,
+        /// One JSON line per run instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Record topics over DDS into an MCAP bag (SIGINT/SIGTERM finish the file).
     ///
     /// Default topics: /joint_states, /motor_voltages, /clock, /rodr_controller/reference,
@@ -198,6 +218,58 @@ fn progress_bar(quiet: bool, len: u64, msg: &'static str, bytes: bool) -> Progre
     pb
 }
 
+/// `compare`: gathers the runs, prints the table (or JSON lines), draws figs. 7-8.
+fn compare(
+    paths: &[PathBuf],
+    offline: &[String],
+    duration: Option<f64>,
+    output: Option<&std::path::Path>,
+    json: bool,
+    quiet: bool,
+) -> Result<(), BagError> {
+    use bags::compare;
+    if paths.is_empty() && offline.is_empty() {
+        return Err(BagError::Usage(
+            "compare: give at least one RUN (bag or summary file) or --offline SCENARIO".into(),
+        ));
+    }
+    let mut runs = Vec::new();
+    for p in paths {
+        if compare::is_summary_file(p) {
+            runs.extend(compare::from_summary_file(p)?);
+        } else {
+            let b = open(p, quiet)?;
+            let label = p.file_stem().map_or_else(
+                || p.display().to_string(),
+                |s| s.to_string_lossy().into_owned(),
+            );
+            runs.push(compare::from_bag(&b, label, &ReportOptions::default())?);
+        }
+    }
+    for spec in offline {
+        let (scenario, law) = match spec.split_once(':') {
+            Some((s, l)) => {
+                let kind = rodr_controller::ControllerKind::parse(l)
+                    .map_err(|e| BagError::Usage(format!("--offline {spec}: {e}")))?;
+                (s, Some(kind))
+            }
+            None => (spec.as_str(), None),
+        };
+        runs.push(compare::from_offline(scenario, law, duration)?);
+    }
+    if json {
+        print!("{}", compare::json_lines(&runs)?);
+    } else {
+        print!("{}", compare::table_text(&runs));
+    }
+    if let Some(dir) = output {
+        for f in compare::plot_comparison(&runs, dir)? {
+            eprintln!("wrote {}", f.display());
+        }
+    }
+    Ok(())
+}
+
 /// Opens a bag tolerantly, warning on stderr about any damage.
 fn open(path: &PathBuf, quiet: bool) -> Result<Bag, BagError> {
     let pb = progress_bar(quiet, 0, "reading", true);
@@ -266,6 +338,13 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
                 println!("{}", f.display());
             }
         }
+        Command::Compare {
+            runs,
+            offline,
+            duration,
+            output,
+            json,
+        } => compare(&runs, &offline, duration, output.as_deref(), json, quiet)?,
         Command::Report {
             bag,
             json,

@@ -16,7 +16,7 @@ use msgs::{
     RosMessage, Time,
 };
 use rodr_controller::offline::Scenario;
-use rodr_controller::{ControlLaw, RodrController, Sample, TrajectorySpec};
+use rodr_controller::{Sample, TrajectorySpec};
 
 pub const WALL0: u64 = 1_800_000_000_000_000_000;
 /// Wall time between two samples in the synthetic recording.
@@ -59,6 +59,10 @@ pub fn node_params(scenario: &Scenario) -> (params::ParamMap, params::ParamMap) 
     c.insert(
         "sigma_s".into(),
         ParamValue::Double(scenario.controller.sigma_s),
+    );
+    c.insert(
+        "controller".into(),
+        ParamValue::String(scenario.controller.controller.name().into()),
     );
     let mut p = params::plant_defaults();
     p.insert("use_sim_time".into(), ParamValue::Bool(true));
@@ -120,7 +124,7 @@ pub fn write(path: &Path, scenario: &Scenario, synth: &Synth) -> Vec<[f64; 2]> {
     .unwrap();
 
     let mut plant = ArmPlant::new(scenario.plant).unwrap();
-    let mut ctl = RodrController::new(scenario.controller.clone()).unwrap();
+    let mut ctl = rodr_controller::build(scenario.controller.clone()).unwrap();
     let mut ctl_params = cp.clone();
     let sigma = scenario.controller.sigma_s;
     let sigma_ns = (sigma * 1e9).round() as i64;
