@@ -3,6 +3,7 @@
 #   cyclonedds         Eclipse Cyclone DDS, a second DDS vendor standing in for ROS 2 tools
 #   mcap, mcap-ros2-support, rosbags   independent MCAP / rosbag2 readers
 #   control, numpy     python-control's dlqr, an independent LQ solution
+#   ros-jazzy-rclpy    ROS 2 Jazzy rclpy on rmw_fastrtps_cpp: real ROS 2 (topics, parameters, a simulator, a driver)
 # Usage: .ci/setup_venv.sh [VENV_DIR]   (default: .venv at the workspace root)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"

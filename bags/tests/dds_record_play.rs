@@ -299,6 +299,31 @@ fn lines(p: &Proc) -> Vec<Value> {
         .collect()
 }
 
+/// `rodr-bag play` of `/joint_states` and `/motor_voltages` once one reader has matched, run to
+/// its successful end.
+fn play_states_and_voltages(bag: &Path, extra: &[&str], domain: u32, dir: &Path) -> Proc {
+    let mut args = vec![
+        "--quiet",
+        "play",
+        bag.to_str().unwrap(),
+        "--topics",
+        "/joint_states",
+        "/motor_voltages",
+        "--wait-for-readers",
+        "1",
+        "--wait-timeout",
+        "60",
+    ];
+    args.extend_from_slice(extra);
+    let mut play = Proc::spawn("play", &rodr_bag(), &args, domain, dir);
+    assert!(
+        play.wait(Duration::from_secs(120)).success(),
+        "{}",
+        play.stderr()
+    );
+    play
+}
+
 #[test]
 fn play_at_double_rate_takes_half_the_time_in_order_and_complete() {
     if !dds_allowed("play_at_double_rate_takes_half_the_time_in_order_and_complete") {
@@ -325,31 +350,7 @@ fn play_at_double_rate_takes_half_the_time_in_order_and_complete() {
         domain,
         &dir,
     );
-    let mut play = Proc::spawn(
-        "play",
-        &rodr_bag(),
-        &[
-            "--quiet",
-            "play",
-            bag.to_str().unwrap(),
-            "--rate",
-            "2",
-            "--topics",
-            "/joint_states",
-            "/motor_voltages",
-            "--wait-for-readers",
-            "1",
-            "--wait-timeout",
-            "60",
-        ],
-        domain,
-        &dir,
-    );
-    assert!(
-        play.wait(Duration::from_secs(120)).success(),
-        "{}",
-        play.stderr()
-    );
+    let play = play_states_and_voltages(&bag, &["--rate", "2"], domain, &dir);
     let s = play.last_json();
     eprintln!("play: {s}");
     assert_eq!(s["published"]["/joint_states"], 1001);
@@ -543,5 +544,58 @@ fn a_killed_recorder_leaves_its_flushed_chunks_readable() {
     }
     assert!(b.metadata_named("arm_plant_sim.parameters").is_some());
     assert!(Bag::open(&bag).is_err(), "a strict open reports the damage");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_played_bag_is_read_by_ros2_rclpy_with_default_qos() {
+    if !dds_allowed("a_played_bag_is_read_by_ros2_rclpy_with_default_qos") {
+        return;
+    }
+    let dir = scratch("play-rclpy");
+    let bag = dir.join("ten-seconds.mcap");
+    let run = common::write_run(&bag, 1001, WriterOptions::default());
+    let domain = 164;
+    // ROS 2 Jazzy rclpy on rmw_fastrtps_cpp, subscribed as `ros2 topic echo` is (keep last 10).
+    let script = root().join("interop/rclpy_peer.py");
+    let rclpy_echo = |name: &str, topic: &str, ty: &str| {
+        Proc::spawn(
+            name,
+            &python(),
+            &[
+                script.to_str().unwrap(),
+                "echo",
+                topic,
+                ty,
+                "--count",
+                "1001",
+            ],
+            domain,
+            &dir,
+        )
+    };
+    let mut e_js = rclpy_echo("rclpy-js", "/joint_states", "sensor_msgs/msg/JointState");
+    let mut e_v = rclpy_echo(
+        "rclpy-v",
+        "/motor_voltages",
+        "std_msgs/msg/Float64MultiArray",
+    );
+    play_states_and_voltages(&bag, &[], domain, &dir);
+    for e in [&mut e_js, &mut e_v] {
+        assert!(e.wait(Duration::from_secs(60)).success(), "{}", e.stderr());
+    }
+    let js = lines(&e_js);
+    let v = lines(&e_v);
+    assert_eq!((js.len(), v.len()), (1001, 1001));
+    for (k, m) in js.iter().enumerate() {
+        let want = &run.states[k];
+        assert_eq!(m["stamp_ns"], want.header.stamp.as_nanos(), "#{k}");
+        assert_eq!(m["name"], json!(want.name), "#{k}");
+        assert_eq!(m["position"], json!(want.position), "#{k}");
+        assert_eq!(m["velocity"], json!(want.velocity), "#{k}");
+    }
+    for (k, m) in v.iter().enumerate() {
+        assert_eq!(m["data"], json!(run.volts[k].data), "#{k}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
