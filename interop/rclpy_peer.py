@@ -13,7 +13,8 @@ ROS 2 driver or simulator do, in a few lines of rclpy each (ros2cli itself is no
                                    one line `k,v1,v2` per answer (shortest round-trip floats)
   driver --duration S              real time, as a hardware driver: /joint_states at --rate stamped
                                    with the ROS clock from motor_model.Plant driven by the newest
-                                   /motor_voltages; one JSON summary
+                                   /motor_voltages; one JSON summary; --qos sensor_data publishes
+                                   best effort (SensorDataQoS) as many drivers do
 
 Every mode waits for discovery (matched endpoints) before it starts and exits 1 with a message
 on a timeout. Exit 2: bad arguments. Run it inside the loopback network namespace like every DDS
@@ -32,7 +33,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
-from rclpy.qos import qos_profile_parameter_events  # noqa: E402
+from rclpy.qos import qos_profile_parameter_events, qos_profile_sensor_data  # noqa: E402
 from rcl_interfaces.msg import ParameterEvent  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -219,8 +220,11 @@ def driver(node, a) -> int:
     node.create_subscription(Float64MultiArray, "/motor_voltages", cmds.append, 10)
     node.create_subscription(JointState, "/rodr_controller/reference",
                              lambda m: refs.add(ns_of(m.header.stamp)), 100)
-    states = node.create_publisher(JointState, "/joint_states", 10)
-    ready = lambda: (states.get_subscription_count() > 0  # noqa: E731
+    qos = qos_profile_sensor_data if a.qos == "sensor_data" else 10
+    states = node.create_publisher(JointState, "/joint_states", qos)
+    # A reader that cannot match this writer never counts as its subscription: with
+    # --expect-unmatched only the controller's own writer is awaited.
+    ready = lambda: ((a.expect_unmatched or states.get_subscription_count() > 0)  # noqa: E731
                      and node.count_publishers("/motor_voltages") > 0)
     if not spin_until(node, ready, a.timeout):
         die(f"the controller did not appear within {a.timeout} s")
@@ -282,6 +286,11 @@ def parse_args(argv):
     d.add_argument("--voltage-limit", type=float, default=40.0)
     d.add_argument("--q0", type=float, nargs=2, default=[0.0, math.pi / 2])
     d.add_argument("--names", nargs=2, default=["joint1", "joint2"])
+    d.add_argument("--qos", choices=["default", "sensor_data"], default="default",
+                   help="the /joint_states writer: default (reliable, keep last 10) or "
+                        "sensor_data (best effort, keep last 5, as many drivers)")
+    d.add_argument("--expect-unmatched", action="store_true",
+                   help="start without a matched /joint_states reader")
     return p.parse_args(argv)
 
 

@@ -112,6 +112,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
     ]
     .into_iter()
     .chain(rodr_ros::realtime::declared())
+    .chain(rodr_ros::input_qos::declared())
     .collect()
 }
 
@@ -141,6 +142,7 @@ fn actuation(
             return Err(format!("`{name}`: {e}"));
         }
     }
+    rodr_ros::input_qos::reader_qos(m)?;
     Ok((mode, extra))
 }
 

@@ -41,6 +41,8 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "realtime.priority",
     "realtime.cpu",
     "realtime.lock_memory",
+    "qos.reliability",
+    "qos.depth",
 ];
 
 fn d2(v: [f64; 2]) -> ParamValue {
@@ -134,6 +136,7 @@ pub fn declared() -> Vec<(String, ParamValue)> {
     ]
     .into_iter()
     .chain(rodr_ros::realtime::declared())
+    .chain(rodr_ros::input_qos::declared())
     .collect()
 }
 
@@ -247,6 +250,7 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
             return Err(format!("`{name}`: {e}"));
         }
     }
+    rodr_ros::input_qos::reader_qos(m)?;
     Ok(p)
 }
 

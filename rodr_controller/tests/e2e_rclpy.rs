@@ -15,6 +15,29 @@ use support::*;
 const LIMIT_V: f64 = 40.0;
 const SCRIPT: &str = "rclpy_peer.py";
 
+/// Runs `rclpy_peer.py args` to its successful end (within `timeout_s`, failing at once if
+/// `node` ends first).
+fn rclpy(
+    name: &str,
+    args: &[&str],
+    domain: u32,
+    dir: &std::path::Path,
+    timeout_s: u64,
+    node: &Proc,
+) -> Proc {
+    let (s, p) = run_py_watching(
+        name,
+        SCRIPT,
+        args,
+        domain,
+        dir,
+        Duration::from_secs(timeout_s),
+        &[node],
+    );
+    assert!(s.success(), "{name}: {}", p.stderr());
+    p
+}
+
 #[test]
 fn rclpy_echoes_voltages_and_references_with_default_qos() {
     if !dds_allowed("rclpy_echoes_voltages_and_references_with_default_qos") {
@@ -76,16 +99,14 @@ fn rclpy_parameter_client_lists_gets_describes_and_sets() {
     let dir = scratch("rclpy-params");
     let domain = 161;
     let mut ctl = sim_time_controller(domain, &dir);
-    let (s, p) = run_py_watching(
+    let p = rclpy(
         "params",
-        SCRIPT,
         &["params", "rodr_controller"],
         domain,
         &dir,
-        Duration::from_secs(180),
-        &[&ctl],
+        180,
+        &ctl,
     );
-    assert!(s.success(), "{}", p.stderr());
     stop(&mut ctl);
     let out: Value = p.last_json();
     let names: Vec<&str> = out["names"]
@@ -164,9 +185,8 @@ fn an_rclpy_simulator_in_lockstep_gets_the_offline_runners_voltages_bit_for_bit(
     assert_eq!(want.len(), 3000);
     let mut ctl = sim_time_controller(domain, &dir);
     let csv = dir.join("states.csv");
-    let (s, p) = run_py_watching(
+    let p = rclpy(
         "rclpy-plant",
-        SCRIPT,
         &[
             "plant",
             "--states",
@@ -176,10 +196,9 @@ fn an_rclpy_simulator_in_lockstep_gets_the_offline_runners_voltages_bit_for_bit(
         ],
         domain,
         &dir,
-        Duration::from_secs(300),
-        &[&ctl],
+        300,
+        &ctl,
     );
-    assert!(s.success(), "{}", p.stderr());
     stop(&mut ctl);
     let got: Vec<(usize, [f64; 2])> = p
         .stdout()
@@ -215,16 +234,14 @@ fn an_rclpy_driver_is_driven_by_the_controller_in_real_time() {
     let dir = scratch("rclpy-driver");
     let domain = 163;
     let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &[], domain, &dir);
-    let (s, p) = run_py_watching(
+    let p = rclpy(
         "rclpy-driver",
-        SCRIPT,
         &["driver", "--duration", "4"],
         domain,
         &dir,
-        Duration::from_secs(180),
-        &[&ctl],
+        180,
+        &ctl,
     );
-    assert!(s.success(), "{}", p.stderr());
     stop(&mut ctl);
     let out = p.last_json();
     eprintln!("rclpy driver: {out}");
@@ -246,4 +263,56 @@ fn an_rclpy_driver_is_driven_by_the_controller_in_real_time() {
         (q[0] - 0.0).abs() + (q[1] - std::f64::consts::FRAC_PI_2).abs() > 0.1,
         "{out}"
     );
+}
+
+/// An rclpy driver publishing `/joint_states` with `SensorDataQoS` (best effort) beside the
+/// controller with `extra` parameters: the driver's summary and the controller's stderr.
+fn sensor_data_driver(domain: u32, extra: &[&str], unmatched: bool) -> (Value, String) {
+    let dir = scratch(&format!("rclpy-sensor-data-{domain}"));
+    let mut args = vec!["--ros-args"];
+    args.extend_from_slice(extra);
+    let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &args, domain, &dir);
+    let mut driver = vec!["driver", "--duration", "3", "--qos", "sensor_data"];
+    if unmatched {
+        driver.push("--expect-unmatched");
+    }
+    let p = rclpy("rclpy-driver", &driver, domain, &dir, 180, &ctl);
+    stop(&mut ctl);
+    (p.last_json(), ctl.stderr())
+}
+
+#[test]
+fn a_best_effort_driver_is_warned_about_by_default_and_read_with_qos_best_effort() {
+    if !dds_allowed("a_best_effort_driver_is_warned_about_by_default_and_read_with_qos_best_effort")
+    {
+        return;
+    }
+    let _serial = serial();
+    // The default reliable reader never matches the SensorDataQoS writer, and says why.
+    let (out, log) = sensor_data_driver(165, &[], true);
+    eprintln!("default reader: {out}");
+    assert_eq!(out["references_of_sent_stamps"], 0, "{out}");
+    let warning = log
+        .lines()
+        .find(|l| l.contains("will never be matched"))
+        .unwrap_or_else(|| panic!("no QoS warning in the controller's log:\n{log}"));
+    assert!(warning.contains("/joint_states"), "{warning}");
+    assert!(warning.contains("offers best effort"), "{warning}");
+    assert!(
+        warning.contains("qos.reliability:=best_effort"),
+        "{warning}"
+    );
+    assert_eq!(
+        log.matches("will never be matched").count(),
+        1,
+        "warned once:\n{log}"
+    );
+
+    // With `qos.reliability:=best_effort` the same driver is read and answered.
+    let (out, log) = sensor_data_driver(166, &["-p", "qos.reliability:=best_effort"], false);
+    eprintln!("best-effort reader: {out}");
+    let sent = out["samples_sent"].as_u64().unwrap();
+    let answered = out["references_of_sent_stamps"].as_u64().unwrap();
+    assert!(answered * 2 > sent, "{answered} of {sent} answered: {out}");
+    assert!(!log.contains("will never be matched"), "{log}");
 }

@@ -7,6 +7,8 @@
 //!   `ROS_AUTOMATIC_DISCOVERY_RANGE` (loopback only via RustDDS `with_only_networks`).
 //! - [`qos`]: the topic table's QoS profiles (reliable, non-blocking writers) and rosbag2's
 //!   `offered_qos_profiles` text.
+//! - [`input_qos`]: a node's input-reader QoS as parameters, and a watch that warns about
+//!   publishers it cannot match.
 //! - [`shutdown`]: a flag set by SIGINT/SIGTERM.
 //! - [`node`]: a node with declared, validated parameters, its spinner on a thread, and
 //!   parameter changes delivered through a channel.
@@ -58,6 +60,7 @@
 //! ```
 
 pub mod context;
+pub mod input_qos;
 pub mod log;
 pub mod node;
 pub mod param_map;

@@ -430,6 +430,23 @@ impl RosNode {
             .map_err(|e| RosError::Dds(format!("cannot create a subscription on {name}: {e}")))
     }
 
+    /// Starts a [`crate::input_qos::QosWatch`] of `name` (remapped) for a reader requesting
+    /// `qos`: it warns on this node's logger about each publisher the reader cannot match.
+    pub fn watch_offered_qos(
+        &self,
+        name: &str,
+        qos: &QosProfile,
+    ) -> Result<crate::input_qos::QosWatch, RosError> {
+        let full = self.resolve_topic(name);
+        crate::input_qos::QosWatch::start(
+            self.context.domain_participant(),
+            format!("rt{full}"),
+            full,
+            qos,
+            self.logger.clone(),
+        )
+    }
+
     /// An undecoding subscription on `name` (remapped) of type `ros_type` (see [`crate::raw`]).
     pub fn raw_subscription(
         &mut self,

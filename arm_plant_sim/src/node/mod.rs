@@ -27,7 +27,8 @@ TOPICS
   publishes   /joint_states    sensor_msgs/msg/JointState  name, position rad, velocity rad/s,
                                effort = motor torque at the joint K_m·I_a/r N·m; stamp = sample time
               /clock           rosgraph_msgs/msg/Clock     lockstep only: simulation time
-  subscribes  /motor_voltages  std_msgs/msg/Float64MultiArray  [v1, v2] V in joint_names order
+  subscribes  /motor_voltages  std_msgs/msg/Float64MultiArray  [v1, v2] V in joint_names order;
+                               reader qos.reliability reliable|best_effort, qos.depth 10
 
 TIME
   use_sim_time:=true   lockstep: waits for the controller, then per sample k publishes /clock and
@@ -109,6 +110,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let (plant_params, settings) =
         params::plant_params(start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
     let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
+    let commands_qos = rodr_ros::input_qos::reader_qos(start_map).map_err(|e| (2, e))?;
 
     // Real-time scheduling before any DDS thread exists, so that they inherit it.
     let scheduling = settings.realtime.apply_to_process();
@@ -119,6 +121,9 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
             Err(warning) => node.logger().warn(&warning),
         }
     }
+    let _qos_watch = node
+        .watch_offered_qos("/motor_voltages", &commands_qos)
+        .map_err(|e| (1, e.to_string()))?;
     let io = Io {
         states: node
             .publisher::<JointState>("/joint_states", &qos::joint_states_qos())
@@ -127,7 +132,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
             .publisher::<Clock>("/clock", &qos::clock_qos())
             .map_err(|e| (1, e.to_string()))?,
         commands: node
-            .subscription::<Float64MultiArray>("/motor_voltages", &qos::motor_voltages_qos())
+            .subscription::<Float64MultiArray>("/motor_voltages", &commands_qos)
             .map_err(|e| (1, e.to_string()))?,
     };
     node.logger().info(&format!(

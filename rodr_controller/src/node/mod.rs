@@ -31,6 +31,8 @@ USAGE
 
 TOPICS (remap with -r /joint_states:=/my_arm/joint_states)
   subscribes  /joint_states               sensor_msgs/msg/JointState   reliable, keep last 10
+              (qos.reliability best_effort for a SensorDataQoS driver; a publisher the
+              reader cannot match is warned about, naming the policy)
               joints are matched by name (parameter joint_names); position rad, velocity rad/s
   publishes   /motor_voltages             std_msgs/msg/Float64MultiArray  [v1, v2] V, joint-name order
               /rodr_controller/reference  sensor_msgs/msg/JointState   q_d, q̇_d, stamped like the state
@@ -43,7 +45,7 @@ TIME
 
 PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names,
             uncertainty_feedback, actuation_delay_s, stop_zero_hold_s, controller, pd.*,
-            rtomndr.*, realtime.*, use_sim_time)
+            rtomndr.*, realtime.*, qos.*, use_sim_time)
   sigma_s                   double    0.001   sampling period σ, s
   lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
   voltage_limit_v           double    40      the command is clipped to ±this
@@ -77,6 +79,8 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
   realtime.cpu              int       -1      pin the control thread to this CPU (-1 = any)
   realtime.lock_memory      bool      false   mlockall
   realtime.spin_us          int       0       busy-wait this long before a sample is due
+  qos.reliability           string    reliable  /joint_states reader: reliable | best_effort
+  qos.depth                 int       10      /joint_states reader: keep-last depth (1-10000)
   use_sim_time              bool      false
 
 ENVIRONMENT
@@ -209,6 +213,7 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         .and_then(ParamValue::as_bool)
         .unwrap_or(false);
     let sched = rodr_ros::RealtimeSettings::from_params(start_map);
+    let states_qos = rodr_ros::input_qos::reader_qos(start_map).map_err(|e| (2, e))?;
 
     // Real-time scheduling before any DDS thread exists, so that they inherit it.
     let scheduling = sched.apply_to_process();
@@ -219,9 +224,12 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
             Err(warning) => node.logger().warn(&warning),
         }
     }
+    let _qos_watch = node
+        .watch_offered_qos("/joint_states", &states_qos)
+        .map_err(|e| (1, e.to_string()))?;
     let io = Io {
         states: node
-            .subscription::<JointState>("/joint_states", &qos::joint_states_qos())
+            .subscription::<JointState>("/joint_states", &states_qos)
             .map_err(|e| (1, e.to_string()))?,
         voltages: node
             .publisher::<MotorVoltages2>("/motor_voltages", &qos::motor_voltages_qos())
