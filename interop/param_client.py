@@ -13,6 +13,11 @@ of the right shape that arrives after its request (one client at a time per node
 comes within --resend seconds (a request or reply sent before the other side had matched us),
 the request is sent again, until --timeout.
 
+With --mapping cyclone it speaks rmw_cyclonedds_cpp's form instead (ros_types_cyclone.py): a
+16-byte header (client id, sequence number) before the request struct, echoed before the reply,
+and a reply is kept only when its header is this client's. --mapping truncated sends a `list`
+request too short for that header (a mapping no server knows): no reply is expected.
+
 Output (one JSON line on stdout):
   list -> {"names": [...]}
   get  -> {"values": {"name": value, ...}}   (null for a parameter that is not set / not declared)
@@ -58,6 +63,9 @@ def parse_args(argv):
                         help="seconds for discovery + reply (default 10)")
     common.add_argument("--resend", type=float, default=argparse.SUPPRESS,
                         help="resend the request after this many seconds without reply (default 1)")
+    common.add_argument("--mapping", choices=["fastrtps", "cyclone", "truncated"], default=argparse.SUPPRESS,
+                        help="request/reply mapping: fastrtps (default; plain structs), cyclone "
+                             "(rmw_cyclonedds_cpp's 16-byte header), truncated (a broken request)")
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                                 parents=[common])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -73,6 +81,9 @@ def parse_args(argv):
     a.node = getattr(a, "node", None)
     a.timeout = getattr(a, "timeout", 10.0)
     a.resend = getattr(a, "resend", 1.0)
+    a.mapping = getattr(a, "mapping", "fastrtps")
+    if a.mapping == "truncated" and a.cmd != "list":
+        p.error("--mapping truncated: only with list")
     if not a.node:
         p.error("--node is required")
     if not a.timeout > 0 or not a.resend > 0:
@@ -235,6 +246,21 @@ def call(dp, node: str, service: str, req_cls, resp_cls, request, accept, timeou
                 f"({sends} request(s) sent on {rq})")
 
 
+def service_types(mapping: str):
+    """The service types of `mapping`, the header fields a request carries, and the test a
+    reply's header must pass."""
+    if mapping == "fastrtps":
+        return rt, {}, lambda r: True
+    import random
+
+    import ros_types_cyclone as rc
+    if mapping == "truncated":
+        return rc, {}, lambda r: True
+    guid, seq = random.getrandbits(64), 1
+    header = {"rmw_client_guid": guid, "rmw_sequence_number": seq}
+    return rc, header, lambda r: r.rmw_client_guid == guid and r.rmw_sequence_number == seq
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
     try:
@@ -250,20 +276,22 @@ def main(argv=None) -> int:
     except ddsutil.UsageError as e:
         ddsutil.die(f"param_client: {e}", 2)
 
+    types, header, accept_header = service_types(a.mapping)
     if a.cmd == "list":
-        reply = call(dp, a.node, "list_parameters", rt.ListParameters_Request, rt.ListParameters_Response,
-                     rt.ListParameters_Request(prefixes=[], depth=0), lambda r: True,
-                     a.timeout, a.resend, stop)
+        req_cls = types.Truncated_ListParameters_Request if a.mapping == "truncated" else types.ListParameters_Request
+        request = req_cls(**header) if a.mapping == "truncated" else req_cls(prefixes=[], depth=0, **header)
+        reply = call(dp, a.node, "list_parameters", req_cls, types.ListParameters_Response,
+                     request, accept_header, a.timeout, a.resend, stop)
         out = {"names": list(reply.result.names)}
     elif a.cmd == "get":
-        reply = call(dp, a.node, "get_parameters", rt.GetParameters_Request, rt.GetParameters_Response,
-                     rt.GetParameters_Request(names=list(a.names)),
-                     lambda r: len(r.values) == len(a.names), a.timeout, a.resend, stop)
+        reply = call(dp, a.node, "get_parameters", types.GetParameters_Request, types.GetParameters_Response,
+                     types.GetParameters_Request(names=list(a.names), **header),
+                     lambda r: accept_header(r) and len(r.values) == len(a.names), a.timeout, a.resend, stop)
         out = {"values": {n: value_to_json(v) for n, v in zip(a.names, reply.values)}}
     else:
-        req = rt.SetParameters_Request(parameters=[rt.Parameter(name=a.name, value=value)])
-        reply = call(dp, a.node, "set_parameters", rt.SetParameters_Request, rt.SetParameters_Response,
-                     req, lambda r: len(r.results) == 1, a.timeout, a.resend, stop)
+        req = types.SetParameters_Request(parameters=[rt.Parameter(name=a.name, value=value)], **header)
+        reply = call(dp, a.node, "set_parameters", types.SetParameters_Request, types.SetParameters_Response,
+                     req, lambda r: accept_header(r) and len(r.results) == 1, a.timeout, a.resend, stop)
         r = reply.results[0]
         out = {"successful": bool(r.successful), "reason": r.reason}
     print(json.dumps(out, allow_nan=False), flush=True)

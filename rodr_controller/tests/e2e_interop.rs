@@ -567,3 +567,87 @@ fn a_lockstep_pair_is_echoed_sample_for_sample_by_cyclone_dds() {
     );
     assert!(same(&echoed[0], &applied[0]), "sample 0 not echoed");
 }
+
+#[test]
+fn parameters_are_answered_in_the_rmw_cyclonedds_mapping_too() {
+    if !dds_allowed("parameters_are_answered_in_the_rmw_cyclonedds_mapping_too") {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch("interop-params-cyclone");
+    let domain = 167;
+    let mut ctl = sim_time_controller(domain, &dir);
+    let node = "/rodr_controller";
+    let cyc = |name: &str, args: &[&str]| {
+        let mut all = args.to_vec();
+        all.extend_from_slice(&["--mapping", "cyclone"]);
+        param_call(name, node, &all, domain, &dir, &[&ctl])
+    };
+    // rmw_cyclonedds_cpp's form: the 16-byte header in the payload, echoed in the reply.
+    let names = cyc("list", &["list"]);
+    let names: Vec<&str> = names["names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    for n in DESIGN_PARAMS {
+        assert!(names.contains(n), "{n} not listed: {names:?}");
+    }
+    let got = cyc("get", &["get", "sigma_s", "trajectory.amplitude_rad"]);
+    assert_eq!(got["values"]["sigma_s"], 0.001);
+    assert_eq!(
+        got["values"]["trajectory.amplitude_rad"],
+        serde_json::json!([1.0, 1.0])
+    );
+    let set = cyc("set", &["set", "trajectory.amplitude_rad", "[0.7, 0.6]"]);
+    assert_eq!(set["successful"], true, "{set}");
+    let refused = cyc("refused", &["set", "trajectory.amplitude_rad", "[0.8]"]);
+    assert_eq!(refused["successful"], false, "{refused}");
+    assert!(
+        refused["reason"].as_str().unwrap().contains("2 values"),
+        "{refused}"
+    );
+    // The Fast DDS form sees the same store.
+    let plain = param_call(
+        "get-plain",
+        node,
+        &["get", "trajectory.amplitude_rad"],
+        domain,
+        &dir,
+        &[&ctl],
+    );
+    assert_eq!(
+        plain["values"]["trajectory.amplitude_rad"],
+        serde_json::json!([0.7, 0.6])
+    );
+    // A request in neither form: no answer, a warning, and the node carries on.
+    let (s, p) = run_py_watching(
+        "truncated",
+        "param_client.py",
+        &[
+            "--node",
+            node,
+            "--timeout",
+            "3",
+            "list",
+            "--mapping",
+            "truncated",
+        ],
+        domain,
+        &dir,
+        Duration::from_secs(60),
+        &[&ctl],
+    );
+    assert_eq!(s.code(), Some(1), "{}", p.stderr());
+    let again = cyc("get-after", &["get", "sigma_s"]);
+    assert_eq!(again["values"]["sigma_s"], 0.001);
+    stop(&mut ctl);
+    let log = ctl.stderr();
+    let warnings: Vec<&str> = log
+        .lines()
+        .filter(|l| l.contains("in no mapping this node answers"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "rate-limited to one:\n{log}");
+    assert!(warnings[0].contains("too short"), "{}", warnings[0]);
+}

@@ -11,9 +11,7 @@
 //! the parameter that fixes it.
 
 use std::collections::{BTreeMap, HashSet};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
@@ -21,6 +19,7 @@ use ros2_client::QosProfile;
 use rustdds::qos::QosPolicyId;
 use rustdds::{policy, DomainParticipant, QosPolicies};
 
+use crate::background::{sleep_unless, Background};
 use crate::{ParamValue, RosError, RosLogger};
 
 /// `reliable` | `best_effort`.
@@ -112,8 +111,7 @@ pub fn incompatibility(offered: &QosPolicies, requested: &QosPolicies) -> Option
 /// Warns about incompatible publishers of one topic while it lives (see the module doc).
 #[derive(Debug)]
 pub struct QosWatch {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _thread: Background,
 }
 
 /// How often the discovered writers are read.
@@ -129,54 +127,27 @@ impl QosWatch {
         requested: &QosProfile,
         logger: RosLogger,
     ) -> Result<QosWatch, RosError> {
-        let stop = Arc::new(AtomicBool::new(false));
         let requested = QosPolicies::from(requested);
-        let flag = Arc::clone(&stop);
-        let thread = std::thread::Builder::new()
-            .name("qos-watch".into())
-            .spawn(move || {
-                let mut warned = HashSet::new();
-                while !flag.load(Ordering::Relaxed) {
-                    for w in participant.discovered_writers() {
-                        let p = &w.publication_topic_data;
-                        if p.topic_name != dds_topic || warned.contains(&p.key) {
-                            continue;
-                        }
-                        if let Some(why) = incompatibility(&p.qos(), &requested) {
-                            warned.insert(p.key);
-                            logger.warn(&format!(
-                                "a publisher of {ros_topic} ({:?}) will never be matched: it {why}",
-                                p.key
-                            ));
-                        }
+        let thread = Background::spawn("qos-watch", move |stop| {
+            let mut warned = HashSet::new();
+            while !stop.load(Ordering::Relaxed) {
+                for w in participant.discovered_writers() {
+                    let p = &w.publication_topic_data;
+                    if p.topic_name != dds_topic || warned.contains(&p.key) {
+                        continue;
                     }
-                    sleep_unless(&flag, WATCH_EVERY);
+                    if let Some(why) = incompatibility(&p.qos(), &requested) {
+                        warned.insert(p.key);
+                        logger.warn(&format!(
+                            "a publisher of {ros_topic} ({:?}) will never be matched: it {why}",
+                            p.key
+                        ));
+                    }
                 }
-            })
-            .map_err(RosError::Thread)?;
-        Ok(QosWatch {
-            stop,
-            thread: Some(thread),
-        })
-    }
-}
-
-fn sleep_unless(flag: &AtomicBool, total: Duration) {
-    let slice = Duration::from_millis(50);
-    let mut left = total;
-    while !left.is_zero() && !flag.load(Ordering::Relaxed) {
-        let d = left.min(slice);
-        std::thread::sleep(d);
-        left -= d;
-    }
-}
-
-impl Drop for QosWatch {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+                sleep_unless(stop, WATCH_EVERY);
+            }
+        })?;
+        Ok(QosWatch { _thread: thread })
     }
 }
 

@@ -13,6 +13,7 @@
 //! - [`node`]: a node with declared, validated parameters, its spinner on a thread, and
 //!   parameter changes delivered through a channel.
 //! - [`log`](mod@log): stderr + `/rosout` logging, rate limiting.
+//! - [`param_bridge`]: the parameter services in rmw_cyclonedds_cpp's request mapping too.
 //! - [`raw`]: subscribing and publishing serialized CDR without decoding (recorder, player).
 //!
 //! A node's main, in outline:
@@ -59,10 +60,12 @@
 //!   ip route add 224.0.0.0/4 dev lo; cargo test --release --offline -p rodr_ros'
 //! ```
 
+pub mod background;
 pub mod context;
 pub mod input_qos;
 pub mod log;
 pub mod node;
+pub mod param_bridge;
 pub mod param_map;
 pub mod qos;
 pub mod raw;

@@ -185,7 +185,8 @@ pub fn message_type_name(ros_type: &str) -> Result<MessageTypeName, RosError> {
 
 /// A running node: see the module doc.
 pub struct RosNode {
-    // Field order matters: the node is dropped before the context.
+    // Field order matters: the bridge stops first, the node is dropped before the context.
+    _param_bridge: crate::param_bridge::ParamBridge,
     node: Node,
     context: Context,
     args: RosArgs,
@@ -274,7 +275,14 @@ impl RosNode {
             level,
             args.stdout_logs.unwrap_or(true),
         );
+        // The parameter services in rmw_cyclonedds_cpp's mapping too (see `param_bridge`).
+        let param_bridge = crate::param_bridge::ParamBridge::start(
+            context,
+            &node.fully_qualified_name(),
+            logger.clone(),
+        )?;
         Ok(RosNode {
+            _param_bridge: param_bridge,
             node,
             context: context.clone(),
             args: args.clone(),

@@ -179,6 +179,21 @@ impl RawSubscription {
         }))
     }
 
+    /// The next received message with its DDS identity: the writer's GUID and sequence number,
+    /// and the related sample identity a reply carries (RPC over DDS), if any.
+    pub fn take_identified(&self) -> Result<Option<IdentifiedMessage>, RosError> {
+        self.reader.drain_read_notifications();
+        let dcc = self
+            .reader
+            .try_take_one()
+            .map_err(|e| RosError::Read(e.to_string()))?;
+        Ok(dcc.map(|d| IdentifiedMessage {
+            writer_guid: d.writer_guid(),
+            related: d.related_sample_identity(),
+            message: d.into_value(),
+        }))
+    }
+
     /// The received messages as an async stream.
     pub fn async_stream(
         &self,
@@ -195,6 +210,17 @@ impl RawSubscription {
     pub fn guid(&self) -> rustdds::GUID {
         self.reader.guid()
     }
+}
+
+/// A message taken with [`RawSubscription::take_identified`].
+#[derive(Debug, Clone)]
+pub struct IdentifiedMessage {
+    /// The writer that sent it.
+    pub writer_guid: rustdds::GUID,
+    /// The request a reply answers (RELATED_SAMPLE_IDENTITY), if the writer gave one.
+    pub related: Option<rustdds::rpc::SampleIdentity>,
+    /// The serialized message.
+    pub message: RawMessage,
 }
 
 /// A publisher of already-serialized (little-endian CDR) messages, e.g. for bag playback. It also
@@ -237,6 +263,23 @@ impl RawPublisher {
     pub fn publish(&self, msg: RawMessage) -> Result<(), RosError> {
         self.writer
             .write(msg, Some(Timestamp::now()))
+            .map_err(|e| match e {
+                rustdds::dds::WriteError::WouldBlock { .. } => RosError::WouldBlock,
+                e => RosError::Write(e.to_string()),
+            })
+    }
+
+    /// [`publish`](Self::publish), returning the sample's identity (this writer's GUID and the
+    /// sequence number it got), which a reply names as its related identity.
+    pub fn publish_identified(
+        &self,
+        msg: RawMessage,
+    ) -> Result<rustdds::rpc::SampleIdentity, RosError> {
+        let opts = rustdds::WriteOptionsBuilder::new()
+            .source_timestamp(Timestamp::now())
+            .build();
+        self.writer
+            .write_with_options(msg, opts)
             .map_err(|e| match e {
                 rustdds::dds::WriteError::WouldBlock { .. } => RosError::WouldBlock,
                 e => RosError::Write(e.to_string()),
