@@ -384,7 +384,7 @@ impl ControllerParams {
             return Err(invalid(
                 "actuation_delay_s",
                 format!(
-                    "{} must lie in [0, sigma_s = {}]",
+                    "{} must lie in [0, sigma_s = {}] (with controller rtomndr; >= 0 otherwise)",
                     self.actuation_delay_s, self.sigma_s
                 ),
             ));
@@ -397,14 +397,15 @@ impl ControllerParams {
                 return Err(invalid(name, format!("{x} must be finite and >= 0")));
             }
         }
-        if !(self.rtomndr_lag_s.is_finite()
+        // The lag is RTOMNDR's alone: another law runs at any σ whatever it says.
+        let lag_ok = self.rtomndr_lag_s.is_finite()
             && self.rtomndr_lag_s >= 0.0
-            && self.rtomndr_lag_s <= self.sigma_s)
-        {
+            && (self.controller != ControllerKind::Rtomndr || self.rtomndr_lag_s <= self.sigma_s);
+        if !lag_ok {
             return Err(invalid(
                 "rtomndr.lag_s",
                 format!(
-                    "{} must lie in [0, sigma_s = {}]",
+                    "{} must lie in [0, sigma_s = {}] (with controller rtomndr; >= 0 otherwise)",
                     self.rtomndr_lag_s, self.sigma_s
                 ),
             ));

@@ -340,3 +340,30 @@ fn a_trajectory_whose_nominal_voltage_exceeds_the_limit_is_warned_with_the_figur
     );
     assert!(!w.contains("joint 2"), "{w}");
 }
+
+#[test]
+fn rtomndr_lag_bounds_sigma_for_rtomndr_only() {
+    // σ = 0.4 ms is below the default lag of 0.45 ms: fine for the laws that have no lag.
+    for kind in [ControllerKind::Rodr, ControllerKind::Pd] {
+        let p = ControllerParams {
+            controller: kind,
+            sigma_s: 0.0004,
+            ..ControllerParams::default()
+        };
+        assert!(p.validate().is_ok(), "{kind:?}: {:?}", p.validate());
+        assert!(build(p).is_ok());
+    }
+    let p = ControllerParams {
+        controller: ControllerKind::Rtomndr,
+        sigma_s: 0.0004,
+        ..ControllerParams::default()
+    };
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("rtomndr.lag_s"), "{e}");
+    // A negative or NaN lag is refused whatever the law.
+    let p = ControllerParams {
+        rtomndr_lag_s: f64::NAN,
+        ..ControllerParams::default()
+    };
+    assert!(p.validate().unwrap_err().to_string().contains("rtomndr.lag_s"));
+}

@@ -1,0 +1,13 @@
+# Actuation delay d (each command acts d after its sample; the plant holds the previous one
+# until then), 0 to σ = 1 ms, with and without telling the controller (compensate_delay:
+# rodr's time-delay estimate then books the period as V_{k-2} over d and V_{k-1} over σ − d);
+# every law, 3 seeds, 40 s.
+# Measured on 2 cores: 8-18 s wall.
+#   target/release/rodr-study studies/studies/delay.yaml --out /tmp/delay
+name: delay
+axes:
+  controller: [rodr, rtomndr, pd]
+  actuation_delay_s: [0, 0.0002, 0.0004, 0.0006, 0.0008, 0.0009, 0.001]
+  compensate_delay: [false, true]
+  duration_s: 40
+  seed: {from: 0, to: 2}

@@ -1,0 +1,13 @@
+# Nominal-model error: the controller's nominal rotor inertia Ĵ_m (the paper's nominal: 0.95 ×
+# the real one) × 0.1 to 10, geometric; every law, 5 seeds, 40 s. The real arm is unchanged.
+# (Scaling all six nominal fields together is nominal_scale_all.yaml: it leaves RODR's
+# q-domain model R̂Ĵ/(K̂_m r̂), ... unchanged.)
+# Measured on 2 cores: 11-16 s wall.
+#   target/release/rodr-study studies/studies/nominal_scale.yaml --out /tmp/nominal_scale
+name: nominal_scale
+nominal_fields: [rotor_inertia]
+axes:
+  controller: [rodr, rtomndr, pd]
+  nominal_scale: {from: 0.1, to: 10, steps: 9, log: true}
+  duration_s: 40
+  seed: {from: 0, to: 4}
