@@ -365,5 +365,9 @@ fn rtomndr_lag_bounds_sigma_for_rtomndr_only() {
         rtomndr_lag_s: f64::NAN,
         ..ControllerParams::default()
     };
-    assert!(p.validate().unwrap_err().to_string().contains("rtomndr.lag_s"));
+    assert!(p
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("rtomndr.lag_s"));
 }
