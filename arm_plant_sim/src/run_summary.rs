@@ -111,11 +111,19 @@ impl SummaryBuilder {
     ) {
         let p = kinematics::forward(self.info.link_length_m, q_rad);
         let p_d = kinematics::forward(self.info.link_length_m, q_d_rad);
-        let e = p_d - p;
-        if !(e.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
+        self.push_error(t_s, &(p_d - p), v);
+    }
+
+    /// [`push`](Self::push) for a caller that has the end-point error P_d − P (eq. 58) already.
+    pub fn push_error(&mut self, t_s: f64, error_m: &Vector2<f64>, v: &Vector2<f64>) {
+        if !(error_m.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
             self.non_finite += 1;
         }
-        self.rows.push(Row { t_s, e, v: *v });
+        self.rows.push(Row {
+            t_s,
+            e: *error_m,
+            v: *v,
+        });
     }
 
     /// Samples pushed so far.

@@ -182,14 +182,10 @@ pub fn run(
             q_rad: state.q_rad,
             qdot_radps: state.qdot_radps,
         })?;
-        summary.push(
-            t_s,
-            &state.q_rad,
-            &command.desired.q_rad,
-            &command.voltage_v,
-        );
+        // P_d − P once (eq. 58), for the summary and the caller.
         let error_m = kinematics::forward(lengths, &command.desired.q_rad)
             - kinematics::forward(lengths, &state.q_rad);
+        summary.push_error(t_s, &error_m, &command.voltage_v);
         on_sample(&SampleRecord {
             k,
             t_s,
