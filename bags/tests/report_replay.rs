@@ -405,3 +405,34 @@ fn usage_errors_exit_2() {
     let (code, _, _) = rodr_bag(&["report"]);
     assert_eq!(code, Some(2), "clap's own usage errors");
 }
+
+#[test]
+fn every_law_reports_like_offline_and_replays_exactly() {
+    use rodr_controller::ControllerKind;
+    let d = tempfile::tempdir().unwrap();
+    let mut answers = Vec::new();
+    for kind in ControllerKind::ALL {
+        let path = d.path().join(format!("{}.mcap", kind.name()));
+        let mut sc = sim1(2.0);
+        sc.controller.controller = kind;
+        answers.push(lockstep::write(&path, &sc, &Synth::default()));
+        let bag = Bag::open(&path).unwrap();
+        let mut want = offline::run(&sc, |_| {}).unwrap();
+        let mut got = report(&bag, &ReportOptions::default(), &mut quiet)
+            .unwrap()
+            .summary;
+        want.wall_time_s = 0.0;
+        got.wall_time_s = 0.0;
+        assert_eq!(got, want, "{kind:?}");
+        assert_eq!(got.controller, kind.name());
+        let out = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap();
+        assert!(out.exact(), "{kind:?}: {out}");
+        assert_eq!(out.samples, 2000, "{kind:?}");
+    }
+    // The three bags are three different runs: an exact replay of each says something.
+    for i in 0..answers.len() {
+        for j in i + 1..answers.len() {
+            assert_ne!(answers[i], answers[j], "laws {i} and {j} answered alike");
+        }
+    }
+}
