@@ -272,11 +272,24 @@ fn sensor_data_driver(domain: u32, extra: &[&str], unmatched: bool) -> (Value, S
     let mut args = vec!["--ros-args"];
     args.extend_from_slice(extra);
     let mut ctl = Proc::spawn("controller", &bin("rodr_controller"), &args, domain, &dir);
-    let mut driver = vec!["driver", "--duration", "3", "--qos", "sensor_data"];
+    // Unmatched, the driver runs until the warning is in (discovery on a loaded machine may
+    // take seconds; the warning needs the writer discovered while it exists).
+    let seconds = if unmatched { "10" } else { "3" };
+    let mut driver = vec!["driver", "--duration", seconds, "--qos", "sensor_data"];
     if unmatched {
         driver.push("--expect-unmatched");
     }
-    let p = rclpy("rclpy-driver", &driver, domain, &dir, 180, &ctl);
+    let p = if unmatched {
+        let mut p = spawn_py("rclpy-driver", SCRIPT, &driver, domain, &dir);
+        wait_until(Duration::from_secs(60), || {
+            ctl.stderr().contains("will never be matched") || p.exited()
+        });
+        let s = p.wait_watching(Duration::from_secs(120), &[&ctl]);
+        assert!(s.success(), "rclpy-driver: {}", p.stderr());
+        p
+    } else {
+        rclpy("rclpy-driver", &driver, domain, &dir, 180, &ctl)
+    };
     stop(&mut ctl);
     (p.last_json(), ctl.stderr())
 }

@@ -123,11 +123,11 @@ fn per_row_checks_name_the_row_and_key() {
         "axes: {sigma_s: [0.001, 0.0005], actuation_delay_s: 0.0008}\n",
         "row 1 (sigma_s=0.0005 actuation_delay_s=0.0008): axes.actuation_delay_s: 0.0008 is more than sigma_s = 0.0005",
     );
-    // The controller's own validation (ControllerParams::validate) runs on every row; it
-    // checks rtomndr.lag_s (0.45 ms) <= σ whatever the law.
+    // The controller's own validation (ControllerParams::validate) runs on every row: RTOMNDR
+    // needs its lag rtomndr.lag_s (0.45 ms) <= σ (rodr at 0.3 ms, row 1, is fine).
     refused(
         "axes: {controller: [rodr, rtomndr], sigma_s: [0.001, 0.0003]}\n",
-        "row 1 (controller=rodr sigma_s=0.0003): controller parameters: invalid parameter `rtomndr.lag_s`",
+        "row 3 (controller=rtomndr sigma_s=0.0003): controller parameters: invalid parameter `rtomndr.lag_s`",
     );
     refused(
         "axes: {scenario: paper-sim2, disturbance_v: [4, .inf]}\n",
