@@ -6,5 +6,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 .ci/install_deps.sh
 export RODR_PYTHON="$root/.venv/bin/python"
-cargo build --release --workspace --all-targets
+# What `cargo test` runs (libs, bins, tests); the benches are compiled by clippy in .ci/run and
+# run by hand (README, "Measured performance").
+cargo build --release --workspace --lib --bins --tests
 RODR_DDS_TESTS=required launch_scripts/netns.sh cargo test --release --workspace --offline "$@"

@@ -29,6 +29,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use ros2_client::Context;
+use rustdds::mio1::{Events, Poll, Token};
 use rustdds::{QosPolicies, TopicKind, GUID};
 
 use crate::background::Background;
@@ -216,8 +217,8 @@ pub struct ParamBridge {
     _thread: Background,
 }
 
-/// How often the bridge looks for requests and replies.
-const POLL_EVERY: Duration = Duration::from_millis(5);
+/// The longest wait for a request or reply before the stop flag is looked at again.
+const WAIT_AT_MOST: Duration = Duration::from_millis(100);
 
 impl ParamBridge {
     /// Starts the bridge for the node `node_fqn` (e.g. `/rodr_controller`).
@@ -226,16 +227,33 @@ impl ParamBridge {
             .iter()
             .map(|(s, ty)| ServiceBridge::new(ctx, node_fqn, s, ty))
             .collect::<Result<Vec<_>, _>>()?;
+        // Woken by the readers themselves: no polling while nobody asks.
+        let mut poll = Poll::new().map_err(|e| RosError::Dds(format!("mio poll: {e}")))?;
+        for (i, s) in services.iter_mut().enumerate() {
+            s.requests
+                .register(poll.registry(), Token(2 * i))
+                .and_then(|()| s.replies.register(poll.registry(), Token(2 * i + 1)))
+                .map_err(|e| RosError::Dds(format!("cannot wait on {}: {e}", s.request_topic)))?;
+        }
         let thread = Background::spawn("param-bridge", move |stop| {
             let mut limiter = RateLimitedLog::new(Duration::from_secs(10));
             let mut warn = |key: &str, msg: String| limiter.log(&logger, LogLevel::Warn, key, &msg);
+            let mut events = Events::with_capacity(16);
             while !stop.load(Ordering::Relaxed) {
+                if let Err(e) = poll.poll(&mut events, Some(WAIT_AT_MOST)) {
+                    if e.kind() != std::io::ErrorKind::Interrupted {
+                        warn(
+                            "bridge-error",
+                            format!("parameter bridge: waiting failed: {e}"),
+                        );
+                        std::thread::sleep(WAIT_AT_MOST);
+                    }
+                }
                 for s in &mut services {
                     if let Err(e) = s.poll(&mut warn) {
                         warn("bridge-error", format!("parameter bridge: {e}"));
                     }
                 }
-                std::thread::sleep(POLL_EVERY);
             }
         })?;
         Ok(ParamBridge { _thread: thread })

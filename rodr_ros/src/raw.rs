@@ -210,6 +210,15 @@ impl RawSubscription {
     pub fn guid(&self) -> rustdds::GUID {
         self.reader.guid()
     }
+
+    /// Registers the reader's readiness with a mio poll, under `token`.
+    pub fn register(
+        &mut self,
+        registry: &rustdds::mio1::Registry,
+        token: rustdds::mio1::Token,
+    ) -> std::io::Result<()> {
+        registry.register(&mut self.reader, token, rustdds::mio1::Interest::READABLE)
+    }
 }
 
 /// A message taken with [`RawSubscription::take_identified`].
