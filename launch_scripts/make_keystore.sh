@@ -5,8 +5,11 @@
 #   KEYSTORE/enclaves/rodr/<node>/{cert.pem,key.pem,identity_ca.cert.pem,permissions_ca.cert.pem,
 #                                  governance.p7s,permissions.xml,permissions.p7s}
 # Two ECDSA P-256 CAs (identity, permissions); one identity per enclave (subject CN=<enclave path>);
-# governance: no unauthenticated participants, join access control, discovery, liveliness and data
-# protected (ENCRYPT), read and write access control on every topic; permissions (S/MIME signed by the
+# governance: no unauthenticated participants, join access control, whole RTPS messages encrypted
+# (rtps_protection_kind ENCRYPT), discovery, liveliness and metadata encrypted, read and write access
+# control on every topic, payload protection --data-protection (default NONE: the payload is inside the
+# encrypted message already, and between two RustDDS 0.15.1 participants SIGN or ENCRYPT of the
+# payload fails to decode every sample, ../shared/notes/ros2-peers.md); permissions (S/MIME signed by the
 # permissions CA, SHA-256, detached, as SROS2 writes them) that let
 #   /rodr/rodr_controller  publish rt/motor_voltages, rt/rodr_controller/reference; subscribe rt/joint_states, rt/clock
 #   /rodr/arm_plant_sim    publish rt/joint_states, rt/clock; subscribe rt/motor_voltages, rt/rodr_controller/reference
@@ -15,26 +18,30 @@
 # and its own parameter services (rq/<node>/*Request in, rr/<node>/*Reply out), and calling the
 # others' (the recorder reads the nodes' parameters).
 #
-# Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D]
-#   --days N        validity of certificates and permissions (default 3650)
-#   --domain-max D  the permissions grant domains 0..D (default 232)
+# Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D] [--data-protection K]
+#   --days N             validity of certificates and permissions (default 3650)
+#   --domain-max D       the permissions grant domains 0..D (default 232)
+#   --data-protection K  NONE (default) | SIGN | ENCRYPT: governance's data_protection_kind
 # Exit 2 on bad arguments or an existing KEYSTORE/enclaves; 1 if openssl fails.
 set -euo pipefail
 
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 [ $# -ge 1 ] || usage
 ks="$1"; shift
 days=3650
 domain_max=232
+data_protection=NONE
 while [ $# -gt 0 ]; do
   case "$1" in
     --days) days="${2:?--days needs a value}"; shift 2 ;;
     --domain-max) domain_max="${2:?--domain-max needs a value}"; shift 2 ;;
+    --data-protection) data_protection="${2:?--data-protection needs a value}"; shift 2 ;;
     *) echo "make_keystore.sh: unknown argument $1" >&2; usage ;;
   esac
 done
 case "$days" in ''|*[!0-9]*) echo "make_keystore.sh: --days $days: a positive integer" >&2; exit 2 ;; esac
 case "$domain_max" in ''|*[!0-9]*) echo "make_keystore.sh: --domain-max $domain_max: 0-232" >&2; exit 2 ;; esac
+case "$data_protection" in NONE|SIGN|ENCRYPT) ;; *) echo "make_keystore.sh: --data-protection $data_protection: NONE, SIGN or ENCRYPT" >&2; exit 2 ;; esac
 if [ "$days" -lt 1 ] || [ "$domain_max" -gt 232 ]; then
   echo "make_keystore.sh: --days >= 1, --domain-max <= 232" >&2; exit 2
 fi
@@ -80,7 +87,7 @@ cat > "$ks/enclaves/governance.xml" <<EOF
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
-      <rtps_protection_kind>SIGN</rtps_protection_kind>
+      <rtps_protection_kind>ENCRYPT</rtps_protection_kind>
       <topic_access_rules>
         <topic_rule>
           <topic_expression>*</topic_expression>
@@ -89,7 +96,7 @@ cat > "$ks/enclaves/governance.xml" <<EOF
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
+          <data_protection_kind>$data_protection</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
     </domain_rule>

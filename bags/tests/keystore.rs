@@ -81,6 +81,8 @@ fn the_keystore_has_sros2_layout_valid_signatures_and_the_grants() {
     ]);
     assert!(ok, "{out}");
     assert!(out.contains("<enable_join_access_control>true"), "{out}");
+    assert!(out.contains("<rtps_protection_kind>ENCRYPT"), "{out}");
+    assert!(out.contains("<data_protection_kind>NONE"), "{out}");
     for name in ENCLAVES {
         let dir = enclave(&ks, name);
         for f in FILES {
