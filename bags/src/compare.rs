@@ -20,13 +20,12 @@ use std::time::Instant;
 
 use arm_plant_sim::run_summary::RunSummary;
 use nalgebra::Vector2;
-use plotters::coord::combinators::IntoLogRange;
 use plotters::prelude::*;
 use rodr_controller::{ControllerKind, ControllerParams, Sample};
 
 use crate::error::{BagError, Result};
 use crate::figures::{Decimator, RunFigures};
-use crate::plot::{draw_legend, plot_err};
+use crate::plot::{draw_legend, plot_err, union, PALETTE};
 use crate::reader::Bag;
 use crate::report::{self, ReportOptions};
 
@@ -221,21 +220,8 @@ pub fn from_offline(
     })
 }
 
-/// A RUN argument: a summary file (`.json`, `.jsonl`, or a file whose first byte is `{`) or a
-/// bag.
-pub fn from_path(path: &Path, opts: &ReportOptions) -> Result<Vec<ComparedRun>> {
-    if is_summary_file(path) {
-        return from_summary_file(path);
-    }
-    let bag = Bag::open(path)?;
-    let label = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string());
-    Ok(vec![from_bag(&bag, label, opts)?])
-}
-
-/// Whether `path` is a summary file rather than a bag (see [`from_path`]).
+/// Whether `path` is a summary file rather than a bag: a `.json` or `.jsonl` file, or a file
+/// whose first non-blank byte is `{`.
 pub fn is_summary_file(path: &Path) -> bool {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     if ext == "json" || ext == "jsonl" {
@@ -349,76 +335,24 @@ pub const FIG7: &str = "fig7_error_norms.png";
 /// See [`FIG7`].
 pub const FIG8: &str = "fig8_voltages.png";
 
-const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
-
 fn with_series(runs: &[ComparedRun]) -> Vec<(&str, &RunSeries)> {
     runs.iter()
         .filter_map(|r| r.series.as_ref().map(|s| (r.label.as_str(), s)))
         .collect()
 }
 
-fn union(ranges: impl Iterator<Item = Option<(f64, f64)>>) -> Option<(f64, f64)> {
-    ranges.flatten().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
-}
-
 /// Fig. 7: every run's |P_d − P| on one log plot.
 pub fn plot_error_norms(runs: &[ComparedRun], path: &Path) -> Result<()> {
-    crate::plot::load_font()?;
     let runs = with_series(runs);
-    let (Some((t0, t1)), Some((_, max))) = (
-        union(runs.iter().map(|(_, s)| s.error.t_range())),
-        union(runs.iter().map(|(_, s)| s.error.y_range())),
-    ) else {
+    if runs.iter().all(|(_, s)| s.error.t_range().is_none()) {
         return Err(BagError::MissingData("no run has an error series".into()));
-    };
+    }
     let floor = runs
         .iter()
         .filter_map(|(_, s)| s.error_min_positive)
-        .fold(f64::INFINITY, f64::min);
-    let lo = 10f64.powf(floor.min(max).log10().floor()).max(1e-16);
-    let hi = 10f64.powf(max.log10().ceil()).max(lo * 10.0);
-    let e = plot_err(path);
-    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(&e)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("End-point error norms (fig. 7)", ("sans-serif", 26))
-        .margin(16)
-        .x_label_area_size(50)
-        .y_label_area_size(90)
-        .build_cartesian_2d(t0..t1.max(t0 + 1e-3), (lo..hi).log_scale())
-        .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("|P_d - P| [m] (log scale)")
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 20))
-        .draw()
-        .map_err(&e)?;
-    for (i, (label, s)) in runs.iter().enumerate() {
-        let c = PALETTE[i % PALETTE.len()];
-        let points = s
-            .error
-            .points()
-            .into_iter()
-            .map(move |(t, y)| (t, y.max(lo)));
-        chart
-            .draw_series(LineSeries::new(points, c.stroke_width(1)))
-            .map_err(&e)?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
-    }
-    draw_legend(&mut chart).map_err(&e)?;
-    root.present().map_err(&e)?;
-    Ok(())
+        .reduce(f64::min);
+    let lines: Vec<(&str, &Decimator)> = runs.iter().map(|(l, s)| (*l, &s.error)).collect();
+    crate::plot::plot_error_lines(path, "End-point error norms (fig. 7)", &lines, floor)
 }
 
 /// Fig. 8: every run's motor voltages, one panel per motor.

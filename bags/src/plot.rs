@@ -19,7 +19,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::error::{BagError, Result};
-use crate::figures::RunFigures;
+use crate::figures::{Decimator, RunFigures};
 use crate::reader::Bag;
 use crate::run::RunTopics;
 
@@ -91,7 +91,16 @@ fn padded(min: f64, max: f64, frac: f64) -> (f64, f64) {
 
 const BLUE_P: RGBColor = RGBColor(31, 119, 180);
 const RED_D: RGBColor = RGBColor(214, 39, 40);
-const GREEN_2: RGBColor = RGBColor(44, 160, 44);
+
+/// Line colours in order: one per series (motor, run).
+pub(crate) const PALETTE: [RGBColor; 6] = [
+    BLUE_P,
+    RED_D,
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
 
 /// The bounding box of both paths: (x0, x1, y0, y1).
 fn paths_bbox(f: &RunFigures) -> Option<(f64, f64, f64, f64)> {
@@ -170,13 +179,40 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
 
 /// Fig. 3: |P_d − P| over time, on a log scale (states paired with references by stamp).
 pub fn plot_error(f: &RunFigures, path: &Path) -> Result<()> {
-    load_font()?;
-    let (Some((t0, t1)), Some((_, max))) = (f.error.t_range(), f.error.y_range()) else {
+    if f.error.t_range().is_none() {
         return Err(BagError::MissingData(
             "no joint state has a reference of the same stamp: cannot compute |P_d - P|".into(),
         ));
+    }
+    plot_error_lines(
+        path,
+        "End-point error norm (fig. 3)",
+        &[("|P_d - P|", &f.error)],
+        f.error_min_positive,
+    )
+}
+
+/// The smallest interval holding every given one.
+pub(crate) fn union(ranges: impl Iterator<Item = Option<(f64, f64)>>) -> Option<(f64, f64)> {
+    ranges.flatten().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+}
+
+/// Error-norm series on one log plot (figs. 3 and 7), one colour of [`PALETTE`] each; `floor` is
+/// the smallest positive value of all (`None`: every value is 0). A series without points draws
+/// nothing; it is an error only if none has any.
+pub(crate) fn plot_error_lines(
+    path: &Path,
+    caption: &str,
+    lines: &[(&str, &Decimator)],
+    floor: Option<f64>,
+) -> Result<()> {
+    load_font()?;
+    let range = |r: fn(&Decimator) -> Option<(f64, f64)>| union(lines.iter().map(|(_, d)| r(d)));
+    let (Some((t0, t1)), Some((_, max))) = (range(Decimator::t_range), range(Decimator::y_range))
+    else {
+        return Err(BagError::MissingData("no error series to draw".into()));
     };
-    let (lo, hi) = match f.error_min_positive {
+    let (lo, hi) = match floor {
         Some(lo) => (lo, max),
         None => (1e-12, 1e-11), // all errors exactly zero
     };
@@ -187,7 +223,7 @@ pub fn plot_error(f: &RunFigures, path: &Path) -> Result<()> {
     let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("End-point error norm (fig. 3)", ("sans-serif", 26))
+        .caption(caption, ("sans-serif", 26))
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(90)
@@ -202,14 +238,17 @@ pub fn plot_error(f: &RunFigures, path: &Path) -> Result<()> {
         .axis_desc_style(("sans-serif", 20))
         .draw()
         .map_err(&e)?;
-    chart
-        .draw_series(LineSeries::new(
-            f.error.points().into_iter().map(|(t, e)| (t, e.max(lo))),
-            BLUE_P.stroke_width(1),
-        ))
-        .map_err(&e)?
-        .label("|P_d - P|")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLUE_P.stroke_width(2)));
+    for (i, (label, d)) in lines.iter().enumerate() {
+        let c = PALETTE[i % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(
+                d.points().into_iter().map(|(t, e)| (t, e.max(lo))),
+                c.stroke_width(1),
+            ))
+            .map_err(&e)?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
+    }
     draw_legend(&mut chart).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(())
@@ -255,9 +294,8 @@ pub fn plot_voltages(f: &RunFigures, path: &Path) -> Result<()> {
         .axis_desc_style(("sans-serif", 20))
         .draw()
         .map_err(&e)?;
-    let colors = [BLUE_P, RED_D, GREEN_2];
     for k in 0..n {
-        let c = colors[k % colors.len()];
+        let c = PALETTE[k % 3];
         chart
             .draw_series(LineSeries::new(f.voltages[k].points(), c.stroke_width(1)))
             .map_err(&e)?

@@ -3,27 +3,17 @@
 #![allow(clippy::unwrap_used)]
 
 mod lockstep;
+mod support;
+
+use support::run_rodr_bag as rodr_bag;
 
 use std::path::Path;
-use std::process::Command;
 
 use bags::compare;
 use bags::report::ReportOptions;
 use bags::Bag;
 use lockstep::Synth;
 use rodr_controller::offline;
-
-fn rodr_bag(args: &[&str]) -> (Option<i32>, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_rodr-bag"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
 
 /// A PNG's width and height from its IHDR chunk.
 fn png_size(path: &Path) -> (u32, u32) {

@@ -4,6 +4,9 @@
 #![allow(clippy::unwrap_used)]
 
 mod lockstep;
+mod support;
+
+use support::run_rodr_bag as rodr_bag;
 
 use std::process::Command;
 
@@ -19,6 +22,21 @@ fn sim1(duration: f64) -> offline::Scenario {
     offline::scenario("paper-sim1")
         .unwrap()
         .with_duration(duration)
+}
+
+/// `report` of `bag` is the offline run of `sc` but for the wall time; returns the report's.
+fn assert_reports_like_offline(
+    bag: &Bag,
+    sc: &offline::Scenario,
+) -> arm_plant_sim::run_summary::RunSummary {
+    let mut want = offline::run(sc, |_| {}).unwrap();
+    let mut got = report(bag, &ReportOptions::default(), &mut quiet)
+        .unwrap()
+        .summary;
+    want.wall_time_s = 0.0;
+    got.wall_time_s = 0.0;
+    assert_eq!(got, want, "{}", sc.controller.controller.name());
+    got
 }
 
 #[test]
@@ -52,13 +70,7 @@ fn a_resent_state_counts_once_and_replays_exactly() {
     };
     lockstep::write(&path, &sc, &synth);
     let bag = Bag::open(&path).unwrap();
-    let mut want = offline::run(&sc, |_| {}).unwrap();
-    let mut got = report(&bag, &ReportOptions::default(), &mut quiet)
-        .unwrap()
-        .summary;
-    want.wall_time_s = 0.0;
-    got.wall_time_s = 0.0;
-    assert_eq!(got, want);
+    assert_reports_like_offline(&bag, &sc);
     let out = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap();
     assert!(out.exact(), "{out}");
     assert_eq!((out.samples, out.answers, out.resent), (1500, 1504, 4));
@@ -307,18 +319,6 @@ fn a_real_time_bag_is_measured_against_the_ground_truth() {
     .contains("lockstep"));
 }
 
-fn rodr_bag(args: &[&str]) -> (Option<i32>, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_rodr-bag"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn a_lost_command_is_reported_as_lost_data() {
     let d = tempfile::tempdir().unwrap();
@@ -417,13 +417,7 @@ fn every_law_reports_like_offline_and_replays_exactly() {
         sc.controller.controller = kind;
         answers.push(lockstep::write(&path, &sc, &Synth::default()));
         let bag = Bag::open(&path).unwrap();
-        let mut want = offline::run(&sc, |_| {}).unwrap();
-        let mut got = report(&bag, &ReportOptions::default(), &mut quiet)
-            .unwrap()
-            .summary;
-        want.wall_time_s = 0.0;
-        got.wall_time_s = 0.0;
-        assert_eq!(got, want, "{kind:?}");
+        let got = assert_reports_like_offline(&bag, &sc);
         assert_eq!(got.controller, kind.name());
         let out = replay(&bag, &ReplayOptions::default(), &mut quiet).unwrap();
         assert!(out.exact(), "{kind:?}: {out}");

@@ -273,12 +273,7 @@ fn parameters_are_listed_read_and_set_from_cyclone_dds_while_the_loop_runs() {
     );
 
     let names = param_call("list", node, &["list"], domain, &dir, &[&plant, &ctl]);
-    let names: Vec<&str> = names["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
+    let names = strs(&names["names"]);
     for want in DESIGN_PARAMS {
         assert!(names.contains(want), "`{want}` not listed: {names:?}");
     }
@@ -585,12 +580,7 @@ fn parameters_are_answered_in_the_rmw_cyclonedds_mapping_too() {
     };
     // rmw_cyclonedds_cpp's form: the 16-byte header in the payload, echoed in the reply.
     let names = cyc("list", &["list"]);
-    let names: Vec<&str> = names["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
+    let names = strs(&names["names"]);
     for n in DESIGN_PARAMS {
         assert!(names.contains(n), "{n} not listed: {names:?}");
     }

@@ -109,12 +109,7 @@ fn rclpy_parameter_client_lists_gets_describes_and_sets() {
     );
     stop(&mut ctl);
     let out: Value = p.last_json();
-    let names: Vec<&str> = out["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
+    let names = strs(&out["names"]);
     for n in [
         "sigma_s",
         "trajectory.amplitude_rad",

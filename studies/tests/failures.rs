@@ -16,14 +16,7 @@ axes:
   sigma_s: [0.001, 0.05]
   duration_s: 10
 ";
-    let study = write_study(tmp.path(), "fail.yaml", text);
-    let out = tmp.path().join("out");
-    let r = rodr_study(&[
-        study.to_str().expect("path"),
-        "--out",
-        out.to_str().expect("path"),
-        "--quiet",
-    ]);
+    let (r, out) = run_study(tmp.path(), "fail.yaml", text);
     assert_eq!(r.code, Some(0), "stderr: {}", r.stderr);
     assert!(r.stdout.contains("4 runs"), "{}", r.stdout);
     assert!(

@@ -8,14 +8,7 @@ fn finals(fields: &str) -> Vec<f64> {
     let text = format!(
         "{fields}axes:\n  controller: rodr\n  nominal_scale: [0.5, 1, 2]\n  duration_s: 3\n"
     );
-    let study = write_study(tmp.path(), "n.yaml", &text);
-    let out = tmp.path().join("out");
-    let r = rodr_study(&[
-        study.to_str().expect("path"),
-        "--out",
-        out.to_str().expect("path"),
-        "--quiet",
-    ]);
+    let (r, out) = run_study(tmp.path(), "n.yaml", &text);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     rows(&out)
         .iter()

@@ -15,14 +15,7 @@ axes:
   compensate_delay: [false, true]
   duration_s: 1
 ";
-    let study = write_study(tmp.path(), "p.yaml", text);
-    let out = tmp.path().join("out");
-    let r = rodr_study(&[
-        study.to_str().expect("path"),
-        "--out",
-        out.to_str().expect("path"),
-        "--quiet",
-    ]);
+    let (r, out) = run_study(tmp.path(), "p.yaml", text);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     let maps: Vec<String> = [
         "rodr_compensate_delay-false",

@@ -5,14 +5,7 @@ use common::*;
 
 fn refused(text: &str, expected: &str) {
     let tmp = tempfile::tempdir().expect("tempdir");
-    let study = write_study(tmp.path(), "study.yaml", text);
-    let out = tmp.path().join("out");
-    let r = rodr_study(&[
-        study.to_str().expect("path"),
-        "--out",
-        out.to_str().expect("path"),
-        "--quiet",
-    ]);
+    let (r, out) = run_study(tmp.path(), "study.yaml", text);
     assert_eq!(r.code, Some(2), "{text:?}: stderr {}", r.stderr);
     assert!(
         r.stderr.contains(&format!("study.yaml: {expected}")),

@@ -12,6 +12,19 @@ pub fn rodr_bag() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_rodr-bag"))
 }
 
+/// Runs `rodr-bag ARGS` to its end: exit code, stdout, stderr.
+pub fn run_rodr_bag(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = std::process::Command::new(rodr_bag())
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// A fresh scratch directory for one test.
 pub fn scratch(test: &str) -> PathBuf {
     scratch_dir("rodr-bags", test)

@@ -49,6 +49,15 @@ pub fn unix_now_ns() -> i64 {
         .as_nanos() as i64
 }
 
+/// A JSON array of strings (e.g. the `names` of a parameter list).
+pub fn strs(v: &serde_json::Value) -> Vec<&str> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_str().unwrap_or_else(|| panic!("not a string: {x}")))
+        .collect()
+}
+
 /// A `[f64]` of a JSON array; panics on a non-number (echo.py spells NaN and ±inf as strings).
 pub fn f64s(v: &serde_json::Value) -> Vec<f64> {
     v.as_array()

@@ -29,6 +29,20 @@ pub fn rodr_study(args: &[&str]) -> Ran {
     }
 }
 
+/// Writes `text` as the study file `name` in `dir` and runs it (`--out DIR/out --quiet`): what it
+/// said and the output directory.
+pub fn run_study(dir: &Path, name: &str, text: &str) -> (Ran, PathBuf) {
+    let study = write_study(dir, name, text);
+    let out = dir.join("out");
+    let r = rodr_study(&[
+        study.to_str().expect("path"),
+        "--out",
+        out.to_str().expect("path"),
+        "--quiet",
+    ]);
+    (r, out)
+}
+
 pub fn read(p: &Path) -> String {
     std::fs::read_to_string(p).expect("read an output file")
 }
