@@ -76,7 +76,8 @@ impl Disturbance {
         if t_s <= 0.0 || self.params.hold_s <= 0.0 {
             return 0;
         }
-        (t_s / self.params.hold_s + 1e-9).floor() as u64
+        // ≥ 0 here, so the cast's truncation is the floor (without a libm call per substep).
+        (t_s / self.params.hold_s + 1e-9) as u64
     }
 
     /// ξ at time t_s.

@@ -33,17 +33,37 @@ impl Default for InitialParams {
     }
 }
 
-/// Integrator settings.
+/// Integrator settings: the input's time grid, and the RK4 step on it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorParams {
-    /// Fixed-step RK4 substeps per σ.
+    /// Substeps per σ: the terminal voltage is piecewise constant on this grid (a command may
+    /// act from any substep: actuation delay, a real-time plant's commands on arrival).
     pub substeps: u32,
+    /// Fixed-step RK4 steps per armature time constant L/R (the fastest of the two motors):
+    /// each run of substeps with the same voltage is integrated in the fewest equal steps no
+    /// longer than (L/R) / this.
+    #[serde(default = "default_steps_per_time_constant")]
+    pub steps_per_time_constant: f64,
+}
+
+/// The default RK4 steps per armature time constant: with the paper's motors (L/R = 0.625 ms)
+/// and σ = 1 ms, 5 steps per period.
+pub const DEFAULT_STEPS_PER_TIME_CONSTANT: f64 = 3.0;
+
+/// More RK4 steps per σ than this is refused (a parameter error, not a run that never ends).
+pub const MAX_RK4_STEPS_PER_SIGMA: f64 = 100_000.0;
+
+fn default_steps_per_time_constant() -> f64 {
+    DEFAULT_STEPS_PER_TIME_CONSTANT
 }
 
 impl Default for IntegratorParams {
     fn default() -> Self {
-        Self { substeps: 10 }
+        Self {
+            substeps: 10,
+            steps_per_time_constant: DEFAULT_STEPS_PER_TIME_CONSTANT,
+        }
     }
 }
 
@@ -113,6 +133,14 @@ fn finite(name: &str, values: &[f64]) -> Result<(), PlantError> {
 }
 
 impl PlantParams {
+    /// The longest RK4 step, s: the armature time constant L/R of the faster motor divided by
+    /// `integrator.steps_per_time_constant`.
+    pub fn integrator_max_step_s(&self) -> f64 {
+        let [l1, l2] = self.motor.inductance_h;
+        let [r1, r2] = self.motor.resistance_ohm;
+        (l1 / r1).min(l2 / r2) / self.integrator.steps_per_time_constant
+    }
+
     /// Checks every value; the first problem is returned with the parameter's ROS name.
     pub fn validate(&self) -> Result<(), PlantError> {
         positive("link.mass_kg", &self.link.mass_kg)?;
@@ -133,6 +161,23 @@ impl PlantParams {
         positive("sigma_s", &[self.sigma_s])?;
         if self.integrator.substeps == 0 {
             return Err(invalid("integrator.substeps", "must be >= 1"));
+        }
+        let per_tau = self.integrator.steps_per_time_constant;
+        if !(per_tau.is_finite() && (0.1..=1000.0).contains(&per_tau)) {
+            return Err(invalid(
+                "integrator.steps_per_time_constant",
+                format!("{per_tau} must lie in [0.1, 1000]"),
+            ));
+        }
+        let steps = self.sigma_s / self.integrator_max_step_s();
+        if steps > MAX_RK4_STEPS_PER_SIGMA {
+            return Err(invalid(
+                "integrator.steps_per_time_constant",
+                format!(
+                    "the RK4 would take {steps:.0} steps per σ (more than {MAX_RK4_STEPS_PER_SIGMA}): \
+                     the armature time constant L/R is too short for σ"
+                ),
+            ));
         }
         if let Some(p) = self.initial.positions_rad {
             finite("initial.positions_rad", &p)?;

@@ -1,6 +1,11 @@
 //! The full electrically driven arm, state [q, q̇, I_a], integrated by fixed-step RK4 with the
 //! voltage held over each period σ (zero-order hold).
 //!
+//! The terminal voltage is piecewise constant on a grid of `integrator.substeps` per σ; each run
+//! of substeps with one voltage is integrated in the fewest equal RK4 steps no longer than
+//! (L/R) / `integrator.steps_per_time_constant` ([`PlantParams::integrator_max_step_s`]): the
+//! step follows the stiffest mode, the armature's, not the input's grid.
+//!
 //! Motor side, eq. (1)-(4); arm side, eq. (5). Dividing eq. (4) by r and eliminating τ:
 //! (D(q) + J_m r⁻²) q̈ = K_m r⁻¹ I_a − (B_m r⁻² + C(q, q̇)) q̇ − g(q), the symmetric form of eq. (6).
 
@@ -52,6 +57,8 @@ pub struct ArmPlant {
     /// The constants of eq. (56) and of the motors, computed once.
     eq56: Eq56Terms,
     motor: MotorTerms,
+    /// The longest RK4 step, s.
+    max_step_s: f64,
 }
 
 impl ArmPlant {
@@ -91,6 +98,7 @@ impl ArmPlant {
             last_terminal_v: Vector2::zeros(),
             eq56: arm.eq56_terms(),
             motor: MotorTerms::new(&params.motor),
+            max_step_s: params.integrator_max_step_s(),
         })
     }
 
@@ -245,24 +253,32 @@ impl ArmPlant {
     }
 
     /// Integrates one period σ with the voltage of each substep j (0..substeps) given by
-    /// `command_v(j)`, each passed through the limiter: for a driver-like plant that applies a
-    /// command from the moment it arrives (to the substep, σ/substeps).
+    /// `command_v(j)` (called once per j, in order), each passed through the limiter: for a
+    /// driver-like plant that applies a command from the moment it arrives (to the substep,
+    /// σ/substeps). Runs of substeps with the same terminal voltage are integrated as one piece.
     pub fn advance_substeps(
         &mut self,
         mut command_v: impl FnMut(u32) -> Vector2<f64>,
     ) -> Result<(), PlantError> {
         let substeps = self.params.integrator.substeps;
-        let sigma = self.params.sigma_s;
-        let h = sigma / f64::from(substeps);
+        let h_sub = self.params.sigma_s / f64::from(substeps);
         let q0 = joint_angles(&self.x);
         let trig0 = JointTrig::of(&q0);
-        for j in 0..substeps {
-            let (applied, _) = self.limiter.apply(&command_v(j));
-            let t_sub = (self.step as f64 + f64::from(j) / f64::from(substeps)) * sigma;
-            let xi = self.disturbance.at(t_sub);
-            let v = applied - xi;
+        let mut start = 0;
+        let mut v = self.terminal_v(0, command_v(0));
+        while start < substeps {
+            let mut end = start + 1;
+            let mut next_v = v;
+            while end < substeps {
+                next_v = self.terminal_v(end, command_v(end));
+                if next_v != v {
+                    break;
+                }
+                end += 1;
+            }
+            self.integrate_piece(&q0, &trig0, &v, end - start, h_sub);
             self.last_terminal_v = v;
-            self.x = self.rk4_step(&self.x, &q0, &trig0, &v, h);
+            (start, v) = (end, next_v);
         }
         self.step += 1;
         if self.x.iter().all(|v| v.is_finite()) {
@@ -270,6 +286,49 @@ impl ArmPlant {
         } else {
             Err(PlantError::NonFiniteState { t_s: self.time_s() })
         }
+    }
+
+    /// The terminal voltage over substep j of this period: the command through the limiter,
+    /// less the disturbance at the substep's start (eq. 6).
+    fn terminal_v(&mut self, j: u32, command_v: Vector2<f64>) -> Vector2<f64> {
+        let substeps = self.params.integrator.substeps;
+        let t_sub = (self.step as f64 + f64::from(j) / f64::from(substeps)) * self.params.sigma_s;
+        let (applied, _) = self.limiter.apply(&command_v);
+        applied - self.disturbance.at(t_sub)
+    }
+
+    /// Integrates `count` substeps of length `h_sub` under one terminal voltage, in the fewest
+    /// equal RK4 steps no longer than the maximum step (steps of exactly `h_sub` when that
+    /// fewest number is `count`).
+    fn integrate_piece(
+        &mut self,
+        q0: &Vector2<f64>,
+        trig0: &JointTrig,
+        v: &Vector2<f64>,
+        count: u32,
+        h_sub: f64,
+    ) {
+        let length_s = f64::from(count) * h_sub;
+        let steps = rk4_steps(length_s, self.max_step_s);
+        let h = if steps == count {
+            h_sub
+        } else {
+            length_s / f64::from(steps)
+        };
+        for _ in 0..steps {
+            self.x = self.rk4_step(&self.x, q0, trig0, v, h);
+        }
+    }
+}
+
+/// The fewest equal steps no longer than `max_step_s` that cover `length_s` (at least one; a
+/// length within 1e-9 relative of a multiple of the step takes that multiple).
+fn rk4_steps(length_s: f64, max_step_s: f64) -> u32 {
+    let steps = (length_s / max_step_s * (1.0 - 1e-9)).ceil();
+    if steps >= f64::from(u32::MAX) {
+        u32::MAX
+    } else {
+        (steps as u32).max(1)
     }
 }
 

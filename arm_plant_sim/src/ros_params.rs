@@ -91,6 +91,10 @@ pub fn declared() -> Vec<(String, ParamValue)> {
             ParamValue::Integer(i64::from(p.integrator.substeps)),
         ),
         (
+            "integrator.steps_per_time_constant".into(),
+            ParamValue::Double(p.integrator.steps_per_time_constant),
+        ),
+        (
             "joint_names".into(),
             ParamValue::StringArray(vec!["joint1".into(), "joint2".into()]),
         ),
@@ -229,6 +233,7 @@ pub fn plant_params(
                 .ok_or_else(|| {
                     format!("`integrator.substeps` = {substeps} must be in 1..=10000")
                 })?,
+            steps_per_time_constant: f64_of(m, "integrator.steps_per_time_constant")?,
         },
     };
     p.validate().map_err(|e| e.to_string())?;

@@ -83,6 +83,19 @@ fn invalid_parameters_are_refused_with_their_name() {
             Box::new(|p| p.integrator.substeps = 0),
         ),
         (
+            "integrator.steps_per_time_constant",
+            Box::new(|p| p.integrator.steps_per_time_constant = 0.0),
+        ),
+        (
+            "integrator.steps_per_time_constant",
+            Box::new(|p| p.integrator.steps_per_time_constant = f64::NAN),
+        ),
+        (
+            // L/R = 6 ns: 500,000 RK4 steps per σ, refused rather than run for hours.
+            "integrator.steps_per_time_constant",
+            Box::new(|p| p.motor.inductance_h[0] = 1e-8),
+        ),
+        (
             "initial.positions_rad",
             Box::new(|p| p.initial.positions_rad = Some([f64::NAN, 0.0])),
         ),

@@ -121,12 +121,13 @@ fn damping_dissipates_energy_in_free_motion() {
     }
 }
 
-#[test]
-fn motor_power_balance_holds_along_a_powered_run() {
-    // eq. (39): ∫v·I dt = ∫R·I² dt + ½L·I² + ∫K_b·θ̇_m·I dt, with I(0) = 0.
+/// The largest relative gap, over both motors, of eq. (39) after a 3 s powered run:
+/// ∫v·I dt against ∫R·I² dt + ½L·I² + ∫K_b·θ̇_m·I dt, with I(0) = 0.
+fn motor_power_balance_gap(steps_per_time_constant: f64) -> f64 {
     let mut params = PlantParams::default();
     params.disturbance.amplitude_v = 4.0;
     params.disturbance.hold_s = 0.25;
+    params.integrator.steps_per_time_constant = steps_per_time_constant;
     let mut plant = ArmPlant::new(params).unwrap();
     for k in 0..3_000 {
         let t = k as f64 * 1e-3;
@@ -135,15 +136,29 @@ fn motor_power_balance_holds_along_a_powered_run() {
     }
     let e = plant.energy();
     let magnetic = plant.magnetic_energy_j();
-    for i in 0..2 {
-        let lhs = e.electrical_in_j[i];
-        let rhs = e.resistive_loss_j[i] + magnetic[i] + e.mechanical_j[i];
-        assert!(lhs.abs() > 1.0, "motor {i} did work: {lhs} J");
-        assert!(
-            (lhs - rhs).abs() < 1e-6 * lhs.abs().max(1.0),
-            "motor {i}: {lhs} vs {rhs}"
-        );
-    }
+    (0..2)
+        .map(|i| {
+            let lhs = e.electrical_in_j[i];
+            let rhs = e.resistive_loss_j[i] + magnetic[i] + e.mechanical_j[i];
+            assert!(lhs.abs() > 1.0, "motor {i} did work: {lhs} J");
+            (lhs - rhs).abs() / lhs.abs().max(1.0)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn motor_power_balance_holds_along_a_powered_run() {
+    // The default RK4 step (L/R / 3, 5 steps per σ) closes eq. (39) to a few 1e-6; four times
+    // the steps close it about 4⁴ = 256 times better (RK4 is fourth order), so the gap left is
+    // the integrator's, not a missing term.
+    let default_gap = motor_power_balance_gap(3.0);
+    let fine_gap = motor_power_balance_gap(12.0);
+    println!("eq. (39) gap: {default_gap:e} (3 steps per L/R), {fine_gap:e} (12)");
+    assert!(default_gap < 1e-5, "eq. (39) gap {default_gap}");
+    assert!(
+        fine_gap < default_gap / 50.0,
+        "the gap {default_gap} fell only to {fine_gap} with 4x the steps"
+    );
 }
 
 #[test]
@@ -307,4 +322,61 @@ fn shifted_sines_and_cosines_match_sin_cos_of_the_angle() {
         worst_sum < 1e-15,
         "largest difference of the sums {worst_sum:e}"
     );
+}
+
+/// The state after `periods` periods of a powered open-loop run under `advance`.
+fn powered_run(params: PlantParams, periods: usize) -> ArmPlant {
+    let mut plant = ArmPlant::new(params).unwrap();
+    for k in 0..periods {
+        let t = k as f64 * params.sigma_s;
+        let v = Vector2::new(12.0 * (3.0 * t).sin(), -8.0 * (5.0 * t).cos());
+        plant.advance(&v).unwrap();
+    }
+    plant
+}
+
+#[test]
+fn the_rk4_step_follows_the_armature_time_constant() {
+    // L = 0.25 mH: L/R = 0.156 ms. A step fixed at σ/10 would be 0.5 ms at σ = 5 ms, where
+    // RK4 is unstable on the armature pole (λh = 3.2 > 2.79); the step taken from L/R
+    // (0.052 ms by default) stays accurate: the default agrees with 8× the steps to 1e-6.
+    for sigma_s in [1e-3, 5e-3] {
+        let mut params = PlantParams {
+            sigma_s,
+            ..PlantParams::default()
+        };
+        params.motor.inductance_h = [2.5e-4, 2.5e-4];
+        let periods = (2.0 / sigma_s) as usize;
+        let coarse = powered_run(params, periods).state();
+        params.integrator.steps_per_time_constant = 24.0;
+        let fine = powered_run(params, periods).state();
+        for (a, b, what) in [
+            (coarse.q_rad, fine.q_rad, "q"),
+            (coarse.qdot_radps, fine.qdot_radps, "q̇"),
+            (coarse.current_a, fine.current_a, "I_a"),
+        ] {
+            let gap = (a - b).amax() / b.amax().max(1.0);
+            assert!(gap < 1e-6, "σ = {sigma_s}: {what} {a:?} vs {b:?}");
+        }
+    }
+}
+
+#[test]
+fn a_command_that_does_not_change_within_the_period_is_integrated_as_one_piece() {
+    // advance_delayed with V_{k-1} = V_k is a zero-order hold over the whole period: the same
+    // RK4 steps, bit for bit, as advance; a command that changes mid-period splits it.
+    let params = PlantParams::default();
+    let mut held = ArmPlant::new(params).unwrap();
+    let mut delayed = ArmPlant::new(params).unwrap();
+    let mut changed = ArmPlant::new(params).unwrap();
+    let v = Vector2::new(10.0, -5.0);
+    for _ in 0..200 {
+        held.advance(&v).unwrap();
+        delayed.advance_delayed(&v, &v, 3).unwrap();
+        changed
+            .advance_delayed(&Vector2::new(9.0, -5.0), &v, 3)
+            .unwrap();
+    }
+    assert_eq!(held.state(), delayed.state());
+    assert_ne!(held.state(), changed.state());
 }

@@ -32,5 +32,6 @@ arm_plant_sim:
       velocities_radps: [0.0, 0.0]
     integrator:
       substeps: 10
+      steps_per_time_constant: 3.0
     duration_s: 40.0
     joint_names: [joint1, joint2]

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
 use rodr_controller::offline::{self, Scenario};
-use rodr_controller::UncertaintyFeedback;
+use rodr_controller::{ControllerKind, UncertaintyFeedback};
 
 fn voltages(s: &Scenario) -> (Vec<[f64; 2]>, arm_plant_sim::run_summary::RunSummary) {
     let mut v = Vec::new();
@@ -213,4 +213,87 @@ fn the_controller_computes_equation_34() {
         worst < 1e-9,
         "controller differs from eq. (34) by {worst} (relative)"
     );
+}
+
+#[test]
+fn the_rk4_step_from_the_armature_time_constant_keeps_every_summary_figure_within_0_1_percent() {
+    // The plant's default RK4 step is L/R / 3 (5 steps per σ = 1 ms); 6.25 steps per L/R is
+    // 0.1 ms, the fixed σ/10 step the plant took before. Every figure of Simulations 1-3 and
+    // of the PD baseline stays within 0.1 % of that finer integration, except RTOMNDR's
+    // saturation counts and RMS voltage steps: those move as much between σ/10 and σ/20 steps
+    // (1003 → 1001 saturated samples, 0.66 → 0.42 V), so they depend on rounding in its
+    // chattering start, not on the step.
+    for (name, law) in [
+        ("paper-sim1", None),
+        ("paper-sim2", None),
+        ("paper-sim1", Some(ControllerKind::Pd)),
+        ("paper-sim3", None),
+    ] {
+        let mut s = offline::scenario(name).unwrap();
+        if let Some(law) = law {
+            s.controller.controller = law;
+        }
+        let coarse = voltages(&s).1;
+        s.plant.integrator.steps_per_time_constant = 6.25;
+        let fine = voltages(&s).1;
+        let mut figures = vec![
+            (
+                "final_error_norm_m",
+                coarse.final_error_norm_m,
+                fine.final_error_norm_m,
+            ),
+            (
+                "max_error_norm_last_period_m",
+                coarse.max_error_norm_last_period_m,
+                fine.max_error_norm_last_period_m,
+            ),
+            (
+                "max_error_norm_m",
+                coarse.max_error_norm_m,
+                fine.max_error_norm_m,
+            ),
+            (
+                "max_abs_error_x_after_10s_m",
+                coarse.max_abs_error_x_after_10s_m,
+                fine.max_abs_error_x_after_10s_m,
+            ),
+            (
+                "max_abs_error_y_after_10s_m",
+                coarse.max_abs_error_y_after_10s_m,
+                fine.max_abs_error_y_after_10s_m,
+            ),
+            (
+                "settle_time_s",
+                coarse.settle_time_s.unwrap_or(-1.0),
+                fine.settle_time_s.unwrap_or(-1.0),
+            ),
+        ];
+        for i in 0..2 {
+            figures.push((
+                "max_abs_voltage_v",
+                coarse.max_abs_voltage_v[i],
+                fine.max_abs_voltage_v[i],
+            ));
+        }
+        let rtomndr = name == "paper-sim3";
+        if !rtomndr {
+            for i in 0..2 {
+                figures.push((
+                    "rms_voltage_step_v",
+                    coarse.rms_voltage_step_v[i],
+                    fine.rms_voltage_step_v[i],
+                ));
+            }
+            assert_eq!(coarse.saturated_samples, fine.saturated_samples, "{name}");
+        }
+        for (what, a, b) in figures {
+            // Below 0.1 nm (RTOMNDR's deadbeat final error, 1.8e-11 m) a length is rounding
+            // noise: σ/10 and σ/20 steps differ there by 0.1 % too.
+            let floor = if what.ends_with("_m") { 1e-10 } else { 0.0 };
+            assert!(
+                (a - b).abs() <= (1e-3 * b.abs()).max(floor),
+                "{name} {law:?}: {what} {a} vs {b} with σ/10 steps"
+            );
+        }
+    }
 }

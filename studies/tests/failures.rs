@@ -6,14 +6,15 @@ use common::*;
 #[test]
 fn diverging_and_unsettled_rows_are_marked_and_the_study_completes() {
     let tmp = tempfile::tempdir().expect("tempdir");
-    // σ = 50 ms: the plant's RK4 (10 substeps of 5 ms) is unstable on the armature's
-    // L/R = 0.625 ms pole, its state goes non-finite in the first period: `diverged`.
+    // A disturbance of 1e300 V at the terminals (after the limiter) drives the currents past
+    // f64's range in the first period: the plant's state goes non-finite, `diverged`. (The
+    // plant's RK4 step follows the armature's L/R, so σ no longer makes it unstable.)
     // pd with the paper's gains stays ~5 cm off the path: `not_settled`.
     // rodr at σ = 1 ms over 10 s: `ok`.
     let text = "\
 axes:
   controller: [rodr, pd]
-  sigma_s: [0.001, 0.05]
+  disturbance_v: [4, 1e300]
   duration_s: 10
 ";
     let (r, out) = run_study(tmp.path(), "fail.yaml", text);

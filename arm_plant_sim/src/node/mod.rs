@@ -55,7 +55,8 @@ PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_
   motor.inductance_h [1e-3, 1e-3] · motor.torque_constant [0.26, 0.26] · voltage_limit_v 40
   disturbance.amplitude_v 4 · disturbance.hold_s 2 · disturbance.seed 0
   initial.end_point_m [1, 1] · initial.positions_rad [] (takes precedence when set)
-  initial.velocities_radps [0, 0] · initial.elbow q2_positive|q2_negative · integrator.substeps 10
+  initial.velocities_radps [0, 0] · initial.elbow q2_positive|q2_negative · integrator.substeps 10 (the input's grid)
+  integrator.steps_per_time_constant 3 (RK4 steps per armature L/R)
   joint_names [joint1, joint2] · command_timeout_s 0.1 · lockstep_timeout_s 1.0
   lockstep_grace_s 0.5 · wait_for_readers 1 (lockstep: /joint_states readers before sample 0)
   duration_s 0 (forever) · command_log_path \"\" · use_sim_time false
