@@ -15,8 +15,9 @@
 #   /rodr/arm_plant_sim    publish rt/joint_states, rt/clock; subscribe rt/motor_voltages, rt/rodr_controller/reference
 #   /rodr/rodr_bag         subscribe only (every topic above, rt/parameter_events, rt/rosout)
 # plus, for each, what every ros2-client node needs: ros_discovery_info, rt/rosout, rt/parameter_events
-# and its own parameter services (rq/<node>/*Request in, rr/<node>/*Reply out), and calling the
-# others' (the recorder reads the nodes' parameters).
+# and its own parameter services (rq/<node>/*Request and rr/<node>/*Reply, both ways: the parameter
+# bridge of rodr_ros forwards requests in rmw_cyclonedds's mapping on them), and calling the
+# others' (the recorder, node rodr_bag_recorder, reads the nodes' parameters).
 #
 # Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D] [--data-protection K]
 #   --days N             validity of certificates and permissions (default 3650)
@@ -116,12 +117,17 @@ services() { # services NODE: its parameter services, served (sub requests, pub 
   done
 }
 
-enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node names)"
-  local name="$1" path="/rodr/$1" dir="$ks/enclaves/rodr/$1"
+enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node names)" [NODE]
+  # NODE: the node's name if not NAME (its own parameter services are rq/NODE/..., rr/NODE/...).
+  local name="$1" path="/rodr/$1" dir="$ks/enclaves/rodr/$1" node_name="${5:-$1}"
   local -a pubs subs
   read -r -a pubs <<<"$2"; read -r -a subs <<<"$3"
   pubs+=("${common_pub[@]}"); subs+=("${common_sub[@]}")
-  for s in $(services "$name"); do subs+=("rq/${s}Request"); pubs+=("rr/${s}Reply"); done
+  # Its own services both ways: rodr_ros's parameter bridge (rmw_cyclonedds's mapping) reads the
+  # requests and forwards them on the same topics, and reads the replies to answer them.
+  for s in $(services "$node_name"); do
+    subs+=("rq/${s}Request" "rr/${s}Reply"); pubs+=("rr/${s}Reply" "rq/${s}Request")
+  done
   for node in $4; do
     for s in $(services "$node"); do pubs+=("rq/${s}Request"); subs+=("rr/${s}Reply"); done
   done
@@ -158,7 +164,8 @@ enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node name
 
 enclave rodr_controller "rt/motor_voltages rt/rodr_controller/reference" "rt/joint_states rt/clock" ""
 enclave arm_plant_sim "rt/joint_states rt/clock" "rt/motor_voltages rt/rodr_controller/reference" ""
-# The recorder publishes nothing but what every node needs; it calls the nodes' parameter services.
+# The recorder (node rodr_bag_recorder) publishes nothing but what every node needs; it calls the
+# nodes' parameter services.
 enclave rodr_bag "" "rt/joint_states rt/clock rt/motor_voltages rt/rodr_controller/reference rt/rosout" \
-  "rodr_controller arm_plant_sim"
+  "rodr_controller arm_plant_sim" rodr_bag_recorder
 echo "keystore ready: $ks (enclaves /rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag)"

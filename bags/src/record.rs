@@ -43,6 +43,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use rodr_ros::security::{check_enclave, SecurityConfig};
 use rodr_ros::{qos, ros_args, NodeSpec, ParamValue, RawSubscription, RosNode};
 use ros2_client::rcl_interfaces::{
     GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
@@ -80,6 +81,9 @@ pub const FINAL_DRAIN: Duration = Duration::from_secs(2);
 /// How often discovery is looked at (new topics, writers' QoS).
 pub const DISCOVERY_PERIOD: Duration = Duration::from_secs(1);
 
+/// The recorder's node name (its SROS2 enclave is `/rodr/rodr_bag`, launch_scripts/make_keystore.sh).
+pub const RECORDER_NODE: &str = "rodr_bag_recorder";
+
 /// What to record.
 #[derive(Debug, Clone)]
 pub struct RecordOptions {
@@ -99,6 +103,8 @@ pub struct RecordOptions {
     pub max_duration_s: Option<f64>,
     /// Replace an existing output file (else it is refused).
     pub overwrite: bool,
+    /// ROS arguments (`--ros-args --enclave /rodr/rodr_bag ...`), after the recorder's own.
+    pub ros_args: Vec<String>,
 }
 
 impl RecordOptions {
@@ -116,6 +122,7 @@ impl RecordOptions {
             compression: Compression::Zstd,
             max_duration_s: None,
             overwrite: false,
+            ros_args: Vec::new(),
         }
     }
 }
@@ -388,9 +395,23 @@ impl Recorder {
         let argv: Vec<String> = ["--ros-args", "--disable-rosout-logs"]
             .iter()
             .map(|s| s.to_string())
+            .chain(opts.ros_args.iter().cloned())
             .collect();
-        let args = ros_args::parse(&argv, "rodr_bag_recorder").map_err(rodr_ros::RosError::from)?;
+        let args = ros_args::parse(&argv, RECORDER_NODE).map_err(rodr_ros::RosError::from)?;
+        if let Some(extra) = args.rest.first() {
+            return Err(BagError::Usage(format!(
+                "`{extra}` after --ros-args: rodr-bag record's own options go before --ros-args"
+            )));
+        }
         let requested = resolve_topics(&args, &opts.topics)?;
+        // Security (SROS2) before the bag and before DDS: an unusable enclave exits 2 and leaves
+        // no file behind.
+        let dds = rodr_ros::DdsConfig::from_env()?;
+        let security =
+            SecurityConfig::from_env(args.enclave.as_deref()).map_err(rodr_ros::RosError::from)?;
+        if let SecurityConfig::Enabled { dir, .. } = &security {
+            check_enclave(dir, dds.domain_id).map_err(rodr_ros::RosError::from)?;
+        }
         let writer_opts = WriterOptions {
             compression: opts.compression,
             ..WriterOptions::default()
@@ -401,8 +422,8 @@ impl Recorder {
         } else {
             BagWriter::create_new_with(&opts.output, writer_opts)?
         };
-        let ctx = rodr_ros::ros_context()?;
-        let node = RosNode::new(&ctx, NodeSpec::new("rodr_bag_recorder"), &args)?;
+        let ctx = rodr_ros::context_secured(&dds, &security, RECORDER_NODE)?;
+        let node = RosNode::new(&ctx, NodeSpec::new(RECORDER_NODE), &args)?;
         let wanted: Vec<String> = if requested.is_empty() {
             dds::default_topics()
                 .iter()

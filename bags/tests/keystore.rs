@@ -140,20 +140,21 @@ fn the_keystore_has_sros2_layout_valid_signatures_and_the_grants() {
         assert!(!has(&topics(&bag, "publish"), t));
         assert!(has(&topics(&bag, "subscribe"), t));
     }
-    // Every node: discovery info, rosout, parameter events and its own parameter services.
-    for (name, x) in [
-        ("rodr_controller", &ctl),
-        ("arm_plant_sim", &plant),
-        ("rodr_bag", &bag),
+    // Every node: discovery info, rosout, parameter events and its own parameter services (the
+    // recorder's node is rodr_bag_recorder).
+    for (name, node, x) in [
+        ("rodr_controller", "rodr_controller", &ctl),
+        ("arm_plant_sim", "arm_plant_sim", &plant),
+        ("rodr_bag", "rodr_bag_recorder", &bag),
     ] {
         let p = topics(x, "publish");
         for t in ["ros_discovery_info", "rt/rosout", "rt/parameter_events"] {
             assert!(has(&p, t), "{name} lacks {t}");
         }
-        assert!(has(&p, &format!("rr/{name}/get_parametersReply")), "{name}");
+        assert!(has(&p, &format!("rr/{node}/get_parametersReply")), "{name}");
         assert!(has(
             &topics(x, "subscribe"),
-            &format!("rq/{name}/set_parametersRequest")
+            &format!("rq/{node}/set_parametersRequest")
         ));
         assert!(x.contains("<default>DENY</default>"));
     }

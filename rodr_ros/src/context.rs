@@ -22,13 +22,16 @@
 //! host, `lo` has no MULTICAST flag and such a participant finds nobody; where `lo` does
 //! multicast (e.g. the test network namespace), peers on this host are still found. A
 //! warning says so. `ROS_STATIC_PEERS` is not supported (a warning says so when it is set).
+//!
+//! Security (SROS2, `ROS_SECURITY_*` and `--enclave`): [`crate::security`].
 
 use std::net::{IpAddr, Ipv4Addr};
 
 use ros2_client::Context;
-use rustdds::DomainParticipantBuilder;
+use rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
 
-use crate::RosError;
+use crate::security::{self, SecurityConfig, SecurityError};
+use crate::{LogLevel, RosError, RosLogger};
 
 /// Largest DDS domain id whose RTPS port numbers fit in 16 bits (7400 + 250·id + ...).
 pub const MAX_DOMAIN_ID: u16 = 232;
@@ -142,23 +145,78 @@ impl DdsConfig {
     }
 }
 
-/// A ros2-client [`Context`] configured from the environment (see the module doc). Warnings
-/// go to the `log` crate.
+/// A ros2-client [`Context`] configured from the environment (see the module doc), with
+/// security from `ROS_SECURITY_*` and the root enclave (a tool without `--ros-args`).
 pub fn ros_context() -> Result<Context, RosError> {
-    context_with(&DdsConfig::from_env()?)
+    ros_context_for("rodr", None)
 }
 
-/// A ros2-client [`Context`] for `cfg`.
+/// A ros2-client [`Context`] configured from the environment for node `name` (for messages)
+/// started with `--ros-args --enclave enclave` (if given): DDS settings as in the module doc,
+/// SROS2 security as in [`crate::security`]. A security configuration that cannot be used is
+/// [`RosError::Security`], before any DDS entity exists.
+pub fn ros_context_for(name: &str, enclave: Option<&str>) -> Result<Context, RosError> {
+    let cfg = DdsConfig::from_env()?;
+    let security = SecurityConfig::from_env(enclave)?;
+    context_secured(&cfg, &security, name)
+}
+
+/// A ros2-client [`Context`] for `cfg`, unsecured.
 pub fn context_with(cfg: &DdsConfig) -> Result<Context, RosError> {
+    context_secured(cfg, &SecurityConfig::Disabled, "rodr")
+}
+
+/// A ros2-client [`Context`] for `cfg` with `security`: an enabled enclave is checked
+/// ([`crate::security::check_enclave`]) and then handed to RustDDS's builtin plugins (as
+/// ros2-client's `ContextOptions::enable_security` does, on the participant builder that keeps
+/// `cfg`'s networks); RustDDS refusing it is [`RosError::Security`] with its message. Warnings and
+/// the enclave in use go to stderr under `name`.
+pub fn context_secured(
+    cfg: &DdsConfig,
+    security: &SecurityConfig,
+    name: &str,
+) -> Result<Context, RosError> {
+    crate::log::install_library_log_from_env();
+    let log = RosLogger::stderr_only(name, LogLevel::Info);
     for w in &cfg.warnings {
-        log::warn!("{w}");
+        log.warn(w);
     }
-    let dp = cfg
-        .participant_builder()
+    let mut builder = cfg.participant_builder();
+    let mut secured_dir = None;
+    match security {
+        SecurityConfig::Disabled => {}
+        SecurityConfig::Unsecured { warning } => log.warn(warning),
+        SecurityConfig::Enabled {
+            enclave,
+            dir,
+            strategy,
+        } => {
+            let summary = security::check_enclave(dir, cfg.domain_id)?;
+            log.info(&format!(
+                "security: enclave {enclave} ({}, {strategy:?}): identity {}, valid until {}",
+                dir.display(),
+                summary.subject,
+                summary.not_after
+            ));
+            // key.pem is not encrypted (SROS2 writes it so; check_enclave made sure).
+            builder = builder.builtin_security(
+                DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new()),
+            );
+            secured_dir = Some(dir.clone());
+        }
+    }
+    let refused = |what: &str, e: String| match &secured_dir {
+        Some(dir) => RosError::Security(SecurityError::Refused {
+            dir: dir.clone(),
+            reason: format!("{what}: {e}"),
+        }),
+        None => RosError::Dds(format!("{what}: {e}")),
+    };
+    let dp = builder
         .build()
-        .map_err(|e| RosError::Dds(format!("cannot create the DDS participant: {e}")))?;
+        .map_err(|e| refused("cannot create the DDS participant", e.to_string()))?;
     Context::from_domain_participant(dp)
-        .map_err(|e| RosError::Dds(format!("cannot create the ROS 2 context: {e}")))
+        .map_err(|e| refused("cannot create the ROS 2 context", e.to_string()))
 }
 
 #[cfg(test)]

@@ -5,6 +5,8 @@
 //!   `-e`), which ros2-client does not parse.
 //! - [`context`]: the DDS context from `ROS_DOMAIN_ID`, `ROS_LOCALHOST_ONLY`,
 //!   `ROS_AUTOMATIC_DISCOVERY_RANGE` (loopback only via RustDDS `with_only_networks`).
+//! - [`security`]: SROS2 (`ROS_SECURITY_*`, `--enclave`) resolved as rcl does, and the
+//!   enclave's files checked before RustDDS reads them.
 //! - [`qos`]: the topic table's QoS profiles (reliable, non-blocking writers) and rosbag2's
 //!   `offered_qos_profiles` text.
 //! - [`input_qos`]: a node's input-reader QoS as parameters, and a watch that warns about
@@ -73,10 +75,13 @@ pub mod readiness;
 pub mod realtime;
 pub mod renewable;
 pub mod ros_args;
+pub mod security;
 pub mod shutdown;
 pub mod stats;
 
-pub use context::{context_with, ros_context, DdsConfig, DiscoveryRange};
+pub use context::{
+    context_secured, context_with, ros_context, ros_context_for, DdsConfig, DiscoveryRange,
+};
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
 pub use param_map::{node_main, AcceptedParams, NodeStart, ParamMap};
@@ -127,6 +132,9 @@ pub enum RosError {
     /// An invalid node, topic or type name.
     #[error("invalid name: {0}")]
     Name(String),
+    /// The security configuration cannot be used (exit 2: never run unsecured instead).
+    #[error(transparent)]
+    Security(#[from] security::SecurityError),
     /// Creating a DDS entity failed.
     #[error("DDS: {0}")]
     Dds(String),

@@ -269,6 +269,51 @@ impl RateLimitedLog {
     }
 }
 
+/// The `log` records of the libraries (RustDDS, ros2-client: discovery, security handshakes) on
+/// stderr at `RODR_DDS_LOG` (`error`, `warn`, `info`, `debug`, `trace`) and above; unset, they
+/// are dropped. Installed once per process; later calls do nothing.
+pub fn install_library_log_from_env() {
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    let Some(level) = std::env::var("RODR_DDS_LOG")
+        .ok()
+        .and_then(|v| v.trim().parse::<log::LevelFilter>().ok())
+    else {
+        return;
+    };
+    INSTALLED.call_once(|| {
+        if log::set_logger(&LIBRARY_LOG).is_ok() {
+            log::set_max_level(level);
+        }
+    });
+}
+
+#[derive(Debug)]
+struct LibraryLog;
+
+static LIBRARY_LOG: LibraryLog = LibraryLog;
+
+impl log::Log for LibraryLog {
+    fn enabled(&self, _: &log::Metadata) -> bool {
+        true
+    }
+
+    fn log(&self, record: &log::Record) {
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap_or_default();
+        eprintln!(
+            "[{}] [{}.{:09}] [{}]: {}",
+            record.level(),
+            now.as_secs(),
+            now.subsec_nanos(),
+            record.target(),
+            record.args()
+        );
+    }
+
+    fn flush(&self) {}
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

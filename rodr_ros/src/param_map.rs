@@ -128,7 +128,8 @@ impl NodeStart {
     /// checks parameter changes against the accepted set. Warns about ignored params-file entries.
     pub fn create(self) -> Result<(crate::RosNode, Arc<AtomicBool>), (i32, String)> {
         let stop = crate::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
-        let ctx = crate::ros_context().map_err(|e| (2, e.to_string()))?;
+        let ctx = crate::ros_context_for(&self.spec.name, self.args.enclave.as_deref())
+            .map_err(|e| (2, e.to_string()))?;
         let node =
             crate::RosNode::new(&ctx, self.spec, &self.args).map_err(|e| (2, e.to_string()))?;
         self.accepted.start(node.params());

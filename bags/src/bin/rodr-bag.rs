@@ -18,6 +18,7 @@ use bags::run::RunTopics;
 use bags::{Bag, BagError, Compression};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rodr_ros::RosError;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -115,7 +116,8 @@ enum Command {
     /// stored as metadata when the nodes answer. Lockstep: start the recorder before the plant
     /// and give the plant `-p wait_for_readers:=2` (the controller's and the recorder's
     /// /joint_states readers), so no sample is missed. At the end one JSON line with the counts
-    /// per topic goes to stdout.
+    /// per topic goes to stdout. ROS arguments go last: `--ros-args --enclave /rodr/rodr_bag`
+    /// (SROS2 with ROS_SECURITY_ENABLE=true; a bad enclave exits 2 before DDS or the bag exist).
     Record {
         /// The bag file to write.
         #[arg(short, long)]
@@ -290,8 +292,13 @@ fn open(path: &PathBuf, quiet: bool) -> Result<Bag, BagError> {
     Ok(bag)
 }
 
-fn run(cli: Cli) -> Result<ExitCode, BagError> {
+fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
     let quiet = cli.quiet;
+    if !ros_args.is_empty() && !matches!(cli.command, Command::Record { .. }) {
+        return Err(BagError::Usage(
+            "--ros-args: only `rodr-bag record` takes ROS arguments".to_owned(),
+        ));
+    }
     match cli.command {
         Command::Info { bag, json } => {
             let b = open(&bag, quiet)?;
@@ -393,6 +400,7 @@ fn run(cli: Cli) -> Result<ExitCode, BagError> {
             overwrite,
         } => {
             let mut opts = RecordOptions::new(output);
+            opts.ros_args = std::mem::take(&mut ros_args);
             opts.overwrite = overwrite;
             opts.topics = topics;
             opts.all = all;
@@ -503,13 +511,24 @@ fn to_json<T: serde::Serialize>(v: &T) -> Result<String, BagError> {
 const EXIT_USAGE: u8 = 2;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match run(cli) {
+    // `record ... --ros-args ...` (e.g. `--enclave /rodr/rodr_bag`): everything from the first
+    // `--ros-args` on is ROS's, as rcl nodes take it.
+    let mut argv: Vec<String> = std::env::args().collect();
+    let ros_args = argv
+        .iter()
+        .position(|a| a == "--ros-args")
+        .map(|i| argv.split_off(i))
+        .unwrap_or_default();
+    let cli = Cli::parse_from(argv);
+    match run(cli, ros_args) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("rodr-bag: error: {e}");
             match e {
-                BagError::Usage(_) => ExitCode::from(EXIT_USAGE),
+                BagError::Usage(_)
+                | BagError::Ros(RosError::Security(_) | RosError::Args(_) | RosError::Env { .. }) => {
+                    ExitCode::from(EXIT_USAGE)
+                }
                 _ => ExitCode::FAILURE,
             }
         }
