@@ -14,10 +14,11 @@
 #   /rodr/rodr_controller  publish rt/motor_voltages, rt/rodr_controller/reference; subscribe rt/joint_states, rt/clock
 #   /rodr/arm_plant_sim    publish rt/joint_states, rt/clock; subscribe rt/motor_voltages, rt/rodr_controller/reference
 #   /rodr/rodr_bag         subscribe only (every topic above, rt/parameter_events, rt/rosout)
-# plus, for each, what every ros2-client node needs: ros_discovery_info, rt/rosout, rt/parameter_events
-# and its own parameter services (rq/<node>/*Request and rr/<node>/*Reply, both ways: the parameter
-# bridge of rodr_ros forwards requests in rmw_cyclonedds's mapping on them), and calling the
-# others' (the recorder, node rodr_bag_recorder, reads the nodes' parameters).
+# plus, for each, what every ros2-client node needs: ros_discovery_info, rt/rosout, rt/parameter_events,
+# reading rt/clock (ros2-client's spinner always does, and stops if refused)
+# and its own parameter services (rq/<node>/*Request in, rr/<node>/*Reply out; a secured node runs no
+# Cyclone-mapping bridge, which would need both ways), and calling the others' (the recorder, node
+# rodr_bag_recorder, reads the nodes' parameters).
 #
 # Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D] [--data-protection K]
 #   --days N             validity of certificates and permissions (default 3650)
@@ -110,7 +111,8 @@ topics_xml() { for t in "$@"; do printf '            <topic>%s</topic>\n' "$t"; 
 
 # What every ros2-client node publishes and reads besides its own topics.
 common_pub=(ros_discovery_info rt/rosout rt/parameter_events)
-common_sub=(ros_discovery_info rt/parameter_events)
+# rt/clock: ros2-client's spinner always reads /clock (and stops if it may not).
+common_sub=(ros_discovery_info rt/parameter_events rt/clock)
 services() { # services NODE: its parameter services, served (sub requests, pub replies)
   for s in describe_parameters get_parameter_types get_parameters list_parameters set_parameters set_parameters_atomically; do
     echo "$1/$s"
@@ -123,11 +125,7 @@ enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node name
   local -a pubs subs
   read -r -a pubs <<<"$2"; read -r -a subs <<<"$3"
   pubs+=("${common_pub[@]}"); subs+=("${common_sub[@]}")
-  # Its own services both ways: rodr_ros's parameter bridge (rmw_cyclonedds's mapping) reads the
-  # requests and forwards them on the same topics, and reads the replies to answer them.
-  for s in $(services "$node_name"); do
-    subs+=("rq/${s}Request" "rr/${s}Reply"); pubs+=("rr/${s}Reply" "rq/${s}Request")
-  done
+  for s in $(services "$node_name"); do subs+=("rq/${s}Request"); pubs+=("rr/${s}Reply"); done
   for node in $4; do
     for s in $(services "$node"); do pubs+=("rq/${s}Request"); subs+=("rr/${s}Reply"); done
   done
