@@ -4,8 +4,9 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 # iproute2 + util-linux: the loopback-only network namespace (ip, unshare); nftables: packet loss on
-# the two-host link (tests, bench); fonts-dejavu-core: plot text; openssl: the SROS2 keystore script.
-pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl)
+# the two-host link (tests, bench); fonts-dejavu-core: plot text; openssl: the SROS2 keystore script;
+# libssl-dev + pkg-config: the openssl crate (RustDDS's DDS Security, rodr_ros's keystore checks).
+pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl libssl-dev pkg-config)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

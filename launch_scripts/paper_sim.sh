@@ -5,12 +5,17 @@
 #
 #   launch_scripts/paper_sim.sh [--scenario paper-sim1|paper-sim2|paper-sim3] [--duration S] [--seed N]
 #                               [--realtime] [--params-file FILE] [--out DIR] [--lan] [--host-network]
+#                               [--secure [--keystore DIR]]
 #
 # By default everything runs inside a private network namespace with only loopback (DDS cannot
 # leave the machine) and with localhost-only discovery. --host-network keeps the host's network
 # namespace (so ROS 2 tools on this machine can see the run; discovery stays on loopback), --lan
 # also lets DDS use the LAN. ROS_DOMAIN_ID is used if set, else one of the run's own (1-101, in the
 # range ROS recommends on Linux).
+# --secure runs every process with SROS2 security (ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce)
+# and its own enclave (/rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag) of a keystore that
+# make_keystore.sh builds in a temporary directory (removed at the end), or of --keystore DIR (built
+# there if DIR/enclaves does not exist, else used as it is). A process refused by security exits 2.
 # If a process dies, the others are stopped, the script says which one died and why, and exits 1.
 # If the recorder lost samples (its summary or `rodr-bag report` says so), the figures are still
 # written and the script exits 1. Ctrl-C stops the run cleanly (the bag is finished) and exits 130,
@@ -27,13 +32,15 @@ params_file=""
 out="$root/bags"
 lan=0
 host_network=0
+secure=0
+keystore=""
 
 script=paper_sim.sh
 # shellcheck source=launch_scripts/procs.sh
 . "$here/procs.sh"
 while [ $# -gt 0 ]; do
   case "$1" in
-    --scenario|--duration|--seed|--params-file|--out) need_value "$1" $# ;;
+    --scenario|--duration|--seed|--params-file|--out|--keystore) need_value "$1" $# ;;
   esac
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
@@ -44,6 +51,8 @@ while [ $# -gt 0 ]; do
     --out) out="$2"; shift 2 ;;
     --lan) lan=1; host_network=1; shift ;;
     --host-network) host_network=1; shift ;;
+    --secure) secure=1; shift ;;
+    --keystore) keystore="$2"; shift 2 ;;
     -h|--help) usage_from_header "$0"; exit 0 ;;
     *) echo "paper_sim.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -56,6 +65,8 @@ if [ "$host_network" = 0 ] && [ "${RODR_IN_NETNS:-}" != 1 ]; then
   [ -n "$seed" ] && args+=(--seed "$seed")
   [ "$realtime" = 1 ] && args+=(--realtime)
   [ -n "$params_file" ] && args+=(--params-file "$params_file")
+  [ "$secure" = 1 ] && args+=(--secure)
+  [ -n "$keystore" ] && args+=(--keystore "$keystore")
   exec "$here/netns.sh" "$0" "${args[@]}"
 fi
 
@@ -76,6 +87,9 @@ if [ -n "$params_file" ] && [ ! -f "$params_file" ]; then
   echo "paper_sim.sh: params file $params_file not found" >&2; exit 2
 fi
 
+if [ -n "$keystore" ] && [ "$secure" = 0 ]; then
+  echo "paper_sim.sh: --keystore needs --secure" >&2; exit 2
+fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 1 + $$ % 101 ))}"
 if [ "$lan" = 0 ]; then export ROS_LOCALHOST_ONLY=1; fi
 
@@ -96,6 +110,21 @@ if [ "$realtime" = 1 ]; then
 fi
 ctl_args=("${common[@]}")
 plant_args=("${common[@]}" -p wait_for_readers:=2)
+rec_ros_args=()
+if [ "$secure" = 1 ]; then
+  if [ -z "$keystore" ]; then
+    keystore="$(mktemp -d)/keystore"
+    trap 'stop_all; rm -rf "$(dirname "$keystore")"' EXIT
+  fi
+  if [ ! -e "$keystore/enclaves" ]; then
+    "$here/make_keystore.sh" "$keystore" > "$run/logs/keystore.out" || {
+      echo "paper_sim.sh: make_keystore.sh $keystore failed" >&2; exit 1; }
+  fi
+  export ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce ROS_SECURITY_KEYSTORE="$keystore"
+  ctl_args+=(--enclave /rodr/rodr_controller)
+  plant_args+=(--enclave /rodr/arm_plant_sim)
+  rec_ros_args=(--ros-args --enclave /rodr/rodr_bag)
+fi
 [ -n "$duration" ] && plant_args+=(-p "duration_s:=$duration")
 [ -n "$seed" ] && plant_args+=(-p "disturbance.seed:=$seed")
 
@@ -106,8 +135,9 @@ died() { # index, status: report the process that ended and stop everything
   exit 1
 }
 
-echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep))"
-start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario"
+echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep)$([ "$secure" = 1 ] && echo ", SROS2 Enforce, keystore $keystore"))"
+start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario" \
+  "${rec_ros_args[@]}"
 start controller "$run/logs" "$bin/rodr_controller" "${ctl_args[@]}"
 start plant "$run/logs" "$bin/arm_plant_sim" "${plant_args[@]}"
 plant_index=2

@@ -186,7 +186,7 @@ pub fn message_type_name(ros_type: &str) -> Result<MessageTypeName, RosError> {
 /// A running node: see the module doc.
 pub struct RosNode {
     // Field order matters: the bridge stops first, the node is dropped before the context.
-    _param_bridge: crate::param_bridge::ParamBridge,
+    _param_bridge: Option<crate::param_bridge::ParamBridge>,
     node: Node,
     context: Context,
     args: RosArgs,
@@ -275,12 +275,27 @@ impl RosNode {
             level,
             args.stdout_logs.unwrap_or(true),
         );
-        // The parameter services in rmw_cyclonedds_cpp's mapping too (see `param_bridge`).
-        let param_bridge = crate::param_bridge::ParamBridge::start(
-            context,
-            &node.fully_qualified_name(),
-            logger.clone(),
-        )?;
+        // The parameter services in rmw_cyclonedds_cpp's mapping too (see `param_bridge`), but
+        // not in a secured participant: the bridge reads and writes the services' own topics, and
+        // a RustDDS 0.15.1 writer matched with a reader of its own participant cannot encode for
+        // it and then sends to nobody (the Fast DDS mapping's replies would never leave).
+        let secured = matches!(
+            crate::security::SecurityConfig::from_env(args.enclave.as_deref()),
+            Ok(crate::security::SecurityConfig::Enabled { .. })
+        );
+        let param_bridge = if secured {
+            logger.info(
+                "security: parameter services in rmw_fastrtps's mapping only (no Cyclone-mapping \
+                 bridge in a secured participant)",
+            );
+            None
+        } else {
+            Some(crate::param_bridge::ParamBridge::start(
+                context,
+                &node.fully_qualified_name(),
+                logger.clone(),
+            )?)
+        };
         Ok(RosNode {
             _param_bridge: param_bridge,
             node,

@@ -91,10 +91,23 @@ impl Proc {
     /// Starts `program args` with ROS_DOMAIN_ID = `domain`; stdout and stderr go to
     /// `<dir>/<name>.out` and `<dir>/<name>.err`.
     pub fn spawn(name: &str, program: &Path, args: &[&str], domain: u32, dir: &Path) -> Proc {
+        Proc::spawn_env(name, program, args, domain, dir, &[])
+    }
+
+    /// [`Proc::spawn`] with the variables `env` set too (e.g. `ROS_SECURITY_*`).
+    pub fn spawn_env(
+        name: &str,
+        program: &Path,
+        args: &[&str],
+        domain: u32,
+        dir: &Path,
+        env: &[(&str, &str)],
+    ) -> Proc {
         let stdout_path = dir.join(format!("{name}.out"));
         let stderr_path = dir.join(format!("{name}.err"));
         let child = Command::new(program)
             .args(args)
+            .envs(env.iter().copied())
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_LOCALHOST_ONLY", "1")
             .env("PYTHONUNBUFFERED", "1")
