@@ -8,7 +8,8 @@
 //!   it gets no sample of the secured topics, and none of its commands reaches the plant. The
 //!   secured recorder's bag holds every state, command and reference of the run.
 //! - Bad keystores exit 2 naming the file, before any DDS entity: a plain participant listening
-//!   on the domain discovers none of them (and does discover a good secured node afterwards).
+//!   on the domain discovers none of them (and does discover a good secured node afterwards). A
+//!   grant for other domains, which only RustDDS checks, exits 2 with RustDDS's message.
 #![allow(clippy::unwrap_used)]
 
 mod support;
@@ -449,6 +450,35 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
         "rodr_controller",
         &env,
         &["permissions.p7s", "no grant", "CN=/rodr/rodr_controller"],
+        d,
+        &dir,
+    ));
+    std::fs::write(ctl_dir.join("permissions.p7s"), &perms).unwrap();
+    // Permissions, validly signed, whose grant stops at domain 5: what only RustDDS checks; its
+    // refusal exits 2 with its message.
+    let xml = std::fs::read_to_string(ctl_dir.join("permissions.xml")).unwrap();
+    let narrow = dir.join("narrow.xml");
+    std::fs::write(&narrow, xml.replace("<max>232</max>", "<max>5</max>")).unwrap();
+    let signed = std::process::Command::new("openssl")
+        .args(["smime", "-sign", "-text", "-md", "sha256", "-in"])
+        .arg(&narrow)
+        .arg("-out")
+        .arg(ctl_dir.join("permissions.p7s"))
+        .arg("-signer")
+        .arg(ks.join("public/permissions_ca.cert.pem"))
+        .arg("-inkey")
+        .arg(ks.join("private/permissions_ca.key.pem"))
+        .status()
+        .unwrap();
+    assert!(signed.success());
+    took.push(refused(
+        "outside-the-grant",
+        "rodr_controller",
+        &env,
+        &[
+            "RustDDS refused the enclave",
+            "Access control does not allow",
+        ],
         d,
         &dir,
     ));
