@@ -125,8 +125,12 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let lo = 10f64.powf(lo.log10().floor());
     let hi = 10f64.powf(hi.log10().ceil()).max(lo * 10.0);
-    (lo, hi)
+    // At most MAX_LOG_SPAN (see `x_range`): errors further below the largest are off the chart.
+    (lo.max(hi / MAX_LOG_SPAN), hi)
 }
+
+/// The widest range, hi/lo, drawn on a log axis: 30 decades.
+const MAX_LOG_SPAN: f64 = 1e30;
 
 /// Per controller: (x, median, max, any not ok) for each listed value.
 type Series = Vec<(String, Vec<(f64, f64, f64, bool)>)>;
@@ -164,7 +168,10 @@ fn x_range(xs: &[f64]) -> (bool, f64, f64) {
     let (lo, hi) = xs
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
-    if lo > 0.0 && hi / lo >= 20.0 {
+    // A log axis for a range over 20×, up to MAX_LOG_SPAN: plotters 0.3's LogCoord key points
+    // run for minutes over hundreds of decades (a 1e300 V disturbance axis), so a wider range
+    // is drawn linear: every point still shows, squeezed.
+    if lo > 0.0 && hi / lo >= 20.0 && hi / lo <= MAX_LOG_SPAN {
         let f = (hi / lo).powf(0.04);
         return (true, lo / f, hi * f);
     }
