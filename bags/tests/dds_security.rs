@@ -5,8 +5,12 @@
 //! - A secured lockstep run applies the offline runner's commands bit for bit (so it is the
 //!   unsecured pair's run, which e2e_lockstep checks the same way), while an unsecured
 //!   participant on the same domain publishes full-scale `/motor_voltages` all along and reads:
-//!   it gets no sample of the secured topics, and none of its commands reaches the plant. The
-//!   secured recorder's bag holds every state, command and reference of the run.
+//!   it gets no sample of the secured topics, and none of its commands reaches the plant. Two
+//!   authenticated intruders run beside it: the recorder's enclave, allowed to read but not to
+//!   publish `/motor_voltages`, gets no publisher (and reads the controller's commands); the
+//!   recorder's identity with forged permissions (granting everything, signed by another
+//!   keystore's permissions CA) publishes, and the secured nodes neither hear it nor send it
+//!   anything. The secured recorder's bag holds every state, command and reference of the run.
 //! - Bad keystores exit 2 naming the file, before any DDS entity: a plain participant listening
 //!   on the domain discovers none of them (and does discover a good secured node afterwards). A
 //!   grant for other domains, which only RustDDS checks, exits 2 with RustDDS's message.
@@ -15,14 +19,16 @@
 mod support;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use bags::Bag;
 use msgs::{Float64MultiArray, JointState};
 use rodr_controller::offline;
-use rodr_ros::{context_with, ros_args, DdsConfig, DiscoveryRange, NodeSpec, RosNode};
+use rodr_ros::security::{SecurityConfig, Strategy};
+use rodr_ros::{context_secured, ros_args, DdsConfig, DiscoveryRange, NodeSpec, RosNode};
+use ros2_client::{Context, Publisher, Subscription};
 use rustdds::dds::statusevents::{DomainParticipantStatusEvent, StatusEvented};
 use rustdds::RTPSEntity;
 use support::*;
@@ -132,67 +138,189 @@ fn command_log(path: &Path) -> Vec<(u64, f64, f64)> {
         .collect()
 }
 
+/// What an intruder did: commands sent, its own commands read back, other samples read.
+#[derive(Debug, Default, Clone, Copy)]
+struct Counts {
+    sent: u64,
+    own: u64,
+    read: u64,
+}
+
+/// A node's endpoints on their own thread until stopped: it reads what its subscriptions get
+/// and, with a publisher, publishes full-scale commands every millisecond.
+struct Intruder {
+    stop: Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<Counts>,
+}
+
+/// The forged commands.
+const FORGED_V: [f64; 2] = [40.0, -40.0];
+
+impl Intruder {
+    fn start(
+        states: Option<Subscription<JointState>>,
+        commands: Subscription<Float64MultiArray>,
+        forged: Option<Publisher<Float64MultiArray>>,
+    ) -> Intruder {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut n = Counts::default();
+            while !flag.load(Ordering::Relaxed) {
+                while let Some(Ok(Some(_))) = states.as_ref().map(|s| s.take()) {
+                    n.read += 1;
+                }
+                // Its own forged commands come back (where its reader works); anything else
+                // is the secured controller's.
+                while let Ok(Some((m, _))) = commands.take() {
+                    if m.data == FORGED_V {
+                        n.own += 1;
+                    } else {
+                        n.read += 1;
+                    }
+                }
+                if let Some(p) = &forged {
+                    if p.publish(Float64MultiArray::motor_voltages(&FORGED_V))
+                        .is_ok()
+                    {
+                        n.sent += 1;
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            n
+        });
+        Intruder { stop, thread }
+    }
+
+    fn finish(self) -> Counts {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.join().unwrap()
+    }
+}
+
+/// A loopback-only context on `domain`, secured with the enclave folder `dir` (as
+/// `/rodr/rodr_bag`) if given; `name` in its log lines.
+fn test_context(domain: u16, dir: Option<&Path>, name: &str) -> Context {
+    let cfg = DdsConfig {
+        domain_id: domain,
+        range: DiscoveryRange::Localhost,
+        warnings: vec![],
+    };
+    let security = match dir {
+        None => SecurityConfig::Disabled,
+        Some(dir) => SecurityConfig::Enabled {
+            enclave: "/rodr/rodr_bag".into(),
+            dir: dir.to_path_buf(),
+            strategy: Strategy::Enforce,
+        },
+    };
+    context_secured(&cfg, &security, name).unwrap()
+}
+
+/// A node `name` on `ctx`.
+fn test_node(ctx: &Context, name: &str) -> RosNode {
+    let args = ros_args::parse(&[], name).unwrap();
+    RosNode::new(ctx, NodeSpec::new(name), &args).unwrap()
+}
+
+/// The recorder's identity (authenticated by the keystore's identity CA) with permissions that
+/// grant it every topic, signed by the permissions CA of the keystore `other`, whose
+/// governance it carries too: a participant that lies about its permissions. Its own checks
+/// pass (its permissions CA is `other`'s); the keystore's participants must refuse it.
+fn forged_enclave(ks: &Path, other: &Path, dir: &Path) -> PathBuf {
+    let forged = dir.join("forged");
+    std::fs::create_dir_all(&forged).unwrap();
+    let own = ks.join("enclaves/rodr/rodr_bag");
+    let theirs = other.join("enclaves/rodr/rodr_bag");
+    for f in ["identity_ca.cert.pem", "cert.pem", "key.pem"] {
+        std::fs::copy(own.join(f), forged.join(f)).unwrap();
+    }
+    for f in ["permissions_ca.cert.pem", "governance.p7s"] {
+        std::fs::copy(theirs.join(f), forged.join(f)).unwrap();
+    }
+    let xml = forged.join("permissions.xml");
+    std::fs::write(
+        &xml,
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<dds><permissions><grant name="/rodr/rodr_bag">
+  <subject_name>CN=/rodr/rodr_bag</subject_name>
+  <validity><not_before>2020-01-01T00:00:00</not_before><not_after>2100-01-01T00:00:00</not_after></validity>
+  <allow_rule>
+    <domains><id_range><min>0</min><max>232</max></id_range></domains>
+    <publish><topics><topic>*</topic></topics></publish>
+    <subscribe><topics><topic>*</topic></topics></subscribe>
+  </allow_rule>
+  <default>DENY</default>
+</grant></permissions></dds>
+"#,
+    )
+    .unwrap();
+    smime_sign(&xml, &forged.join("permissions.p7s"), other);
+    forged
+}
+
+/// Signs `xml` into `out` as SROS2 does, by the permissions CA of keystore `ks`.
+fn smime_sign(xml: &Path, out: &Path, ks: &Path) {
+    let signed = std::process::Command::new("openssl")
+        .args(["smime", "-sign", "-text", "-md", "sha256", "-in"])
+        .arg(xml)
+        .arg("-out")
+        .arg(out)
+        .arg("-signer")
+        .arg(ks.join("public/permissions_ca.cert.pem"))
+        .arg("-inkey")
+        .arg(ks.join("private/permissions_ca.key.pem"))
+        .status()
+        .unwrap();
+    assert!(signed.success());
+}
+
 #[test]
-fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_neither_reads_nor_commands(
-) {
-    if !dds_allowed("a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_neither_reads_nor_commands") {
+fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands() {
+    if !dds_allowed("a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands") {
         return;
     }
     let dir = scratch("secured-lockstep");
     let domain: u16 = 171;
     let ks = keystore(&dir, "keystore");
+    let other = keystore(&dir, "other");
     let env = enforce(&ks);
     let duration_s = 3.0;
 
-    // The intruder: an ordinary ros2-client node on the domain, reading the secured topics and
-    // publishing full-scale commands every millisecond from before the run to its end.
-    let ctx = context_with(&DdsConfig {
-        domain_id: domain,
-        range: DiscoveryRange::Localhost,
-        warnings: vec![],
-    })
-    .unwrap();
-    let args = ros_args::parse(&[], "intruder").unwrap();
-    let mut node = RosNode::new(&ctx, NodeSpec::new("intruder"), &args).unwrap();
-    let states = node
-        .subscription::<JointState>("/joint_states", &rodr_ros::qos::joint_states_qos())
-        .unwrap();
-    let commands = node
-        .subscription::<Float64MultiArray>("/motor_voltages", &rodr_ros::qos::motor_voltages_qos())
-        .unwrap();
-    let forged = node
-        .publisher::<Float64MultiArray>("/motor_voltages", &rodr_ros::qos::motor_voltages_qos())
-        .unwrap();
-    let stop = Arc::new(AtomicBool::new(false));
-    let counter = || Arc::new(AtomicU64::new(0));
-    let (read, sent, own) = (counter(), counter(), counter());
-    let intruder = {
-        let (stop, read, sent, own) = (stop.clone(), read.clone(), sent.clone(), own.clone());
-        std::thread::spawn(move || {
-            while !stop.load(Ordering::Relaxed) {
-                while let Ok(Some(_)) = states.take() {
-                    read.fetch_add(1, Ordering::Relaxed);
-                }
-                // Its own forged commands come back (its reader works); anything else would be
-                // the secured controller's.
-                while let Ok(Some((m, _))) = commands.take() {
-                    if m.data == [40.0, -40.0] {
-                        own.fetch_add(1, Ordering::Relaxed);
-                    } else {
-                        read.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-                if forged
-                    .publish(Float64MultiArray::motor_voltages(&[40.0, -40.0]))
-                    .is_ok()
-                {
-                    sent.fetch_add(1, Ordering::Relaxed);
-                }
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            (states, commands, forged)
-        })
+    // Three intruders, from before the run to its end:
+    // - plain: an ordinary ros2-client node, reading the secured topics and publishing
+    //   full-scale commands every millisecond;
+    let plain_ctx = test_context(domain, None, "intruder");
+    let mut plain = test_node(&plain_ctx, "intruder");
+    let qos_v = rodr_ros::qos::motor_voltages_qos();
+    let qos_s = rodr_ros::qos::joint_states_qos();
+    let plain_run = Intruder::start(
+        Some(plain.subscription("/joint_states", &qos_s).unwrap()),
+        plain.subscription("/motor_voltages", &qos_v).unwrap(),
+        Some(plain.publisher("/motor_voltages", &qos_v).unwrap()),
+    );
+    // - reader: the recorder's enclave, authenticated, whose permissions let it read but not
+    //   publish /motor_voltages: its publisher is refused, its reading works;
+    let reader_ctx = test_context(
+        domain,
+        Some(&ks.join("enclaves/rodr/rodr_bag")),
+        "rodr_bag_recorder",
+    );
+    let mut reader = test_node(&reader_ctx, "rodr_bag_recorder");
+    let refusal = match reader.publisher::<Float64MultiArray>("/motor_voltages", &qos_v) {
+        Ok(_) => panic!("a subscribe-only enclave got a /motor_voltages publisher"),
+        Err(e) => e.to_string(),
     };
+    let reader_commands = reader.subscription("/motor_voltages", &qos_v).unwrap();
+    // - forger: the recorder's identity with forged permissions to publish and read anything.
+    let forger_ctx = test_context(domain, Some(&forged_enclave(&ks, &other, &dir)), "forger");
+    let mut forger = test_node(&forger_ctx, "forger");
+    let forger_run = Intruder::start(
+        Some(forger.subscription("/joint_states", &qos_s).unwrap()),
+        forger.subscription("/motor_voltages", &qos_v).unwrap(),
+        Some(forger.publisher("/motor_voltages", &qos_v).unwrap()),
+    );
     let mut listener = Listener::new(domain);
 
     let bag = dir.join("run.mcap");
@@ -228,6 +356,14 @@ fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_n
         &["use_sim_time:=true"],
         &at,
     );
+    // The authenticated reader is matched with the controller's writer before sample 0.
+    wait_for(
+        Duration::from_secs(60),
+        &[&ctl, &rec],
+        "the authenticated reader to match the controller",
+        || reader_commands.get_publisher_count(reader.node()) >= 1,
+    );
+    let reader_run = Intruder::start(None, reader_commands, None);
     let log = dir.join("commands.csv");
     let log_param = format!("command_log_path:={}", log.display());
     let duration_param = format!("duration_s:={duration_s:?}");
@@ -250,16 +386,13 @@ fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_n
     stop_all(&mut [&mut ctl]);
     std::thread::sleep(Duration::from_millis(300));
     stop_all(&mut [&mut rec]);
-    stop.store(true, Ordering::Relaxed);
-    let _endpoints = intruder.join().unwrap();
+    let (plain_n, reader_n, forger_n) =
+        (plain_run.finish(), reader_run.finish(), forger_run.finish());
     let c = ctl.last_json();
     let r = rec.last_json();
     eprintln!(
-        "plant: {p}\ncontroller: {c}\nrecorder: {r}\nintruder: {} forged commands sent, {} \
-         read back, {} secured samples read",
-        sent.load(Ordering::Relaxed),
-        own.load(Ordering::Relaxed),
-        read.load(Ordering::Relaxed)
+        "plant: {p}\ncontroller: {c}\nrecorder: {r}\nplain intruder: {plain_n:?}\n\
+         authenticated reader: {reader_n:?}, its publisher refused: {refusal}\nforger: {forger_n:?}"
     );
     for (who, proc) in [("controller", &ctl), ("plant", &plant), ("recorder", &rec)] {
         assert!(
@@ -292,14 +425,11 @@ fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_n
     assert_eq!(p["samples"], 3000, "{p}");
     assert_eq!(c["answered"], 3000, "{c}");
 
-    // The intruder was there all along (it published, and saw the secured participants' plain
-    // SPDP announcements), yet read nothing of theirs.
+    // The plain intruder was there all along (it published, and saw the secured participants'
+    // plain SPDP announcements), yet read nothing of theirs.
+    assert!(plain_n.sent > 1000, "the intruder barely ran: {plain_n:?}");
     assert!(
-        sent.load(Ordering::Relaxed) > 1000,
-        "the intruder barely ran"
-    );
-    assert!(
-        own.load(Ordering::Relaxed) > 0,
+        plain_n.own > 0,
         "the intruder's reader never got even its own commands"
     );
     assert!(
@@ -307,11 +437,17 @@ fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_n
         "the listener discovered {} participants: was it on the domain?",
         listener.discovered()
     );
-    assert_eq!(
-        read.load(Ordering::Relaxed),
-        0,
-        "the intruder read secured data"
+    assert_eq!(plain_n.read, 0, "the intruder read secured data");
+    // The authenticated reader read the controller's commands: refusing its publisher was its
+    // permissions, not a failed authentication.
+    assert!(
+        refusal.contains("/motor_voltages") && refusal.contains("not allowed by security"),
+        "the refusal does not name the topic and the reason: {refusal}"
     );
+    assert!(reader_n.read > 0, "the authenticated reader read nothing");
+    // The forger published all along and read nothing: its permissions were refused.
+    assert!(forger_n.sent > 1000, "the forger barely ran: {forger_n:?}");
+    assert_eq!(forger_n.read, 0, "the forger read secured data");
 
     // The secured recorder's bag: every state, reference and command of the run, the commands
     // the offline ones (the controller's 0 V on leaving may follow).
@@ -333,7 +469,9 @@ fn a_secured_lockstep_run_is_the_offline_run_and_an_uncredentialed_participant_n
             "recorded command {i}: {v:?} vs offline {want:?}"
         );
     }
-    node.shutdown();
+    for node in [plain, reader, forger] {
+        node.shutdown();
+    }
 }
 
 fn stop_all(procs: &mut [&mut Proc]) {
@@ -459,18 +597,7 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
     let xml = std::fs::read_to_string(ctl_dir.join("permissions.xml")).unwrap();
     let narrow = dir.join("narrow.xml");
     std::fs::write(&narrow, xml.replace("<max>232</max>", "<max>5</max>")).unwrap();
-    let signed = std::process::Command::new("openssl")
-        .args(["smime", "-sign", "-text", "-md", "sha256", "-in"])
-        .arg(&narrow)
-        .arg("-out")
-        .arg(ctl_dir.join("permissions.p7s"))
-        .arg("-signer")
-        .arg(ks.join("public/permissions_ca.cert.pem"))
-        .arg("-inkey")
-        .arg(ks.join("private/permissions_ca.key.pem"))
-        .status()
-        .unwrap();
-    assert!(signed.success());
+    smime_sign(&narrow, &ctl_dir.join("permissions.p7s"), &ks);
     took.push(refused(
         "outside-the-grant",
         "rodr_controller",

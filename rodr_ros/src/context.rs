@@ -26,9 +26,10 @@
 //! Security (SROS2, `ROS_SECURITY_*` and `--enclave`): [`crate::security`].
 
 use std::net::{IpAddr, Ipv4Addr};
+use std::sync::Mutex;
 
 use ros2_client::Context;
-use rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
+use rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles, RTPSEntity, GUID};
 
 use crate::security::{self, SecurityConfig, SecurityError};
 use crate::{LogLevel, RosError, RosLogger};
@@ -215,8 +216,27 @@ pub fn context_secured(
     let dp = builder
         .build()
         .map_err(|e| refused("cannot create the DDS participant", e.to_string()))?;
+    if secured_dir.is_some() {
+        let mut secured = SECURED.lock().unwrap_or_else(|p| p.into_inner());
+        secured.push(dp.guid());
+    }
     Context::from_domain_participant(dp)
         .map_err(|e| refused("cannot create the ROS 2 context", e.to_string()))
+}
+
+/// The participants [`context_secured`] built with an enclave, by GUID (a few per
+/// process; never removed, a GUID is not reused).
+static SECURED: Mutex<Vec<GUID>> = Mutex::new(Vec::new());
+
+/// Whether `ctx`'s participant was built by [`context_secured`] with an enclave: what the
+/// participant is, not what the environment says (a program may build a secured context
+/// without `ROS_SECURITY_*` set).
+pub fn is_secured(ctx: &Context) -> bool {
+    let guid = ctx.domain_participant().guid();
+    SECURED
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .contains(&guid)
 }
 
 #[cfg(test)]

@@ -80,7 +80,8 @@ pub mod shutdown;
 pub mod stats;
 
 pub use context::{
-    context_secured, context_with, ros_context, ros_context_for, DdsConfig, DiscoveryRange,
+    context_secured, context_with, is_secured, ros_context, ros_context_for, DdsConfig,
+    DiscoveryRange,
 };
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};

@@ -279,11 +279,7 @@ impl RosNode {
         // not in a secured participant: the bridge reads and writes the services' own topics, and
         // a RustDDS 0.15.1 writer matched with a reader of its own participant cannot encode for
         // it and then sends to nobody (the Fast DDS mapping's replies would never leave).
-        let secured = matches!(
-            crate::security::SecurityConfig::from_env(args.enclave.as_deref()),
-            Ok(crate::security::SecurityConfig::Enabled { .. })
-        );
-        let param_bridge = if secured {
+        let param_bridge = if crate::context::is_secured(context) {
             logger.info(
                 "security: parameter services in rmw_fastrtps's mapping only (no Cyclone-mapping \
                  bridge in a secured participant)",
