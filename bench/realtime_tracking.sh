@@ -5,7 +5,7 @@
 # lateness and state age, sample-to-actuation delay) and keeps each run's bag and logs.
 #
 #   bench/realtime_tracking.sh [--runs N=3] [--duration S=60] [--busy] [--two-hosts [--loss-permille P=5]]
-#                              [--ctl 'ARGS'] [--plant 'ARGS'] [--out DIR]
+#                              [--ctl 'ARGS'] [--plant 'ARGS'] [--out DIR] [--secure]
 #
 #   --busy        a busy loop on one core beside the pair (a loaded machine)
 #   --two-hosts   controller (with the recorder) and plant in two network namespaces joined by a
@@ -13,10 +13,12 @@
 #                 P per mille random packet loss in each direction (nftables)
 #   --ctl, --plant  extra `-p name:=value` words for the controller's / plant's --ros-args
 #   --chrt PRIO   run both nodes' every thread (DDS's included) under SCHED_FIFO PRIO
+#   --secure      SROS2 security on every process (Enforce; their enclaves of a keystore that
+#                 launch_scripts/make_keystore.sh builds in OUT/keystore)
 # Without --two-hosts everything runs in one loopback-only namespace (launch_scripts/netns.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-runs=3 dur=60 busy=0 two=0 loss=5 ctl_args="" plant_args="" out="" chrt=()
+runs=3 dur=60 busy=0 two=0 loss=5 ctl_args="" plant_args="" out="" chrt=() secure=0
 orig=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -29,7 +31,8 @@ while [ $# -gt 0 ]; do
     --plant) plant_args="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --chrt) chrt=(chrt -f "$2"); shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --secure) secure=1; shift ;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "realtime_tracking.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -42,6 +45,12 @@ for b in rodr_controller arm_plant_sim rodr-bag; do
 done
 out="${out:-$(mktemp -d /tmp/rodr-rt-XXXXXX)}"
 mkdir -p "$out"
+# enclave NAME: the --ros-args words giving a process its enclave (none unless --secure).
+enclave() { [ "$secure" = 1 ] && echo "--enclave /rodr/$1" || true; }
+if [ "$secure" = 1 ]; then
+  [ -d "$out/keystore/enclaves" ] || "$root/launch_scripts/make_keystore.sh" "$out/keystore" >/dev/null
+  export ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce ROS_SECURITY_KEYSTORE="$out/keystore"
+fi
 nsA="rodr-plant-$$" nsB="rodr-ctl-$$"
 pids=()
 cleanup() {
@@ -87,15 +96,17 @@ one_run() {
   if [ "$two" = 1 ]; then export -n ROS_LOCALHOST_ONLY 2>/dev/null || true; unset ROS_LOCALHOST_ONLY
   else export ROS_LOCALHOST_ONLY=1; fi
   export ROS_DOMAIN_ID=$domain
-  in_ns ctl "$bin/rodr-bag" --quiet record -o "$dir/run.mcap" --scenario realtime >"$dir/rec.out" 2>"$dir/rec.err" &
+  # shellcheck disable=SC2046
+  in_ns ctl "$bin/rodr-bag" --quiet record -o "$dir/run.mcap" --scenario realtime \
+    $( [ "$secure" = 1 ] && echo "--ros-args $(enclave rodr_bag)" ) >"$dir/rec.out" 2>"$dir/rec.err" &
   local rec=$!; pids+=("$rec")
   # shellcheck disable=SC2086
-  in_ns ctl "${chrt[@]}" "$bin/rodr_controller" --ros-args $ctl_args >"$dir/ctl.out" 2>"$dir/ctl.err" &
+  in_ns ctl "${chrt[@]}" "$bin/rodr_controller" --ros-args $ctl_args $(enclave rodr_controller) >"$dir/ctl.out" 2>"$dir/ctl.err" &
   local ctl=$!; pids+=("$ctl")
   local busy_pid=""
   if [ "$busy" = 1 ]; then (while :; do :; done) & busy_pid=$!; pids+=("$busy_pid"); fi
   # shellcheck disable=SC2086
-  (in_ns plant "${chrt[@]}" "$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" $plant_args >"$dir/plant.out" 2>"$dir/plant.err") || true
+  (in_ns plant "${chrt[@]}" "$bin/arm_plant_sim" --ros-args -p "duration_s:=$dur" $plant_args $(enclave arm_plant_sim) >"$dir/plant.out" 2>"$dir/plant.err") || true
   [ -n "$busy_pid" ] && kill "$busy_pid" 2>/dev/null || true
   kill -INT "$ctl" "$rec" 2>/dev/null || true
   wait "$ctl" || true
@@ -111,7 +122,7 @@ def last_json(path):
     except OSError:
         return {}
 s, c, p = last_json(f"{d}/summary.json"), last_json(f"{d}/ctl.out"), last_json(f"{d}/plant.out")
-row = {"run": i,
+row = {"run": i, "secure": os.environ.get("ROS_SECURITY_ENABLE") == "true",
        "max_error_last_period_m": s.get("max_error_norm_last_period_m"),
        "final_error_m": s.get("final_error_norm_m"),
        "settle_time_s": s.get("settle_time_s"),
