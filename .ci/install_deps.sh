@@ -5,8 +5,12 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 # iproute2 + util-linux: the loopback-only network namespace (ip, unshare); nftables: packet loss on
 # the two-host link (tests, bench); fonts-dejavu-core: plot text; openssl: the SROS2 keystore script;
-# libssl-dev + pkg-config: the openssl crate (RustDDS's DDS Security, rodr_ros's keystore checks).
-pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl libssl-dev pkg-config)
+# libssl-dev + pkg-config: the openssl crate (RustDDS's DDS Security, rodr_ros's keystore checks);
+# libfastrtps-dev + fastddsgen + g++ + default-jre-headless (fastddsgen is Java but does not depend
+# on a runtime): interop/secure_peer, the secured Fast DDS 2.9 peer that
+# bags/tests/dds_security_peer.rs builds (Debian's Fast DDS has the DDS Security plugins).
+pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl libssl-dev pkg-config
+  libfastrtps-dev fastddsgen g++ default-jre-headless)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -20,30 +20,42 @@
 # Cyclone-mapping bridge, which would need both ways), and calling the others' (the recorder, node
 # rodr_bag_recorder, reads the nodes' parameters).
 #
-# Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D] [--data-protection K]
+# Usage: launch_scripts/make_keystore.sh KEYSTORE [--days N] [--domain-max D] [--data-protection K] [--peer NAME]...
 #   --days N             validity of certificates and permissions (default 3650)
-#   --domain-max D       the permissions grant domains 0..D (default 232)
+#   --domain-max D       the permissions grant domains 0..D (default 232; Cyclone DDS 0.10's
+#                        governance parser refuses a domain id above 230)
 #   --data-protection K  NONE (default) | SIGN | ENCRYPT: governance's data_protection_kind
+#   --peer NAME          also an enclave /rodr/NAME for a plain DDS peer that only subscribes:
+#                        rt/joint_states, rt/motor_voltages, rt/rodr_controller/reference, rt/clock,
+#                        rt/rosout, rt/parameter_events; it publishes nothing (interop/secure_peer)
 # Exit 2 on bad arguments or an existing KEYSTORE/enclaves; 1 if openssl fails.
 set -euo pipefail
 
-usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 [ $# -ge 1 ] || usage
 ks="$1"; shift
 days=3650
 domain_max=232
 data_protection=NONE
+peers=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --days) days="${2:?--days needs a value}"; shift 2 ;;
     --domain-max) domain_max="${2:?--domain-max needs a value}"; shift 2 ;;
     --data-protection) data_protection="${2:?--data-protection needs a value}"; shift 2 ;;
+    --peer) peers+=("${2:?--peer needs a name}"); shift 2 ;;
     *) echo "make_keystore.sh: unknown argument $1" >&2; usage ;;
   esac
 done
 case "$days" in ''|*[!0-9]*) echo "make_keystore.sh: --days $days: a positive integer" >&2; exit 2 ;; esac
 case "$domain_max" in ''|*[!0-9]*) echo "make_keystore.sh: --domain-max $domain_max: 0-232" >&2; exit 2 ;; esac
 case "$data_protection" in NONE|SIGN|ENCRYPT) ;; *) echo "make_keystore.sh: --data-protection $data_protection: NONE, SIGN or ENCRYPT" >&2; exit 2 ;; esac
+for p in ${peers[@]+"${peers[@]}"}; do
+  case "$p" in
+    ''|*[!A-Za-z0-9_]*) echo "make_keystore.sh: --peer $p: letters, digits and _ only" >&2; exit 2 ;;
+    rodr_controller|arm_plant_sim|rodr_bag) echo "make_keystore.sh: --peer $p: that enclave is the node's" >&2; exit 2 ;;
+  esac
+done
 if [ "$days" -lt 1 ] || [ "$domain_max" -gt 232 ]; then
   echo "make_keystore.sh: --days >= 1, --domain-max <= 232" >&2; exit 2
 fi
@@ -119,13 +131,16 @@ services() { # services NODE: its parameter services, served (sub requests, pub 
   done
 }
 
-enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node names)" [NODE]
+enclave() { # enclave NAME "PUB TOPICS" "SUB TOPICS" "SERVICES CALLED (node names)" [NODE] [bare]
   # NODE: the node's name if not NAME (its own parameter services are rq/NODE/..., rr/NODE/...).
+  # bare: not a ros2-client node: exactly the topics given (no common ones, no parameter services).
   local name="$1" path="/rodr/$1" dir="$ks/enclaves/rodr/$1" node_name="${5:-$1}"
   local -a pubs subs
   read -r -a pubs <<<"$2"; read -r -a subs <<<"$3"
-  pubs+=("${common_pub[@]}"); subs+=("${common_sub[@]}")
-  for s in $(services "$node_name"); do subs+=("rq/${s}Request"); pubs+=("rr/${s}Reply"); done
+  if [ "${6:-}" != bare ]; then
+    pubs+=("${common_pub[@]}"); subs+=("${common_sub[@]}")
+    for s in $(services "$node_name"); do subs+=("rq/${s}Request"); pubs+=("rr/${s}Reply"); done
+  fi
   for node in $4; do
     for s in $(services "$node"); do pubs+=("rq/${s}Request"); subs+=("rr/${s}Reply"); done
   done
@@ -166,4 +181,10 @@ enclave arm_plant_sim "rt/joint_states rt/clock" "rt/motor_voltages rt/rodr_cont
 # nodes' parameter services.
 enclave rodr_bag "" "rt/joint_states rt/clock rt/motor_voltages rt/rodr_controller/reference rt/rosout" \
   "rodr_controller arm_plant_sim" rodr_bag_recorder
-echo "keystore ready: $ks (enclaves /rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag)"
+# Plain DDS peers (--peer): subscribe only, no ros2-client topics.
+extra=""
+for p in ${peers[@]+"${peers[@]}"}; do
+  enclave "$p" "" "rt/joint_states rt/motor_voltages rt/rodr_controller/reference rt/clock rt/rosout rt/parameter_events" "" "" bare
+  extra="$extra, /rodr/$p"
+done
+echo "keystore ready: $ks (enclaves /rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag$extra)"

@@ -31,62 +31,8 @@ use rodr_ros::{context_secured, ros_args, DdsConfig, DiscoveryRange, NodeSpec, R
 use ros2_client::{Context, Publisher, Subscription};
 use rustdds::dds::statusevents::{DomainParticipantStatusEvent, StatusEvented};
 use rustdds::RTPSEntity;
+use support::security::*;
 use support::*;
-
-/// A keystore from launch_scripts/make_keystore.sh in `dir/name`.
-fn keystore(dir: &Path, name: &str) -> PathBuf {
-    let ks = dir.join(name);
-    let out = std::process::Command::new("bash")
-        .arg(root().join("launch_scripts/make_keystore.sh"))
-        .arg(&ks)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    ks
-}
-
-/// `ROS_SECURITY_*` for `ks`, Enforce.
-fn enforce(ks: &Path) -> Vec<(&'static str, String)> {
-    vec![
-        ("ROS_SECURITY_ENABLE", "true".into()),
-        ("ROS_SECURITY_STRATEGY", "Enforce".into()),
-        ("ROS_SECURITY_KEYSTORE", ks.display().to_string()),
-    ]
-}
-
-fn env_refs<'a>(env: &'a [(&'static str, String)]) -> Vec<(&'static str, &'a str)> {
-    env.iter().map(|(k, v)| (*k, v.as_str())).collect()
-}
-
-/// Where a process runs: its domain, scratch folder and environment.
-struct At<'a> {
-    domain: u32,
-    dir: &'a Path,
-    env: &'a [(&'static str, String)],
-}
-
-/// `program` (a workspace binary, or rodr-bag with `pre` before `--ros-args`) with the enclave
-/// `/rodr/<enclave>`, `params` as `-p`, and `env`.
-fn secured(
-    name: &str,
-    program: &Path,
-    pre: &[&str],
-    enclave: &str,
-    params: &[&str],
-    at: &At,
-) -> Proc {
-    let enclave = format!("/rodr/{enclave}");
-    let mut args: Vec<&str> = pre.to_vec();
-    args.extend(["--ros-args", "--enclave", &enclave]);
-    for p in params {
-        args.extend(["-p", p]);
-    }
-    Proc::spawn_env(name, program, &args, at.domain, at.dir, &env_refs(at.env))
-}
 
 /// A plain (unsecured) RustDDS participant on `domain`, loopback only, that counts the
 /// participants it discovers.
@@ -283,8 +229,8 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     }
     let dir = scratch("secured-lockstep");
     let domain: u16 = 171;
-    let ks = keystore(&dir, "keystore");
-    let other = keystore(&dir, "other");
+    let ks = keystore(&dir, "keystore", &[]);
+    let other = keystore(&dir, "other", &[]);
     let env = enforce(&ks);
     let duration_s = 3.0;
 
@@ -394,13 +340,7 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
         "plant: {p}\ncontroller: {c}\nrecorder: {r}\nplain intruder: {plain_n:?}\n\
          authenticated reader: {reader_n:?}, its publisher refused: {refusal}\nforger: {forger_n:?}"
     );
-    for (who, proc) in [("controller", &ctl), ("plant", &plant), ("recorder", &rec)] {
-        assert!(
-            proc.stderr().contains("security: enclave /rodr/"),
-            "{who} did not load its enclave: {}",
-            proc.stderr()
-        );
-    }
+    assert_enclave_loaded(&[&ctl, &plant, &rec]);
 
     // The run is the offline run, one command per sample, bit for bit: nothing forged got in.
     let scenario = offline::scenario("paper-sim1")
@@ -474,13 +414,6 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     }
 }
 
-fn stop_all(procs: &mut [&mut Proc]) {
-    for p in procs.iter_mut() {
-        let s = p.interrupt(Duration::from_secs(30));
-        assert!(s.success(), "{} exited with {s:?}: {}", p.name, p.stderr());
-    }
-}
-
 /// Runs the controller with enclave `/rodr/<enclave>` and `env`; it must exit 2 within 10 s
 /// with `needles` in its error. Returns the time it took.
 fn refused(
@@ -523,8 +456,8 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
     let domain: u16 = 172;
     let d = u32::from(domain);
     let mut listener = Listener::new(domain);
-    let ks = keystore(&dir, "keystore");
-    let other = keystore(&dir, "other");
+    let ks = keystore(&dir, "keystore", &[]);
+    let other = keystore(&dir, "other", &[]);
     let env = enforce(&ks);
     let at = At {
         domain: d,

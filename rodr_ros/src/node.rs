@@ -276,9 +276,9 @@ impl RosNode {
             args.stdout_logs.unwrap_or(true),
         );
         // The parameter services in rmw_cyclonedds_cpp's mapping too (see `param_bridge`), but
-        // not in a secured participant: the bridge reads and writes the services' own topics, and
-        // a RustDDS 0.15.1 writer matched with a reader of its own participant cannot encode for
-        // it and then sends to nobody (the Fast DDS mapping's replies would never leave).
+        // not in a secured participant: the bridge reads the services' own request topics, and a
+        // secured RustDDS 0.15.1 writer delivers nothing to a participant with two readers of its
+        // topic (benches/secured_matching.rs), so no request of either mapping would arrive.
         let param_bridge = if crate::context::is_secured(context) {
             logger.info(
                 "security: parameter services in rmw_fastrtps's mapping only (no Cyclone-mapping \

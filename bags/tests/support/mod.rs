@@ -5,6 +5,8 @@
 
 use std::path::PathBuf;
 
+pub mod security;
+
 pub use test_support::*;
 
 /// `rodr-bag` as built for this test.
