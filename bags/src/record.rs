@@ -67,7 +67,10 @@ use crate::writer::{BagWriter, ChannelId, Compression, WriterOptions};
 /// taken (`TopicCache::remove_changes_before` trims only beyond the history depth), about 300 bytes
 /// each plus the 256 KiB receive buffers their payloads share. At 20,000 the recorder of a lockstep
 /// run held 24 MB of taken samples and 11 MB of receive buffers (heaptrack, peak), 55-72 MB RSS.
+/// The default of [`RecordOptions::reader_depth`] (`--reader-depth`).
 pub const READER_DEPTH: usize = 4_096;
+/// The largest `--reader-depth`.
+pub const MAX_READER_DEPTH: usize = 1_000_000;
 /// How often the file is flushed.
 pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
 /// How often a parameter request is sent again while unanswered.
@@ -105,6 +108,9 @@ pub struct RecordOptions {
     pub overwrite: bool,
     /// ROS arguments (`--ros-args --enclave /rodr/rodr_bag ...`), after the recorder's own.
     pub ros_args: Vec<String>,
+    /// History depth of every reader ([`READER_DEPTH`]: slack against loss, and memory),
+    /// 1..=[`MAX_READER_DEPTH`].
+    pub reader_depth: usize,
 }
 
 impl RecordOptions {
@@ -123,6 +129,7 @@ impl RecordOptions {
             max_duration_s: None,
             overwrite: false,
             ros_args: Vec::new(),
+            reader_depth: READER_DEPTH,
         }
     }
 }
@@ -374,6 +381,7 @@ pub struct Recorder {
     no_publisher_checked: bool,
     errors: u64,
     started: Instant,
+    reader_depth: usize,
     node: RosNode,
 }
 
@@ -403,6 +411,12 @@ impl Recorder {
                 "`{extra}` after --ros-args: rodr-bag record's own options go before --ros-args"
             )));
         }
+        if !(1..=MAX_READER_DEPTH).contains(&opts.reader_depth) {
+            return Err(BagError::Usage(format!(
+                "--reader-depth {}: 1 to {MAX_READER_DEPTH}",
+                opts.reader_depth
+            )));
+        }
         let requested = resolve_topics(&args, &opts.topics)?;
         // Security (SROS2) before the bag and before DDS: an unusable enclave exits 2 and leaves
         // no file behind.
@@ -422,6 +436,11 @@ impl Recorder {
         } else {
             BagWriter::create_new_with(&opts.output, writer_opts)?
         };
+        // One malloc arena before DDS's threads start: 27 MB instead of 31 MB of RSS in a
+        // lockstep run at ~2,500 samples/s (bench/soak.sh; rodr_ros::realtime).
+        if let Err(w) = rodr_ros::realtime::limit_malloc_arenas(1) {
+            eprintln!("rodr-bag: warning: {w}");
+        }
         let ctx = rodr_ros::context_secured(&dds, &security, RECORDER_NODE)?;
         let node = RosNode::new(&ctx, NodeSpec::new(RECORDER_NODE), &args)?;
         let wanted: Vec<String> = if requested.is_empty() {
@@ -447,6 +466,7 @@ impl Recorder {
             fetched: Vec::new(),
             errors: 0,
             started: Instant::now(),
+            reader_depth: opts.reader_depth,
         };
         let domain = rec.node.node().domain_id();
         let mut meta = BTreeMap::new();
@@ -495,7 +515,7 @@ impl Recorder {
         offered: &QosProfile,
         reader: &QosProfile,
     ) -> Result<()> {
-        let reader_qos = dds::deep_reader(reader, READER_DEPTH);
+        let reader_qos = dds::deep_reader(reader, self.reader_depth);
         let sub = self.node.raw_subscription(topic, ros_type, &reader_qos)?;
         let yaml = qos::offered_qos_yaml(offered);
         let channel = self.bag()?.add_channel(topic, ros_type, "", &yaml)?;

@@ -349,3 +349,17 @@ fn record_warns_about_a_writer_it_cannot_match() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn record_refuses_a_reader_depth_out_of_range_before_any_file() {
+    let dir = scratch("record-depth");
+    let bag = dir.join("never.mcap");
+    for depth in ["0", "1000001", "-5", "many"] {
+        let arg = format!("--reader-depth={depth}");
+        let (code, _, err) =
+            run_rodr_bag(&["--quiet", "record", "-o", bag.to_str().unwrap(), &arg]);
+        assert_eq!(code, Some(2), "--reader-depth {depth}: {err}");
+        assert!(err.contains("--reader-depth"), "{err}");
+        assert!(!bag.exists(), "--reader-depth {depth} left a file");
+    }
+}

@@ -419,6 +419,11 @@ fn real_time_scheduling_is_applied_to_every_thread_or_warned() {
         let log = p.stderr();
         // A CPU that does not exist: a warning naming the parameter, and the node goes on.
         assert!(log.contains("realtime.cpu: cannot pin"), "{log}");
+        // The default realtime.malloc_arenas, applied with the rest.
+        assert!(
+            log.contains("real time: at most 1 malloc arena(s)"),
+            "{log}"
+        );
         let policies = thread_policies(p.pid);
         assert!(policies.len() >= 4, "{policies:?}");
         if root {

@@ -1,6 +1,11 @@
 //! Real-time scheduling of a node's loop thread, as ros2_control's controller manager offers it:
 //! `realtime.priority` (SCHED_FIFO 1-99, 0 = the normal scheduler), `realtime.cpu` (pin the
-//! thread to one CPU, -1 = any) and `realtime.lock_memory` (mlockall: no page faults later).
+//! thread to one CPU, -1 = any) and `realtime.lock_memory` (mlockall: no page faults later);
+//! and `realtime.malloc_arenas` (glibc's `M_ARENA_MAX`, default 1): each thread that allocates
+//! gets a malloc arena of its own by default, and each arena keeps what it once held, so one
+//! arena makes a node 2-4 MB smaller (real time at 1 kHz, one run each: controller 21.2 → 17.9 MB,
+//! plant 22.8 → 18.9 MB RSS, state age unchanged; lockstep 1-6 % fewer samples/s). 0 = glibc's
+//! default (8 per core).
 //!
 //! Each request that the system refuses becomes a warning saying what to grant; the node goes on
 //! with what it got.
@@ -20,19 +25,28 @@ pub struct RealtimeSettings {
     /// Busy-wait this long before an expected event instead of sleeping through it (a sleep on
     /// this machine wakes ~80 µs late), µs; 0 = off. Costs up to spin/σ of a core.
     pub spin_us: u32,
+    /// glibc malloc arenas at most (`M_ARENA_MAX`); 0 = glibc's default.
+    pub malloc_arenas: u32,
 }
 
-/// The three parameters with their defaults (off).
+/// The default of `realtime.malloc_arenas`.
+pub const DEFAULT_MALLOC_ARENAS: i64 = 1;
+
+/// The parameters with their defaults (scheduling off, one malloc arena).
 pub fn declared() -> Vec<(String, ParamValue)> {
     vec![
         ("realtime.priority".into(), ParamValue::Integer(0)),
         ("realtime.cpu".into(), ParamValue::Integer(-1)),
         ("realtime.lock_memory".into(), ParamValue::Bool(false)),
         ("realtime.spin_us".into(), ParamValue::Integer(0)),
+        (
+            "realtime.malloc_arenas".into(),
+            ParamValue::Integer(DEFAULT_MALLOC_ARENAS),
+        ),
     ]
 }
 
-/// Checks one of the three parameters' values (`None`: not one of them).
+/// Checks one of these parameters' values (`None`: not one of them).
 pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
     let r = match (name, value) {
         ("realtime.priority", ParamValue::Integer(p)) if (0..=99).contains(p) => Ok(()),
@@ -45,6 +59,10 @@ pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
         ("realtime.lock_memory", v) => Err(format!("{v:?}: true or false")),
         ("realtime.spin_us", ParamValue::Integer(us)) if (0..=100_000).contains(us) => Ok(()),
         ("realtime.spin_us", v) => Err(format!("{v:?}: microseconds 0 (off) to 100000")),
+        ("realtime.malloc_arenas", ParamValue::Integer(n)) if (0..=1024).contains(n) => Ok(()),
+        ("realtime.malloc_arenas", v) => Err(format!(
+            "{v:?}: malloc arenas 1-1024, or 0 for glibc's default"
+        )),
         _ => return None,
     };
     Some(r)
@@ -67,6 +85,9 @@ impl RealtimeSettings {
             spin_us: int("realtime.spin_us")
                 .and_then(|u| u32::try_from(u).ok())
                 .unwrap_or(0),
+            malloc_arenas: int("realtime.malloc_arenas")
+                .and_then(|n| u32::try_from(n).ok())
+                .unwrap_or(0),
         }
     }
 
@@ -76,6 +97,9 @@ impl RealtimeSettings {
     /// core, FIFO on the control threads alone 3.3e-2 m, on every thread 3.6e-4 m).
     pub fn apply_to_process(&self) -> Vec<Result<String, String>> {
         let mut out = Vec::new();
+        if self.malloc_arenas > 0 {
+            out.push(limit_malloc_arenas(self.malloc_arenas));
+        }
         if self.lock_memory {
             out.push(lock_memory());
         }
@@ -102,6 +126,30 @@ impl RealtimeSettings {
     /// The busy-wait margin.
     pub fn spin(&self) -> std::time::Duration {
         std::time::Duration::from_micros(u64::from(self.spin_us))
+    }
+}
+
+/// At most `n` glibc malloc arenas (`mallopt(M_ARENA_MAX, n)`), before the threads that would
+/// create them start; elsewhere than glibc, a warning.
+#[allow(unsafe_code)]
+pub fn limit_malloc_arenas(n: u32) -> Result<String, String> {
+    #[cfg(target_env = "gnu")]
+    {
+        let n_c = libc::c_int::try_from(n).map_err(|_| format!("{n} malloc arenas: too many"))?;
+        // SAFETY: mallopt only sets a malloc parameter; any value is valid to pass.
+        if unsafe { libc::mallopt(libc::M_ARENA_MAX, n_c) } == 1 {
+            Ok(format!("at most {n} malloc arena(s)"))
+        } else {
+            Err(format!(
+                "mallopt(M_ARENA_MAX, {n}) failed: malloc arenas unchanged"
+            ))
+        }
+    }
+    #[cfg(not(target_env = "gnu"))]
+    {
+        Err(format!(
+            "realtime.malloc_arenas {n}: not glibc, malloc arenas unchanged"
+        ))
     }
 }
 
@@ -195,11 +243,43 @@ mod tests {
             Some(Err(_))
         ));
         assert_eq!(check("sigma_s", &ParamValue::Double(0.001)), None);
+        for (n, ok) in [
+            (0, true),
+            (1, true),
+            (1024, true),
+            (-1, false),
+            (1025, false),
+        ] {
+            let r = check("realtime.malloc_arenas", &ParamValue::Integer(n));
+            assert_eq!(r.map(|r| r.is_ok()), Some(ok), "{n}");
+        }
+        assert!(matches!(
+            check("realtime.malloc_arenas", &ParamValue::Bool(true)),
+            Some(Err(_))
+        ));
+        // The defaults: scheduling off, one malloc arena.
         let m: BTreeMap<String, ParamValue> = declared().into_iter().collect();
         assert_eq!(
             RealtimeSettings::from_params(&m),
-            RealtimeSettings::default()
+            RealtimeSettings {
+                malloc_arenas: 1,
+                ..RealtimeSettings::default()
+            }
         );
+    }
+
+    #[test]
+    fn the_malloc_arenas_are_limited_before_the_rest() {
+        let s = RealtimeSettings {
+            malloc_arenas: 2,
+            ..RealtimeSettings::default()
+        };
+        let done = s.apply_to_process();
+        assert_eq!(done.len(), 1, "{done:?}");
+        #[cfg(target_env = "gnu")]
+        assert_eq!(done[0], Ok("at most 2 malloc arena(s)".to_string()));
+        // glibc's default: nothing to do.
+        assert!(RealtimeSettings::default().apply_to_process().is_empty());
     }
 
     #[test]

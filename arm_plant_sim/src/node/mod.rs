@@ -45,7 +45,7 @@ ACTUATION (both modes; lockstep simulates the delay exactly as the offline runne
   actuation.extra_delay_s [0, 0]  real time: hold each arriving command a further delay drawn
                         uniformly from [min, max] s (an emulated network; seeded by disturbance.seed)
   realtime.priority 0 (SCHED_FIFO 1-99, every thread) · realtime.cpu -1 · realtime.lock_memory false
-  realtime.spin_us 0 (busy-wait this long before each period's end)
+  realtime.spin_us 0 (busy-wait this long before each period's end) · realtime.malloc_arenas 1 (0 = glibc's default)
 
 PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_s)
   sigma_s 0.001 · link.mass_kg [15, 6] · link.length_m [1, 1] · link.com_m [0.5, 0.5]

@@ -144,6 +144,12 @@ enum Command {
         /// Replace the output file if it exists (else an existing file is refused).
         #[arg(long)]
         overwrite: bool,
+        /// History depth of each topic's reader: how many samples may arrive while the recorder
+        /// is not taking before one is lost (4,096: 1.4 s at 3,000 samples/s), and most of its
+        /// memory (RustDDS keeps that many taken samples per topic and the receive buffers they
+        /// share: about 2 MB per 1,000 in lockstep).
+        #[arg(long, default_value_t = bags::record::READER_DEPTH, value_name = "N")]
+        reader_depth: usize,
     },
     /// Play a bag over DDS with its recorded timing.
     Play {
@@ -398,8 +404,10 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
             compression,
             max_duration,
             overwrite,
+            reader_depth,
         } => {
             let mut opts = RecordOptions::new(output);
+            opts.reader_depth = reader_depth;
             opts.ros_args = std::mem::take(&mut ros_args);
             opts.overwrite = overwrite;
             opts.topics = topics;

@@ -79,6 +79,7 @@ PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*
   realtime.cpu              int       -1      pin the control thread to this CPU (-1 = any)
   realtime.lock_memory      bool      false   mlockall
   realtime.spin_us          int       0       busy-wait this long before a sample is due
+  realtime.malloc_arenas    int       1       glibc malloc arenas at most (0 = glibc's default)
   qos.reliability           string    reliable  /joint_states reader: reliable | best_effort
   qos.depth                 int       10      /joint_states reader: keep-last depth (1-10000)
   use_sim_time              bool      false
