@@ -25,6 +25,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use msgs::{Clock, Time};
+use rodr_ros::security::{check_enclave, SecurityConfig};
 use rodr_ros::{qos, raw::RawMessage, ros_args, NodeSpec, RawPublisher, RosError, RosNode};
 use ros2_client::QosProfile;
 use serde::Serialize;
@@ -32,6 +33,21 @@ use serde::Serialize;
 use crate::dds;
 use crate::error::{BagError, Result};
 use crate::reader::Bag;
+
+/// The player's node name (its SROS2 enclave is `/rodr/rodr_bag_player`,
+/// launch_scripts/make_keystore.sh).
+pub const PLAYER_NODE: &str = "rodr_bag_player";
+
+/// The player's context: SROS2 from `ROS_SECURITY_*` and `--enclave` as rcl does, the enclave
+/// checked before any DDS entity exists (an unusable one is an error, exit 2).
+fn secured_context(args: &ros_args::RosArgs) -> Result<ros2_client::Context> {
+    let dds = rodr_ros::DdsConfig::from_env()?;
+    let security = SecurityConfig::from_env(args.enclave.as_deref()).map_err(RosError::from)?;
+    if let SecurityConfig::Enabled { dir, .. } = &security {
+        check_enclave(dir, dds.domain_id).map_err(RosError::from)?;
+    }
+    Ok(rodr_ros::context_secured(&dds, &security, PLAYER_NODE)?)
+}
 
 /// How long the writers stay after the last message has been acknowledged.
 pub const LINGER_AFTER_LAST: Duration = Duration::from_millis(800);
@@ -61,6 +77,9 @@ pub struct PlayOptions {
     pub wait_timeout_s: f64,
     /// Sleep before the first message (s).
     pub delay_s: f64,
+    /// ROS arguments after the player's own (`--ros-args --enclave /rodr/rodr_bag_player`,
+    /// remaps); security (SROS2) as the nodes take it.
+    pub ros_args: Vec<String>,
 }
 
 impl Default for PlayOptions {
@@ -75,6 +94,7 @@ impl Default for PlayOptions {
             wait_for_readers: 0,
             wait_timeout_s: 30.0,
             delay_s: 0.0,
+            ros_args: Vec::new(),
         }
     }
 }
@@ -247,14 +267,20 @@ pub fn play(
     }
     let waited = waited_topics(&selected_topics(bag, &selected), &opts.topics);
 
-    let ctx = rodr_ros::ros_context()?;
     let mut argv: Vec<String> = vec!["--ros-args".into(), "--disable-rosout-logs".into()];
     for r in &opts.remaps {
         argv.push("-r".into());
         argv.push(r.clone());
     }
-    let args = ros_args::parse(&argv, "rodr_bag_player").map_err(RosError::from)?;
-    let mut node = RosNode::new(&ctx, NodeSpec::new("rodr_bag_player"), &args)?;
+    argv.extend(opts.ros_args.iter().cloned());
+    let args = ros_args::parse(&argv, PLAYER_NODE).map_err(RosError::from)?;
+    if let Some(extra) = args.rest.first() {
+        return Err(BagError::Usage(format!(
+            "`{extra}` after --ros-args: rodr-bag play's own options go before --ros-args"
+        )));
+    }
+    let ctx = secured_context(&args)?;
+    let mut node = RosNode::new(&ctx, NodeSpec::new(PLAYER_NODE), &args)?;
     // One writer per channel index.
     let mut outs: BTreeMap<usize, Out> = BTreeMap::new();
     for &i in &selected {

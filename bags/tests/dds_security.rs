@@ -412,6 +412,84 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     for node in [plain, reader, forger] {
         node.shutdown();
     }
+    secured_play(&bag, &at);
+}
+
+/// `rodr-bag play` with an enclave: the recorder's (subscribe only) may not play
+/// `/joint_states`; the player's plays the secured run's states to a second secured recorder,
+/// which gets every one of them, the same bytes.
+fn secured_play(bag: &Path, at: &At) {
+    let play = |name: &str, enclave: &str, waited: &str| {
+        secured(
+            name,
+            &rodr_bag(),
+            &[
+                "--quiet",
+                "play",
+                bag.to_str().unwrap(),
+                "--topics",
+                "/joint_states",
+                "--wait-for-readers",
+                waited,
+                "--wait-timeout",
+                "60",
+            ],
+            enclave,
+            &[],
+            at,
+        )
+    };
+    let mut refused = play("player-refused", "rodr_bag", "0");
+    let s = refused.wait(Duration::from_secs(60));
+    assert!(!s.success(), "{}", refused.stderr());
+    assert!(
+        refused.stderr().contains("not allowed by security"),
+        "{}",
+        refused.stderr()
+    );
+    let replayed = at.dir.join("replayed.mcap");
+    let mut rec = secured(
+        "recorder-2",
+        &rodr_bag(),
+        &[
+            "--quiet",
+            "record",
+            "-o",
+            replayed.to_str().unwrap(),
+            "--topics",
+            "/joint_states",
+        ],
+        "rodr_bag",
+        &[],
+        at,
+    );
+    wait_for(
+        Duration::from_secs(60),
+        &[&rec],
+        "the second recorder",
+        || rec.stderr().contains("recording /"),
+    );
+    let mut player = play("player", "rodr_bag_player", "1");
+    let s = player.wait(Duration::from_secs(120));
+    assert!(s.success(), "{}", player.stderr());
+    stop_all(&mut [&mut rec]);
+    assert_enclave_loaded(&[&player, &rec]);
+    let states = |p: &Path| -> Vec<Vec<u8>> {
+        let b = Bag::open(p).unwrap();
+        let out = b
+            .messages_on(&["/joint_states"])
+            .unwrap()
+            .map(|m| m.unwrap().data)
+            .collect();
+        out
+    };
+    let (played, got) = (states(bag), states(&replayed));
+    assert_eq!(played.len(), 3000);
+    assert_eq!(got.len(), played.len(), "{}", rec.last_json());
+    assert!(
+        got == played,
+        "the replayed states differ from the recorded ones"
+    );
 }
 
 /// Runs the controller with enclave `/rodr/<enclave>` and `env`; it must exit 2 within 10 s

@@ -11,7 +11,12 @@ use std::process::Command;
 
 use support::root;
 
-const ENCLAVES: [&str; 3] = ["rodr_controller", "arm_plant_sim", "rodr_bag"];
+const ENCLAVES: [&str; 4] = [
+    "rodr_controller",
+    "arm_plant_sim",
+    "rodr_bag",
+    "rodr_bag_player",
+];
 const FILES: [&str; 7] = [
     "cert.pem",
     "key.pem",
@@ -124,10 +129,11 @@ fn the_keystore_has_sros2_layout_valid_signatures_and_the_grants() {
     }
     let xml =
         |name: &str| std::fs::read_to_string(enclave(&ks, name).join("permissions.xml")).unwrap();
-    let (ctl, plant, bag) = (
+    let (ctl, plant, bag, player) = (
         xml("rodr_controller"),
         xml("arm_plant_sim"),
         xml("rodr_bag"),
+        xml("rodr_bag_player"),
     );
     let has = |list: &[String], t: &str| list.iter().any(|x| x == t);
     // Only the controller may move the motors; only the plant (or a driver) states the arm.
@@ -140,12 +146,23 @@ fn the_keystore_has_sros2_layout_valid_signatures_and_the_grants() {
         assert!(!has(&topics(&bag, "publish"), t));
         assert!(has(&topics(&bag, "subscribe"), t));
     }
+    // The player publishes every topic it may play, and reads none of them.
+    for t in [
+        "rt/joint_states",
+        "rt/clock",
+        "rt/motor_voltages",
+        "rt/rodr_controller/reference",
+    ] {
+        assert!(has(&topics(&player, "publish"), t), "player: {t}");
+    }
+    assert!(!has(&topics(&player, "subscribe"), "rt/joint_states"));
     // Every node: discovery info, rosout, parameter events and its own parameter services (the
     // recorder's node is rodr_bag_recorder).
     for (name, node, x) in [
         ("rodr_controller", "rodr_controller", &ctl),
         ("arm_plant_sim", "arm_plant_sim", &plant),
         ("rodr_bag", "rodr_bag_recorder", &bag),
+        ("rodr_bag_player", "rodr_bag_player", &player),
     ] {
         let p = topics(x, "publish");
         for t in ["ros_discovery_info", "rt/rosout", "rt/parameter_events"] {

@@ -173,7 +173,12 @@ fn enclave_names_follow_rcl() {
 fn a_keystore_from_make_keystore_passes_for_every_enclave() {
     let d = tempfile::tempdir().unwrap();
     let ks = keystore(d.path(), "ks", &[]);
-    for node in ["rodr_controller", "arm_plant_sim", "rodr_bag"] {
+    for node in [
+        "rodr_controller",
+        "arm_plant_sim",
+        "rodr_bag",
+        "rodr_bag_player",
+    ] {
         let s = check_enclave(&enclave_dir(&ks, node), 42).unwrap();
         assert_eq!(s.subject, format!("CN=/rodr/{node}"));
         assert_eq!(s.grant, format!("/rodr/{node}"));

@@ -152,6 +152,10 @@ enum Command {
         reader_depth: usize,
     },
     /// Play a bag over DDS with its recorded timing.
+    ///
+    /// ROS arguments go last: `--ros-args --enclave /rodr/rodr_bag_player` (SROS2 with
+    /// ROS_SECURITY_ENABLE=true; a bad enclave exits 2 before DDS exists; the enclave must grant
+    /// publishing the played topics).
     Play {
         /// A .mcap file or a rosbag2 directory.
         bag: PathBuf,
@@ -300,9 +304,10 @@ fn open(path: &PathBuf, quiet: bool) -> Result<Bag, BagError> {
 
 fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
     let quiet = cli.quiet;
-    if !ros_args.is_empty() && !matches!(cli.command, Command::Record { .. }) {
+    if !ros_args.is_empty() && !matches!(cli.command, Command::Record { .. } | Command::Play { .. })
+    {
         return Err(BagError::Usage(
-            "--ros-args: only `rodr-bag record` takes ROS arguments".to_owned(),
+            "--ros-args: only `rodr-bag record` and `rodr-bag play` take ROS arguments".to_owned(),
         ));
     }
     match cli.command {
@@ -467,6 +472,7 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
                 wait_for_readers,
                 wait_timeout_s: wait_timeout,
                 delay_s: delay,
+                ros_args: std::mem::take(&mut ros_args),
             };
             let pb = progress_bar(quiet, b.message_count(), "playing", false);
             let summary = bags::play::play(
