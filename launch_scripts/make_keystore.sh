@@ -8,8 +8,8 @@
 # governance: no unauthenticated participants, join access control, whole RTPS messages encrypted
 # (rtps_protection_kind ENCRYPT), discovery, liveliness and metadata encrypted, read and write access
 # control on every topic, payload protection --data-protection (default NONE: the payload is inside the
-# encrypted message already, and between two RustDDS 0.15.1 participants SIGN or ENCRYPT of the
-# payload fails to decode every sample, ../shared/notes/ros2-peers.md); permissions (S/MIME signed by the
+# encrypted message already; SIGN and ENCRYPT work between the nodes too, README "Security");
+# permissions (S/MIME signed by the
 # permissions CA, SHA-256, detached, as SROS2 writes them) that let
 #   /rodr/rodr_controller  publish rt/motor_voltages, rt/rodr_controller/reference; subscribe rt/joint_states, rt/clock
 #   /rodr/arm_plant_sim    publish rt/joint_states, rt/clock; subscribe rt/motor_voltages, rt/rodr_controller/reference
