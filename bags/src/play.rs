@@ -25,7 +25,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use msgs::{Clock, Time};
-use rodr_ros::security::{check_enclave, SecurityConfig};
 use rodr_ros::{qos, raw::RawMessage, ros_args, NodeSpec, RawPublisher, RosError, RosNode};
 use ros2_client::QosProfile;
 use serde::Serialize;
@@ -37,17 +36,6 @@ use crate::reader::Bag;
 /// The player's node name (its SROS2 enclave is `/rodr/rodr_bag_player`,
 /// launch_scripts/make_keystore.sh).
 pub const PLAYER_NODE: &str = "rodr_bag_player";
-
-/// The player's context: SROS2 from `ROS_SECURITY_*` and `--enclave` as rcl does, the enclave
-/// checked before any DDS entity exists (an unusable one is an error, exit 2).
-fn secured_context(args: &ros_args::RosArgs) -> Result<ros2_client::Context> {
-    let dds = rodr_ros::DdsConfig::from_env()?;
-    let security = SecurityConfig::from_env(args.enclave.as_deref()).map_err(RosError::from)?;
-    if let SecurityConfig::Enabled { dir, .. } = &security {
-        check_enclave(dir, dds.domain_id).map_err(RosError::from)?;
-    }
-    Ok(rodr_ros::context_secured(&dds, &security, PLAYER_NODE)?)
-}
 
 /// How long the writers stay after the last message has been acknowledged.
 pub const LINGER_AFTER_LAST: Duration = Duration::from_millis(800);
@@ -279,7 +267,8 @@ pub fn play(
             "`{extra}` after --ros-args: rodr-bag play's own options go before --ros-args"
         )));
     }
-    let ctx = secured_context(&args)?;
+    // SROS2 from ROS_SECURITY_* and --enclave; context_secured checks the enclave before DDS.
+    let ctx = rodr_ros::ros_context_for(PLAYER_NODE, args.enclave.as_deref())?;
     let mut node = RosNode::new(&ctx, NodeSpec::new(PLAYER_NODE), &args)?;
     // One writer per channel index.
     let mut outs: BTreeMap<usize, Out> = BTreeMap::new();

@@ -25,7 +25,6 @@ use std::time::{Duration, Instant};
 
 use bags::Bag;
 use msgs::{Float64MultiArray, JointState};
-use rodr_controller::offline;
 use rodr_ros::security::{SecurityConfig, Strategy};
 use rodr_ros::{context_secured, ros_args, DdsConfig, DiscoveryRange, NodeSpec, RosNode};
 use ros2_client::{Context, Publisher, Subscription};
@@ -66,22 +65,6 @@ impl Listener {
         }
         self.seen.len()
     }
-}
-
-/// `k,v0,v1` lines of a plant's command log.
-fn command_log(path: &Path) -> Vec<(u64, f64, f64)> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].parse().unwrap(),
-                f[2].parse().unwrap(),
-            )
-        })
-        .collect()
 }
 
 /// What an intruder did: commands sent, its own commands read back, other samples read.
@@ -294,10 +277,9 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     wait_for(Duration::from_secs(60), &[&rec], "the recorder", || {
         rec.stderr().contains("recording /")
     });
-    let mut ctl = secured(
+    let mut ctl = secured_node(
         "controller",
-        &bin("rodr_controller"),
-        &[],
+        "rodr_controller",
         "rodr_controller",
         &["use_sim_time:=true"],
         &at,
@@ -313,10 +295,9 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     let log = dir.join("commands.csv");
     let log_param = format!("command_log_path:={}", log.display());
     let duration_param = format!("duration_s:={duration_s:?}");
-    let mut plant = secured(
+    let mut plant = secured_node(
         "plant",
-        &bin("arm_plant_sim"),
-        &[],
+        "arm_plant_sim",
         "arm_plant_sim",
         &[
             "use_sim_time:=true",
@@ -343,15 +324,8 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
     assert_enclave_loaded(&[&ctl, &plant, &rec]);
 
     // The run is the offline run, one command per sample, bit for bit: nothing forged got in.
-    let scenario = offline::scenario("paper-sim1")
-        .unwrap()
-        .with_duration(duration_s);
-    let mut expected = Vec::new();
-    offline::run(&scenario, |s| {
-        expected.push((s.k, s.voltage_v[0], s.voltage_v[1]))
-    })
-    .unwrap();
-    let applied = command_log(&log);
+    let expected = offline_commands(duration_s);
+    let applied = parse_command_log(&std::fs::read_to_string(&log).unwrap());
     assert_eq!(applied.len(), expected.len(), "one command per sample");
     for (got, want) in applied.iter().zip(&expected) {
         assert!(
@@ -503,10 +477,9 @@ fn refused(
     dir: &Path,
 ) -> Duration {
     let t0 = Instant::now();
-    let mut p = secured(
+    let mut p = secured_node(
         name,
-        &bin("rodr_controller"),
-        &[],
+        "rodr_controller",
         enclave,
         &["use_sim_time:=true"],
         &At { domain, dir, env },
@@ -656,10 +629,9 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
     // warning, and a good secured one announces itself too.
     let mut permissive_env = env.clone();
     permissive_env[1].1 = "Permissive".into();
-    let mut loose = secured(
+    let mut loose = secured_node(
         "permissive",
-        &bin("rodr_controller"),
-        &[],
+        "rodr_controller",
         "nobody",
         &["use_sim_time:=true"],
         &At {
@@ -667,10 +639,9 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
             ..at
         },
     );
-    let mut good = secured(
+    let mut good = secured_node(
         "good",
-        &bin("rodr_controller"),
-        &[],
+        "rodr_controller",
         "rodr_controller",
         &["use_sim_time:=true"],
         &at,

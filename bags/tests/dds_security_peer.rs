@@ -24,7 +24,6 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use rodr_controller::offline;
 use support::security::*;
 use support::*;
 
@@ -73,11 +72,6 @@ fn secure_peer(test: &str) -> Option<PathBuf> {
         }
         Err((code, why)) => panic!("{test}: interop/secure_peer/build.sh exited {code:?}:\n{why}"),
     }
-}
-
-/// A workspace node with the enclave `/rodr/<enclave>` and `params` as `-p`.
-fn node(name: &str, program: &str, enclave: &str, params: &[&str], at: &At) -> Proc {
-    secured(name, &bin(program), &[], enclave, params, at)
 }
 
 /// The peer with `args` (its options and mode).
@@ -167,7 +161,7 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
         "the peer's readers",
         || echo.stderr().contains("secure_peer: listening"),
     );
-    let mut ctl = node(
+    let mut ctl = secured_node(
         "controller",
         "rodr_controller",
         "rodr_controller",
@@ -178,7 +172,7 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
     // starts once the peer's handshake and matching are done.
     let log = dir.join("commands.csv");
     let log_param = format!("command_log_path:={}", log.display());
-    let mut plant = node(
+    let mut plant = secured_node(
         "plant",
         "arm_plant_sim",
         "arm_plant_sim",
@@ -250,12 +244,10 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
             (d[0].as_f64().unwrap(), d[1].as_f64().unwrap())
         })
         .collect();
-    let scenario = offline::scenario("paper-sim1").unwrap().with_duration(3.0);
-    let mut expected = Vec::new();
-    offline::run(&scenario, |s| {
-        expected.push((s.voltage_v[0], s.voltage_v[1]))
-    })
-    .unwrap();
+    let expected: Vec<(f64, f64)> = offline_commands(3.0)
+        .into_iter()
+        .map(|(_, v1, v2)| (v1, v2))
+        .collect();
     assert_eq!(expected.len(), n);
     assert_eq!(
         commands.len() as u64,
@@ -295,7 +287,7 @@ fn a_secured_fast_dds_plant_is_answered_by_the_secured_controller() {
     };
     let (program, at) = (&setup.program, setup.at());
     let n = 2000;
-    let mut ctl = node(
+    let mut ctl = secured_node(
         "controller",
         "rodr_controller",
         "rodr_controller",

@@ -9,19 +9,6 @@ use rodr_controller::{offline, ControllerKind};
 use std::time::Duration;
 use support::*;
 
-fn parse_log(text: &str) -> Vec<(u64, f64, f64)> {
-    text.lines()
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].parse().unwrap(),
-                f[2].parse().unwrap(),
-            )
-        })
-        .collect()
-}
-
 /// Runs the lockstep pair for `duration_s` of paper-sim1 (plant given `plant_params` too) and
 /// checks that the voltages the plant received equal the offline runner's bit for bit, in order,
 /// one per sample. Returns the plant's and the controller's statistics.
@@ -80,7 +67,7 @@ fn run_contract_against_offline(
     let stats = plant.last_json();
     stop(&mut ctl);
     let ctl_stats = ctl.last_json();
-    let received = parse_log(&std::fs::read_to_string(&log).unwrap());
+    let received = parse_command_log(&std::fs::read_to_string(&log).unwrap());
     let mut expected = Vec::new();
     offline::run(scenario, |r| {
         expected.push((r.k, r.voltage_v[0], r.voltage_v[1]))
@@ -437,7 +424,7 @@ fn a_resend_the_controller_never_saw_does_not_drop_the_next_identical_answer() {
     assert_eq!(p["samples"], 200, "{p}");
     assert_eq!(p["resends"], 2, "{p}");
     assert_eq!(p["dropped_duplicates"], 1, "{p}");
-    let applied = parse_log(&std::fs::read_to_string(&log).unwrap());
+    let applied = parse_command_log(&std::fs::read_to_string(&log).unwrap());
     assert_eq!(applied.len(), 200);
     for (k, v0, v1) in applied {
         let want = fake_answer(k as i64);

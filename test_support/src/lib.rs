@@ -367,6 +367,20 @@ pub fn json_lines(text: &str) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The `k,v0,v1` lines of a plant's `command_log_path` file: sample index and the two voltages.
+pub fn parse_command_log(text: &str) -> Vec<(u64, f64, f64)> {
+    text.lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -52,3 +52,16 @@ pub fn start_recorder(
     );
     rec
 }
+
+/// The offline runner's commands for `duration_s` of paper-sim1: (k, V1, V2) per sample.
+pub fn offline_commands(duration_s: f64) -> Vec<(u64, f64, f64)> {
+    let scenario = rodr_controller::offline::scenario("paper-sim1")
+        .unwrap()
+        .with_duration(duration_s);
+    let mut out = Vec::new();
+    rodr_controller::offline::run(&scenario, |s| {
+        out.push((s.k, s.voltage_v[0], s.voltage_v[1]))
+    })
+    .unwrap();
+    out
+}

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use test_support::{root, Proc};
+use test_support::{bin, root, Proc};
 
 /// A keystore from launch_scripts/make_keystore.sh (with `extra` arguments) in `dir/name`.
 pub fn keystore(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
@@ -61,6 +61,11 @@ pub fn secured(
         args.extend(["-p", p]);
     }
     Proc::spawn_env(name, program, &args, at.domain, at.dir, &env_refs(at.env))
+}
+
+/// The workspace node `program` with the enclave `/rodr/<enclave>` and `params` as `-p`.
+pub fn secured_node(name: &str, program: &str, enclave: &str, params: &[&str], at: &At) -> Proc {
+    secured(name, &bin(program), &[], enclave, params, at)
 }
 
 /// Stops each with SIGINT; each must exit 0 within 30 s.
