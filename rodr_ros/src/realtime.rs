@@ -3,8 +3,9 @@
 //! thread to one CPU, -1 = any) and `realtime.lock_memory` (mlockall: no page faults later);
 //! and `realtime.malloc_arenas` (glibc's `M_ARENA_MAX`, default 1): each thread that allocates
 //! gets a malloc arena of its own by default, and each arena keeps what it once held, so one
-//! arena makes a node 2-4 MB smaller (real time at 1 kHz, one run each: controller 21.2 → 17.9 MB,
-//! plant 22.8 → 18.9 MB RSS, state age unchanged; lockstep 1-6 % fewer samples/s). 0 = glibc's
+//! arena makes a node 3-4 MB smaller (real time at 1 kHz, three runs each: controller 21.2-21.4 →
+//! 17.9-18.0 MB, plant 22.8-22.9 → 18.8-18.9 MB RSS; state age unchanged in one run; lockstep 1-6 %
+//! fewer samples/s in three). 0 = glibc's
 //! default (8 per core).
 //!
 //! Each request that the system refuses becomes a warning saying what to grant; the node goes on
