@@ -365,10 +365,19 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
 
     // The secured recorder's bag: every state, reference and command of the run, the commands
     // the offline ones (the controller's 0 V on leaving may follow).
+    // A state the plant sent again after its resend timeout is recorded again, and so is the
+    // controller's repeated answer: the counts are exact once those are added.
     assert_eq!(r["lost"], serde_json::json!({}), "{r}");
-    for t in ["/joint_states", "/rodr_controller/reference"] {
-        assert_eq!(r["topics"][t], 3000, "{t}: {r}");
-    }
+    let (plant_resends, ctl_resent) = (
+        p["resends"].as_u64().unwrap(),
+        c["resent"].as_u64().unwrap(),
+    );
+    assert_eq!(r["topics"]["/joint_states"], 3000 + plant_resends, "{r}");
+    assert_eq!(
+        r["topics"]["/rodr_controller/reference"],
+        3000 + ctl_resent,
+        "{r}"
+    );
     let b = Bag::open(&bag).unwrap();
     let recorded: Vec<[f64; 2]> = b
         .read_topic::<Float64MultiArray>("/motor_voltages")
@@ -376,23 +385,35 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
         .into_iter()
         .map(|(_, m)| [m.data[0], m.data[1]])
         .collect();
-    assert!(recorded.len() == 3000 || recorded.len() == 3001, "{r}");
-    for (i, (v, want)) in recorded.iter().zip(&expected).enumerate() {
-        assert!(
-            v[0].to_bits() == want.1.to_bits() && v[1].to_bits() == want.2.to_bits(),
-            "recorded command {i}: {v:?} vs offline {want:?}"
-        );
+    let sent = 3000 + ctl_resent as usize;
+    assert!(recorded.len() == sent || recorded.len() == sent + 1, "{r}");
+    // In order, each the next offline command or a repeat of the one before (a resent answer).
+    let same = |v: &[f64; 2], w: &(u64, f64, f64)| {
+        v[0].to_bits() == w.1.to_bits() && v[1].to_bits() == w.2.to_bits()
+    };
+    let (mut next, mut repeats) = (0, 0);
+    for (i, v) in recorded.iter().take(sent).enumerate() {
+        if next < expected.len() && same(v, &expected[next]) {
+            next += 1;
+        } else {
+            assert!(
+                next > 0 && same(v, &expected[next - 1]),
+                "recorded command {i}: {v:?} is neither offline command {next} nor a repeat"
+            );
+            repeats += 1;
+        }
     }
+    assert_eq!((next, repeats), (3000, ctl_resent as usize), "{r}");
     for node in [plain, reader, forger] {
         node.shutdown();
     }
-    secured_play(&bag, &at);
+    secured_play(&bag, 3000 + plant_resends as usize, &at);
 }
 
 /// `rodr-bag play` with an enclave: the recorder's (subscribe only) may not play
 /// `/joint_states`; the player's plays the secured run's states to a second secured recorder,
 /// which gets every one of them, the same bytes.
-fn secured_play(bag: &Path, at: &At) {
+fn secured_play(bag: &Path, states_recorded: usize, at: &At) {
     let play = |name: &str, enclave: &str, waited: &str| {
         secured(
             name,
@@ -458,7 +479,7 @@ fn secured_play(bag: &Path, at: &At) {
         out
     };
     let (played, got) = (states(bag), states(&replayed));
-    assert_eq!(played.len(), 3000);
+    assert_eq!(played.len(), states_recorded);
     assert_eq!(got.len(), played.len(), "{}", rec.last_json());
     assert!(
         got == played,

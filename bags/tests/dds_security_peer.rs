@@ -230,11 +230,18 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
             "state {i}: stamp {stamp} ns is not a sample of the run"
         );
         assert!(
-            i == 0 || *stamp > states[i - 1],
+            i == 0 || *stamp >= states[i - 1],
             "state {i}: stamp {stamp} ns after {} ns",
             states[i - 1]
         );
     }
+    // A stamp read twice is a state the plant sent again after its resend timeout.
+    let repeated_states = states.windows(2).filter(|w| w[0] == w[1]).count() as u64;
+    let plant_resends = p["resends"].as_u64().unwrap();
+    assert!(
+        repeated_states <= plant_resends,
+        "{repeated_states} states read twice: {p}"
+    );
     let commands: Vec<(f64, f64)> = lines
         .iter()
         .filter(|l| l["_topic"] == "rt/motor_voltages")
@@ -259,9 +266,15 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
     let same = |a: &(f64, f64), b: &(f64, f64)| {
         a.0.to_bits() == b.0.to_bits() && a.1.to_bits() == b.1.to_bits()
     };
-    // Each command read is an offline one, later than the one before it.
-    let mut next = 0;
+    // Each command read is an offline one, later than the one before it, or a repeat of the one
+    // before it (the controller's answer to a state sent again).
+    let ctl_resent = c["resent"].as_u64().unwrap();
+    let (mut next, mut repeats) = (0, 0);
     for (i, got) in commands.iter().enumerate() {
+        if next > 0 && same(got, &expected[next - 1]) && i > 0 && same(got, &commands[i - 1]) {
+            repeats += 1;
+            continue;
+        }
         let Some(k) = expected[next..].iter().position(|want| same(got, want)) else {
             panic!(
                 "command {i}: the peer read {got:?}, not an offline command after sample {next}"
@@ -269,6 +282,7 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
         };
         next += k + 1;
     }
+    assert!(repeats <= ctl_resent, "{repeats} commands read twice: {c}");
     eprintln!(
         "peer read {} of {n} states and {} of {n} commands",
         states.len(),
