@@ -41,16 +41,7 @@ if [ -n "$record" ]; then
   name="$(date +%Y%m%d-%H%M%S)-hardware"
   start recorder "$record" "$bin/rodr-bag" --quiet record -o "$record/$name.mcap"
   # The recorder says "recording ..." once its readers exist.
-  until grep -q '^recording ' "$record/recorder.err" 2>/dev/null; do
-    if ! alive 0; then
-      set +e; wait "${pids[0]}"; status=$?; set -e
-      pids[0]=""
-      echo "hardware.sh: the recorder exited with status $status before it started; its last log lines:" >&2
-      tail -n 15 "$record/recorder.err" >&2 || true
-      exit 1
-    fi
-    sleep 0.1
-  done
+  wait_for_log 0 '^recording ' 60 "it started"
   echo "hardware.sh: recording to $record/$name.mcap (log: $record/recorder.err)"
 fi
 logs="$(mktemp -d)"

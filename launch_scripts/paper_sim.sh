@@ -138,7 +138,14 @@ died() { # index, status: report the process that ended and stop everything
 echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep)$([ "$secure" = 1 ] && echo ", SROS2 Enforce, keystore $keystore"))"
 start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario" \
   "${rec_ros_args[@]}"
+wait_for_log 0 '^recording ' 60 "it started"
 start controller "$run/logs" "$bin/rodr_controller" "${ctl_args[@]}"
+# The plant waits for the recorder's /joint_states reader (wait_for_readers:=2); the recorder's
+# readers of the controller's topics are matched here, before sample 0 (in a secured domain
+# that is a handshake of its own, which can take seconds).
+for topic in /motor_voltages /rodr_controller/reference; do
+  wait_for_log 0 "^$topic: [1-9][0-9]* publishers? matched" 60 "the recorder matched the controller's $topic"
+done
 start plant "$run/logs" "$bin/arm_plant_sim" "${plant_args[@]}"
 plant_index=2
 

@@ -32,6 +32,28 @@ last_lines() { # index: the child's last stderr lines, for a message
   tail -n 15 "${outs[$1]}.err" >&2 || true
 }
 
+wait_for_log() { # index, extended regex, timeout in s, what: until that child's stderr has a
+  # matching line; a child that ends meanwhile, or the time running out, exits 1 with its log
+  local i="$1" pattern="$2" timeout_s="$3" what="$4" waited=0 j status
+  until grep -Eq "$pattern" "${outs[$i]}.err" 2>/dev/null; do
+    for j in "${!pids[@]}"; do
+      if [ -n "${pids[$j]}" ] && ! alive "$j"; then
+        set +e; wait "${pids[$j]}"; status=$?; set -e
+        pids[$j]=""
+        echo "$script: the ${names[$j]} exited with status $status before $what; its last log lines:" >&2
+        last_lines "$j"
+        exit 1
+      fi
+    done
+    if [ "$waited" -ge $((timeout_s * 10)) ]; then
+      echo "$script: $what did not happen within $timeout_s s; the ${names[$i]}'s last log lines:" >&2
+      last_lines "$i"
+      exit 1
+    fi
+    sleep 0.1; waited=$((waited + 1))
+  done
+}
+
 stop() { # index: one SIGTERM, up to grace_s for the exit, then SIGKILL; sets stop_status
   local i="$1" waited=0
   stop_status=0

@@ -35,7 +35,11 @@
 //! plant, and give the plant `-p wait_for_readers:=2`: it starts sample 0 only when its
 //! `/joint_states` writer has matched two readers, the controller's and the recorder's, so the
 //! recorder sees every sample. (The plant also waits for a `/motor_voltages` writer, which the
-//! recorder does not have, so the recorder alone never starts it.)
+//! recorder does not have, so the recorder alone never starts it.) The controller's writers are
+//! not waited for by the plant: in a secured domain, where matching follows a handshake per pair
+//! of participants, also wait for the recorder's `/motor_voltages: 1 publisher matched` (and
+//! the same of `/rodr_controller/reference`) before starting the plant; each change in a topic's
+//! matched publishers is logged that way.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::{Seek, Write};
@@ -228,6 +232,8 @@ struct Recorded {
     count: u64,
     last_log_ns: u64,
     seq: SeqCounter,
+    /// Writers matched when last looked at (logged on each change).
+    matched: usize,
 }
 
 /// Reads one node's parameters: `list_parameters`, then `get_parameters`, each request sent
@@ -528,6 +534,7 @@ impl Recorder {
             count: 0,
             last_log_ns: 0,
             seq: SeqCounter::default(),
+            matched: 0,
         });
         Ok(())
     }
@@ -582,6 +589,19 @@ impl Recorder {
         }
     }
 
+    /// Logs each change in the number of writers a topic's reader has matched: what tells that
+    /// a secured writer's samples will arrive (matching waits for the participants' handshake).
+    fn check_matched(&mut self, log: &mut dyn FnMut(&str)) {
+        for s in &mut self.subs {
+            let now = s.sub.matched_writers();
+            if now != s.matched {
+                s.matched = now;
+                let plural = if now == 1 { "" } else { "s" };
+                log(&format!("{}: {now} publisher{plural} matched", s.topic));
+            }
+        }
+    }
+
     /// Warns (once, after [`NO_PUBLISHER_WARN`]) about requested topics no writer was seen for.
     fn check_publishers(&mut self, log: &mut dyn FnMut(&str)) {
         if self.no_publisher_checked || self.started.elapsed() < NO_PUBLISHER_WARN {
@@ -605,6 +625,7 @@ impl Recorder {
         let ctx = self.node.context().clone();
         let writers = ctx.domain_participant().discovered_writers();
         self.check_writers(&writers, log);
+        self.check_matched(log);
         self.check_publishers(log);
         let have: Vec<String> = self.topics();
         let missing: Vec<&String> = self.wanted.iter().filter(|w| !have.contains(w)).collect();

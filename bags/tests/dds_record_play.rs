@@ -139,6 +139,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         domain,
         &dir,
     );
+    wait_recorder_matched(&rec, Duration::from_secs(60));
     let cpu0 = rec.cpu_s().unwrap();
     let mut plant = Proc::spawn(
         "plant",

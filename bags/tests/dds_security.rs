@@ -292,6 +292,19 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
         || reader_commands.get_publisher_count(reader.node()) >= 1,
     );
     let reader_run = Intruder::start(None, reader_commands, None);
+    // And the recorder is matched with them too: the plant waits for the recorder's
+    // /joint_states reader, which is a handshake with the plant, not with the controller.
+    wait_for(
+        Duration::from_secs(60),
+        &[&ctl, &rec],
+        "the recorder to match the controller's publishers",
+        || {
+            let e = rec.stderr();
+            CONTROLLER_TOPICS
+                .iter()
+                .all(|t| matched_publishers(&e, t) >= 1)
+        },
+    );
     let log = dir.join("commands.csv");
     let log_param = format!("command_log_path:={}", log.display());
     let duration_param = format!("duration_s:={duration_s:?}");

@@ -46,6 +46,11 @@ fn bin_dir(dir: &Path, entries: &[(&str, &str)]) -> PathBuf {
 
 /// A stand-in that notes its pid in `<bin>/<name>.pid` and sleeps (a node waiting for peers).
 const SLEEPER: &str = "echo $$ > \"$0.pid\"; exec sleep 600";
+/// A recorder stand-in that says what paper_sim.sh waits for (started, the controller's topics
+/// matched), then sleeps.
+const MATCHED_RECORDER: &str = "printf 'recording /joint_states\\n/motor_voltages: 1 publisher \
+     matched\\n/rodr_controller/reference: 1 publisher matched\\n' >&2; echo $$ > \"$0.pid\"; \
+     exec sleep 600";
 
 fn pid_of(bin: &Path, name: &str) -> Option<u32> {
     std::fs::read_to_string(bin.join(format!("{name}.pid")))
@@ -128,7 +133,7 @@ fn paper_sim_picks_a_domain_ros_recommends_and_exits_143_on_sigterm() {
     let bin = bin_dir(
         &dir,
         &[
-            ("rodr-bag", SLEEPER),
+            ("rodr-bag", MATCHED_RECORDER),
             ("rodr_controller", SLEEPER),
             ("arm_plant_sim", SLEEPER),
         ],
@@ -178,6 +183,48 @@ fn paper_sim_picks_a_domain_ros_recommends_and_exits_143_on_sigterm() {
     for n in ["rodr-bag", "rodr_controller", "arm_plant_sim"] {
         assert!(gone(pid_of(&bin, n).unwrap()), "{n} left running");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn paper_sim_starts_the_plant_only_once_the_recorder_matched_the_controller() {
+    let dir = scratch("script-match");
+    // A recorder that started but never matches, and a controller that dies meanwhile: the
+    // script reports the controller and never starts the plant.
+    let bin = bin_dir(
+        &dir,
+        &[
+            (
+                "rodr-bag",
+                "echo 'recording /joint_states' >&2; echo $$ > \"$0.pid\"; exec sleep 600",
+            ),
+            (
+                "rodr_controller",
+                "echo $$ > \"$0.pid\"; sleep 1; echo 'controller: boom' >&2; exit 5",
+            ),
+            ("arm_plant_sim", SLEEPER),
+        ],
+    );
+    let out = Command::new(script("paper_sim.sh"))
+        .args(["--host-network", "--out", dir.to_str().unwrap()])
+        .env("RODR_BIN", &bin)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(
+            "the controller exited with status 5 before the recorder matched the controller's \
+             /motor_voltages"
+        ) && err.contains("controller: boom"),
+        "{err}"
+    );
+    assert_eq!(pid_of(&bin, "arm_plant_sim"), None, "the plant was started");
+    assert!(
+        gone(pid_of(&bin, "rodr-bag").unwrap()),
+        "recorder left running"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -19,8 +19,8 @@ use ros2_client::{Context, MessageInfo, QosProfile};
 use rustdds::{
     bytes::Bytes,
     no_key::{self, DataWriter, DeserializerAdapter, SerializerAdapter, SimpleDataReader},
-    DataWriterStatus, QosPolicies, RTPSEntity, RepresentationIdentifier, StatusEvented, Timestamp,
-    Topic,
+    DataReaderStatus, DataWriterStatus, QosPolicies, RTPSEntity, RepresentationIdentifier,
+    StatusEvented, Timestamp, Topic,
 };
 
 use crate::RosError;
@@ -138,6 +138,7 @@ impl SerializerAdapter<RawMessage> for RawAdapter {
 pub struct RawSubscription {
     reader: SimpleDataReader<RawMessage, RawAdapter>,
     _subscriber: rustdds::Subscriber,
+    matched: Cell<i32>,
 }
 
 impl std::fmt::Debug for RawSubscription {
@@ -163,7 +164,20 @@ impl RawSubscription {
         Ok(RawSubscription {
             reader,
             _subscriber: subscriber,
+            matched: Cell::new(0),
         })
+    }
+
+    /// Writers matched now (from the reader's subscription-matched status events). In a secured
+    /// domain a writer matches only once both participants' handshake and token exchange are
+    /// done, which can be seconds after the writer was discovered.
+    pub fn matched_writers(&self) -> usize {
+        while let Some(status) = self.reader.try_recv_status() {
+            if let DataReaderStatus::SubscriptionMatched { current, .. } = status {
+                self.matched.set(current.count());
+            }
+        }
+        usize::try_from(self.matched.get()).unwrap_or(0)
     }
 
     /// The next received message, if one is waiting (never blocks).

@@ -53,6 +53,36 @@ pub fn start_recorder(
     rec
 }
 
+/// The publishers of `topic` a recorder's stderr last said its reader matched (its
+/// `TOPIC: N publisher(s) matched` lines); 0 before the first.
+pub fn matched_publishers(recorder_stderr: &str, topic: &str) -> usize {
+    let prefix = format!("{topic}: ");
+    recorder_stderr
+        .lines()
+        .rev()
+        .filter_map(|l| l.strip_prefix(&prefix)?.strip_suffix(" matched"))
+        .find_map(|rest| rest.split(' ').next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// The topics the controller publishes and a recorder must match before a lockstep run starts.
+pub const CONTROLLER_TOPICS: [&str; 2] = ["/motor_voltages", "/rodr_controller/reference"];
+
+/// Waits until the recorder's readers matched the controller's publishers (see record's start
+/// order): in a secured domain that is a handshake apart from the plant's.
+pub fn wait_recorder_matched(rec: &Proc, timeout: std::time::Duration) {
+    assert!(
+        wait_until(timeout, || {
+            let e = rec.stderr();
+            CONTROLLER_TOPICS
+                .iter()
+                .all(|t| matched_publishers(&e, t) >= 1)
+        }),
+        "the recorder did not match the controller's publishers: {}",
+        rec.stderr()
+    );
+}
+
 /// The offline runner's commands for `duration_s` of paper-sim1: (k, V1, V2) per sample.
 pub fn offline_commands(duration_s: f64) -> Vec<(u64, f64, f64)> {
     let scenario = rodr_controller::offline::scenario("paper-sim1")
