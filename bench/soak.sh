@@ -6,8 +6,11 @@
 # runs `rodr-bag report` and `rodr-bag replay` on the bag under /usr/bin/time -v (wall, max RSS).
 #
 #   bench/soak.sh MINUTES [--interval S=10] [--warmup S=120] [--no-realtime] [--no-recorder]
-#                 [--keep DIR] [--ctl ARGS] [--plant ARGS]
+#                 [--keep DIR] [--ctl ARGS] [--plant ARGS] [--split-recorder BYTES]
 #
+# --split-recorder BYTES records the same lockstep run a second time, split into files of BYTES
+# (`rodr-bag record --max-bag-size`, process recorder_split, bag directory DIR/split): the two
+# recorders' RSS side by side show what splitting holds flat.
 # --keep DIR keeps the bag, the logs and rss.csv (t_s,process,rss_kb,cpu_ticks) in DIR (else a
 # temporary folder, removed at the end; a 20 min soak makes a ~0.7 GB bag). --ctl / --plant add
 # ROS arguments to the lockstep controller / plant (e.g. --plant "-p duration_s:=600"). The
@@ -15,7 +18,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 if [ "${RODR_IN_NETNS:-}" != 1 ]; then exec "$root/launch_scripts/netns.sh" "$0" "$@"; fi
-minutes=""; interval=10; warmup=120; realtime=1; recorder=1; keep=""; ctl_extra=""; plant_extra=""
+split_bytes=""; minutes=""; interval=10; warmup=120; realtime=1; recorder=1; keep=""; ctl_extra=""; plant_extra=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --interval) interval="$2"; shift 2 ;;
@@ -25,6 +28,7 @@ while [ $# -gt 0 ]; do
     --keep) keep="$2"; shift 2 ;;
     --ctl) ctl_extra="$2"; shift 2 ;;
     --plant) plant_extra="$2"; shift 2 ;;
+    --split-recorder) split_bytes="$2"; shift 2 ;;
     -h|--help) awk 'NR == 1 { next } /^#/ { sub(/^# ?/, ""); print; next } { exit }' "$0"; exit 0 ;;
     -*) echo "soak.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     *) minutes="$1"; shift ;;
@@ -56,9 +60,14 @@ start() { # name, domain, command...: in the background, output into $dir/name.{
 # shellcheck disable=SC2206 # the extra arguments are split on purpose
 ctl_args=(--ros-args --params-file "$params" $ctl_extra)
 # shellcheck disable=SC2206
-plant_args=(--ros-args --params-file "$params" -p "wait_for_readers:=$((1 + recorder))" -p duration_s:=0 $plant_extra)
+plant_args=(--ros-args --params-file "$params" -p "wait_for_readers:=$((1 + recorder + (${#split_bytes} > 0)))" -p duration_s:=0 $plant_extra)
 if [ "$recorder" = 1 ]; then
   start recorder 85 "$bin/rodr-bag" --quiet record -o "$dir/run.mcap" --overwrite --scenario paper-sim1
+fi
+if [ -n "$split_bytes" ]; then
+  rm -rf "$dir/split"
+  start recorder_split 85 "$bin/rodr-bag" --quiet record -o "$dir/split" --scenario paper-sim1 \
+    --max-bag-size "$split_bytes"
 fi
 start controller 85 "$bin/rodr_controller" "${ctl_args[@]}"
 start plant 85 "$bin/arm_plant_sim" "${plant_args[@]}"
@@ -100,7 +109,7 @@ stop_named() {
     fi
   done
 }
-for n in plant rt_plant controller rt_controller recorder; do stop_named "$n"; done
+for n in plant rt_plant controller rt_controller recorder recorder_split; do stop_named "$n"; done
 
 python3 - "$csv" "$warmup" "$(getconf CLK_TCK)" "$dir" <<'PY'
 import csv, json, os, sys
@@ -124,9 +133,10 @@ def last_json(name):
         return json.loads(lines[-1]) if lines else None
     except OSError:
         return None
-rec = last_json("recorder")
-if rec:
-    print(f"recorded {rec.get('messages')} messages {json.dumps(rec.get('topics'))}, lost {json.dumps(rec.get('lost'))}, errors {rec.get('errors')}")
+for name in ("recorder", "recorder_split"):
+    rec = last_json(name)
+    if rec:
+        print(f"{name}: {rec.get('messages')} messages in {rec.get('files')} file(s) {json.dumps(rec.get('topics'))}, lost {json.dumps(rec.get('lost'))}, errors {rec.get('errors')}")
 for n in ("plant", "controller", "rt_plant", "rt_controller"):
     j = last_json(n)
     if j:
@@ -150,4 +160,19 @@ if [ "$recorder" = 1 ] && [ -s "$dir/run.mcap" ]; then
       END { printf "rodr-bag %-6s wall %.2f s, max RSS %.1f MB, exit %s\n", tool, s, rss, st }' "$dir/$tool.time"
   done
   grep -E "last period|replay|match|diverg" "$dir/report.txt" "$dir/replay.txt" 2>/dev/null | head -5 || true
+fi
+if [ -n "$split_bytes" ] && [ -d "$dir/split" ]; then
+  echo "split bag: $dir/split ($(du -sm "$dir/split" | cut -f1) MB in $(find "$dir/split" -name '*.mcap' | wc -l) files)"
+  set +e
+  /usr/bin/time -v "$bin/rodr-bag" --quiet report "$dir/split" >"$dir/report_split.txt" 2>"$dir/report_split.time"
+  status=$?
+  set -e
+  awk -F': ' -v st="$status" '/Maximum resident set size/ { rss = $2 / 1024 }
+    END { printf "rodr-bag report on the split bag: max RSS %.1f MB, exit %s\n", rss, st }' "$dir/report_split.time"
+  if cmp -s <(grep -v "wall time" "$dir/report.txt") <(grep -v "wall time" "$dir/report_split.txt"); then
+    echo "the split bag's report is the single file's (wall time aside)"
+  else
+    echo "soak.sh: the split bag's report differs from the single file's" >&2
+    diff <(grep -v "wall time" "$dir/report.txt") <(grep -v "wall time" "$dir/report_split.txt") >&2 || true
+  fi
 fi

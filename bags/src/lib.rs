@@ -1,6 +1,7 @@
 //! MCAP bags for rodr (DESIGN.md, "Parts and how data flows": `bags`).
 //!
 //! - [`writer::BagWriter`]: writes a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read;
+//!   [`split::SplitWriter`]: a recording as one file or a rosbag2 directory split by size or time;
 //! - [`reader::Bag`]: opens a `.mcap` or a rosbag2 directory, lists topics, iterates messages in
 //!   log-time order, decodes them with `msgs`, and reads what survives of a damaged file;
 //! - [`export`]: one CSV per topic; [`plot`]: the paper's figures 2-4 (from [`figures`]: the
@@ -36,6 +37,7 @@ pub mod recorded;
 pub mod replay;
 pub mod report;
 pub mod run;
+pub mod split;
 pub mod stream;
 pub mod summary;
 pub mod writer;

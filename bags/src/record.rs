@@ -42,7 +42,6 @@
 //! matched publishers is logged that way.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -62,7 +61,8 @@ use serde::Serialize;
 use crate::dds::{self, KnownTopic};
 use crate::error::{BagError, Result};
 use crate::params::{self, ParamMap};
-use crate::writer::{BagWriter, ChannelId, Compression, WriterOptions};
+use crate::split::{SplitPolicy, SplitWriter};
+use crate::writer::{ChannelId, Compression, WriterOptions};
 
 /// History depth of the recorder's readers: how many samples of a topic may arrive while the
 /// recorder is not taking (about 1.3 s of a lockstep run at 3,000 samples/s, 4 s at 1 kHz) before
@@ -108,8 +108,11 @@ pub struct RecordOptions {
     pub compression: Compression,
     /// Stop after this long (seconds), if given.
     pub max_duration_s: Option<f64>,
-    /// Replace an existing output file (else it is refused).
+    /// Replace an existing output file (else it is refused); not for a split bag.
     pub overwrite: bool,
+    /// Write a rosbag2 directory split by size or duration ([`crate::split`]) instead of one
+    /// file.
+    pub split: Option<SplitPolicy>,
     /// ROS arguments (`--ros-args --enclave /rodr/rodr_bag ...`), after the recorder's own.
     pub ros_args: Vec<String>,
     /// History depth of every reader ([`READER_DEPTH`]: slack against loss, and memory),
@@ -132,6 +135,7 @@ impl RecordOptions {
             compression: Compression::Zstd,
             max_duration_s: None,
             overwrite: false,
+            split: None,
             ros_args: Vec::new(),
             reader_depth: READER_DEPTH,
         }
@@ -141,8 +145,10 @@ impl RecordOptions {
 /// What was recorded (printed as one JSON line at the end).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RecordSummary {
-    /// The bag.
+    /// The bag (a file, or a split bag's directory).
     pub bag: PathBuf,
+    /// Files written (1 unless split).
+    pub files: usize,
     /// Messages written.
     pub messages: u64,
     /// Messages per topic (every subscribed topic, 0 included).
@@ -373,7 +379,7 @@ pub struct Recorder {
     // Field order matters: readers and clients are dropped before the node and its context.
     subs: Vec<Recorded>,
     fetches: Vec<ParamFetch>,
-    writer: Option<BagWriter>,
+    writer: Option<SplitWriter>,
     path: PathBuf,
     wanted: Vec<String>,
     all: bool,
@@ -437,11 +443,16 @@ impl Recorder {
             ..WriterOptions::default()
         };
         // Before any DDS: an existing output is refused at once.
-        let writer = if opts.overwrite {
-            BagWriter::create_with(&opts.output, writer_opts)?
-        } else {
-            BagWriter::create_new_with(&opts.output, writer_opts)?
-        };
+        let writer =
+            match opts.split {
+                Some(_) if opts.overwrite => return Err(BagError::Usage(
+                    "--overwrite replaces a single file: a split bag's directory must not exist \
+                     or be empty"
+                        .to_owned(),
+                )),
+                Some(policy) => SplitWriter::split(&opts.output, writer_opts, policy)?,
+                None => SplitWriter::single_file(&opts.output, writer_opts, opts.overwrite)?,
+            };
         // One malloc arena before DDS's threads start: 27 MB instead of 31 MB of RSS in a
         // lockstep run at ~2,500 samples/s (bench/soak.sh; rodr_ros::realtime).
         if let Err(w) = rodr_ros::realtime::limit_malloc_arenas(1) {
@@ -502,7 +513,7 @@ impl Recorder {
         Ok(rec)
     }
 
-    fn bag(&mut self) -> Result<&mut BagWriter> {
+    fn bag(&mut self) -> Result<&mut SplitWriter> {
         self.writer.as_mut().ok_or_else(|| BagError::Write {
             path: self.path.clone(),
             source: mcap::McapError::AttemptedWriteAfterFailure,
@@ -736,7 +747,8 @@ impl Recorder {
         };
         let channels: Vec<ChannelId> = self.subs.iter().map(|s| s.channel).collect();
         let mut counts: Vec<u64> = self.subs.iter().map(|s| s.count).collect();
-        for (i, e) in write_batch(writer, &channels, &mut counts, batch) {
+        let mut write = |c, log, publish, data: &[u8]| writer.write_raw(c, log, publish, data);
+        for (i, e) in write_batch(&mut write, &channels, &mut counts, batch) {
             self.errors += 1;
             log(&format!("writing {} failed: {e}", self.subs[i].topic));
         }
@@ -825,9 +837,13 @@ impl Recorder {
             self.poll_params(log)?;
             if last_flush.elapsed() >= FLUSH_PERIOD {
                 last_flush = Instant::now();
-                if let Err(e) = self.bag()?.flush() {
-                    self.errors += 1;
-                    log(&format!("flushing failed: {e}"));
+                match self.bag()?.flush() {
+                    Ok(Some(next)) => log(&format!("split: now writing {}", next.display())),
+                    Ok(None) => {}
+                    Err(e) => {
+                        self.errors += 1;
+                        log(&format!("flushing failed: {e}"));
+                    }
                 }
             }
             if last_discovery.is_none_or(|t| t.elapsed() >= DISCOVERY_PERIOD) {
@@ -860,6 +876,7 @@ impl Recorder {
             ));
         }
         let writer = self.writer.take();
+        let files = writer.as_ref().map_or(0, SplitWriter::file_count);
         let messages = match writer {
             Some(w) => w.finish()?.messages,
             None => 0,
@@ -883,6 +900,7 @@ impl Recorder {
             .collect();
         Ok(RecordSummary {
             bag: self.path.clone(),
+            files,
             messages,
             topics,
             lost,
@@ -940,8 +958,11 @@ type Taken = (u64, usize, u64, Vec<u8>);
 
 /// Writes `batch` in receive-time order (stable: a topic keeps its delivery order); a message
 /// counts for its topic (`counts[i]`) only once written. Returns the failed writes.
-fn write_batch<W: Write + Seek>(
-    writer: &mut BagWriter<W>,
+/// Writes one message: (channel, log time ns, publish time ns, CDR bytes).
+type WriteRaw<'a> = dyn FnMut(ChannelId, u64, u64, &[u8]) -> Result<()> + 'a;
+
+fn write_batch(
+    write_raw: &mut WriteRaw<'_>,
     channels: &[ChannelId],
     counts: &mut [u64],
     mut batch: Vec<Taken>,
@@ -949,7 +970,7 @@ fn write_batch<W: Write + Seek>(
     batch.sort_by_key(|b| b.0);
     let mut failed = Vec::new();
     for (log_ns, i, publish_ns, data) in batch {
-        match writer.write_raw(channels[i], log_ns, publish_ns, &data) {
+        match write_raw(channels[i], log_ns, publish_ns, &data) {
             Ok(()) => counts[i] += 1,
             Err(e) => failed.push((i, e)),
         }
@@ -961,6 +982,8 @@ fn write_batch<W: Write + Seek>(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::writer::BagWriter;
+    use std::io::{Seek, Write};
 
     const W: [u8; 16] = [7; 16];
 
@@ -1034,7 +1057,8 @@ mod tests {
         let cdr = msgs::to_cdr(&msgs::Clock::default()).unwrap();
         let batch: Vec<Taken> = (0..100u64).map(|k| (k, 0, k, cdr.clone())).collect();
         let mut counts = vec![0u64];
-        let failed = write_batch(&mut w, &[c], &mut counts, batch);
+        let mut write = |c, log, publish, data: &[u8]| w.write_raw(c, log, publish, data);
+        let failed = write_batch(&mut write, &[c], &mut counts, batch);
         assert!(!failed.is_empty(), "the stream fills up");
         assert_eq!(counts[0] + failed.len() as u64, 100);
         assert_eq!(counts[0], w.message_count());
@@ -1059,6 +1083,7 @@ mod tests {
     fn an_empty_recording_says_why() {
         let mut s = RecordSummary {
             bag: PathBuf::from("x.mcap"),
+            files: 1,
             messages: 0,
             topics: BTreeMap::from([("/jointstates".to_owned(), 0)]),
             lost: BTreeMap::new(),

@@ -130,8 +130,27 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
     let bag = dir.join("run.mcap");
     let bag_s = bag.to_str().unwrap();
     let domain = 91;
-    // Start order (record's doc): recorder, controller, then the plant waiting for 2 readers.
+    // Start order (record's doc): recorder, controller, then the plant waiting for its readers.
+    // A second recorder beside the first splits the same run into files of 64 KiB.
     let mut rec = start_recorder(&bag, &["--scenario", "paper-sim1"], domain, &dir);
+    let split = dir.join("split");
+    let split_s = split.to_str().unwrap();
+    let mut rec2 = Proc::spawn(
+        "recorder-split",
+        &rodr_bag(),
+        &[
+            "--quiet",
+            "record",
+            "-o",
+            split_s,
+            "--scenario",
+            "paper-sim1",
+            "--max-bag-size",
+            "65536",
+        ],
+        domain,
+        &dir,
+    );
     let mut ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),
@@ -140,6 +159,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         &dir,
     );
     wait_recorder_matched(&rec, Duration::from_secs(60));
+    wait_recorder_matched(&rec2, Duration::from_secs(60));
     let cpu0 = rec.cpu_s().unwrap();
     let mut plant = Proc::spawn(
         "plant",
@@ -151,7 +171,7 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
             "-p",
             "duration_s:=10.0",
             "-p",
-            "wait_for_readers:=2",
+            "wait_for_readers:=3",
         ],
         domain,
         &dir,
@@ -167,12 +187,15 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         ctl.stderr()
     );
     std::thread::sleep(Duration::from_millis(300));
-    assert!(
-        rec.interrupt(Duration::from_secs(30)).success(),
-        "{}",
-        rec.stderr()
-    );
+    for r in [&mut rec, &mut rec2] {
+        assert!(
+            r.interrupt(Duration::from_secs(30)).success(),
+            "{}",
+            r.stderr()
+        );
+    }
     let summary = rec.last_json();
+    let split_summary = rec2.last_json();
     let wall = stats["wall_time_s"].as_f64().unwrap();
     eprintln!(
         "recorded {} messages of a lockstep run at {} samples/s; recorder CPU {:.2} s over the \
@@ -262,6 +285,32 @@ fn a_recorded_lockstep_run_is_complete_reports_like_offline_and_replays_exactly(
         out.starts_with("divergence at sample 5000 (answer 5000"),
         "{out}"
     );
+
+    // The split recording: the same messages in several files, the same report, an exact replay.
+    assert_eq!(
+        split_summary["topics"], summary["topics"],
+        "{split_summary}"
+    );
+    assert_eq!(split_summary["lost"], json!({}), "{split_summary}");
+    let files = split_summary["files"].as_u64().unwrap();
+    let b = Bag::open(&split).unwrap();
+    assert!(
+        files >= 3 && b.files().len() as u64 == files,
+        "{split_summary}"
+    );
+    assert!(
+        rec2.stderr().contains("split: now writing "),
+        "{}",
+        rec2.stderr()
+    );
+    let (code, out, err) = rodr_bag_cmd(&["--quiet", "report", "--json", split_s]);
+    assert_eq!(code, 0, "{err}");
+    let mut split_report: RunSummary = serde_json::from_str(out.trim()).unwrap();
+    split_report.wall_time_s = 0.0;
+    assert_eq!(split_report, want);
+    let (code, out, err) = rodr_bag_cmd(&["--quiet", "replay", split_s]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.starts_with("exact match over 10000 samples"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

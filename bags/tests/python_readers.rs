@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bags::reader::Bag;
+use bags::split::{SplitPolicy, SplitWriter};
 use bags::writer::WriterOptions;
 use bags::Compression;
 use msgs::{Float64MultiArray, JointState};
@@ -64,6 +65,56 @@ fn f64_fields(m: &Float64MultiArray) -> Value {
     })
 }
 
+/// What read_bag.py must find in a bag holding `run` (`n` samples) as common::write_run writes it.
+fn expected_for(run: &common::Run, n: u64) -> Value {
+    let mut messages = Vec::new();
+    let (mut js, mut rf, mut v, mut ck) = (0, 0, 0, 0);
+    for (topic, log, publ) in &run.log {
+        let fields = match topic.as_str() {
+            "/joint_states" => {
+                js += 1;
+                js_fields(&run.states[js - 1])
+            }
+            "/rodr_controller/reference" => {
+                rf += 1;
+                js_fields(&run.refs[rf - 1])
+            }
+            "/motor_voltages" => {
+                v += 1;
+                f64_fields(&run.volts[v - 1])
+            }
+            _ => {
+                ck += 1;
+                let c = run.clocks[ck - 1].clock;
+                json!({"sec": c.sec, "nanosec": c.nanosec})
+            }
+        };
+        messages
+            .push(json!({"topic": topic, "log_time": log, "publish_time": publ, "fields": fields}));
+    }
+    json!({
+        "topics": {
+            "/clock": {"type": "rosgraph_msgs/msg/Clock", "count": n, "depth": 1},
+            "/joint_states": {"type": "sensor_msgs/msg/JointState", "count": n, "depth": 10},
+            "/rodr_controller/reference": {"type": "sensor_msgs/msg/JointState", "count": n, "depth": 10},
+            "/motor_voltages": {"type": "std_msgs/msg/Float64MultiArray", "count": n, "depth": 10},
+        },
+        "metadata": {"rodr_run": common::run_metadata()},
+        "messages": messages,
+    })
+}
+
+/// Runs read_bag.py on `bag` against `expected`; its output.
+fn read_with_python(bag: &Path, expected: &Value, scratch: &Path) -> String {
+    let exp = scratch.join("expected.json");
+    std::fs::write(&exp, serde_json::to_vec(expected).unwrap()).unwrap();
+    run_py(&[
+        script("read_bag.py").as_os_str(),
+        bag.as_os_str(),
+        exp.as_os_str(),
+    ])
+}
+
 #[test]
 fn python_readers_read_our_bags() {
     for comp in [Compression::Zstd, Compression::Lz4, Compression::None] {
@@ -75,52 +126,55 @@ fn python_readers_read_our_bags() {
             ..WriterOptions::default()
         };
         let run = common::write_run(&bag, 300, opts);
-        let mut messages = Vec::new();
-        let (mut js, mut rf, mut v, mut ck) = (0, 0, 0, 0);
-        for (topic, log, publ) in &run.log {
-            let fields = match topic.as_str() {
-                "/joint_states" => {
-                    js += 1;
-                    js_fields(&run.states[js - 1])
-                }
-                "/rodr_controller/reference" => {
-                    rf += 1;
-                    js_fields(&run.refs[rf - 1])
-                }
-                "/motor_voltages" => {
-                    v += 1;
-                    f64_fields(&run.volts[v - 1])
-                }
-                _ => {
-                    ck += 1;
-                    let c = run.clocks[ck - 1].clock;
-                    json!({"sec": c.sec, "nanosec": c.nanosec})
-                }
-            };
-            messages.push(
-                json!({"topic": topic, "log_time": log, "publish_time": publ, "fields": fields}),
-            );
-        }
-        let expected = json!({
-            "topics": {
-                "/clock": {"type": "rosgraph_msgs/msg/Clock", "count": 300, "depth": 1},
-                "/joint_states": {"type": "sensor_msgs/msg/JointState", "count": 300, "depth": 10},
-                "/rodr_controller/reference": {"type": "sensor_msgs/msg/JointState", "count": 300, "depth": 10},
-                "/motor_voltages": {"type": "std_msgs/msg/Float64MultiArray", "count": 300, "depth": 10},
-            },
-            "metadata": {"rodr_run": common::run_metadata()},
-            "messages": messages,
-        });
-        let exp = d.path().join("expected.json");
-        std::fs::write(&exp, serde_json::to_vec(&expected).unwrap()).unwrap();
-        let out = run_py(&[
-            script("read_bag.py").as_os_str(),
-            bag.as_os_str(),
-            exp.as_os_str(),
-        ]);
+        let out = read_with_python(&bag, &expected_for(&run, 300), d.path());
         eprintln!("{comp:?}:\n{out}");
         assert!(out.trim_end().ends_with("OK"), "{comp:?}: {out}");
     }
+}
+
+/// A recording split by duration (`rodr-bag record --max-bag-duration`): the single file's
+/// messages and metadata copied into a SplitWriter as the recorder writes them (flushed every
+/// 400 messages), then read as one bag by mcap (file by file, in metadata.yaml's order) and
+/// rosbags (the directory).
+#[test]
+fn python_readers_read_our_split_bags() {
+    let d = tempfile::tempdir().unwrap();
+    let single = d.path().join("single.mcap");
+    let n = 2500;
+    let run = common::write_run(&single, n as i64, WriterOptions::default());
+    let b = Bag::open(&single).unwrap();
+    let dir = d.path().join("split");
+    // 2,500 samples 10 ms apart: 25 s, in files of 10 s.
+    let policy = SplitPolicy::new(None, Some(10.0)).unwrap().unwrap();
+    let mut w = SplitWriter::split(&dir, WriterOptions::default(), policy).unwrap();
+    let ids: Vec<_> = b
+        .channels()
+        .iter()
+        .map(|c| {
+            let qos = c.offered_qos_profiles().unwrap();
+            w.add_channel(&c.topic, &c.ros_type, &c.definition, qos)
+                .unwrap()
+        })
+        .collect();
+    for m in b.metadata() {
+        w.add_metadata(&m.name, m.entries.clone()).unwrap();
+    }
+    for (i, m) in b.messages().enumerate() {
+        let m = m.unwrap();
+        w.write_raw(ids[m.channel], m.log_time_ns, m.publish_time_ns, &m.data)
+            .unwrap();
+        if i % 400 == 399 {
+            w.flush().unwrap();
+        }
+    }
+    assert_eq!(w.file_count(), 3);
+    w.finish().unwrap();
+    let out = read_with_python(&dir, &expected_for(&run, n), d.path());
+    eprintln!("{out}");
+    assert!(
+        out.contains("in 3 file(s)") && out.trim_end().ends_with("OK"),
+        "{out}"
+    );
 }
 
 fn f64s(v: &Value) -> Vec<f64> {

@@ -119,7 +119,7 @@ enum Command {
     /// per topic goes to stdout. ROS arguments go last: `--ros-args --enclave /rodr/rodr_bag`
     /// (SROS2 with ROS_SECURITY_ENABLE=true; a bad enclave exits 2 before DDS or the bag exist).
     Record {
-        /// The bag file to write.
+        /// The bag file to write (with --max-bag-size or --max-bag-duration: the bag directory).
         #[arg(short, long)]
         output: PathBuf,
         /// Topics to record instead of the defaults; relative names are resolved as ROS 2 does
@@ -144,6 +144,16 @@ enum Command {
         /// Replace the output file if it exists (else an existing file is refused).
         #[arg(long)]
         overwrite: bool,
+        /// Split the recording: write a rosbag2 directory (-o DIR: DIR_0.mcap, DIR_1.mcap, ...
+        /// and metadata.yaml, read as one bag by every rodr-bag command, ros2 bag and rosbags)
+        /// and start the next file once one holds this many bytes (at least 65536). Keeps the
+        /// recorder's memory flat over long runs.
+        #[arg(long, value_name = "BYTES")]
+        max_bag_size: Option<u64>,
+        /// Split the recording (as --max-bag-size) once a file's messages span this many
+        /// seconds (at least 1).
+        #[arg(long, value_name = "S")]
+        max_bag_duration: Option<f64>,
         /// History depth of each topic's reader: how many samples may arrive while the recorder
         /// is not taking before one is lost (4,096: 1.4 s at 3,000 samples/s), and most of its
         /// memory (RustDDS keeps that many taken samples per topic and the receive buffers they
@@ -409,9 +419,12 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
             compression,
             max_duration,
             overwrite,
+            max_bag_size,
+            max_bag_duration,
             reader_depth,
         } => {
             let mut opts = RecordOptions::new(output);
+            opts.split = bags::split::SplitPolicy::new(max_bag_size, max_bag_duration)?;
             opts.reader_depth = reader_depth;
             opts.ros_args = std::mem::take(&mut ros_args);
             opts.overwrite = overwrite;

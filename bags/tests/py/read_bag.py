@@ -2,12 +2,12 @@
 """Reads a bag written by rodr's BagWriter with three independent readers and checks it
 against the expected content (JSON written by the Rust test).
 
-Usage: read_bag.py BAG.mcap EXPECTED.json
+Usage: read_bag.py BAG EXPECTED.json   (BAG: a .mcap, or a rosbag2 directory of them)
 
 Checks:
 1. mcap.reader.make_reader(validate_crcs=True) + mcap_ros2 DecoderFactory: profile ros2,
    statistics, every message decoded with the right values, in log-time order;
-2. rosbags.rosbag2.Reader on the bare file: connections, types, counts, parsed QoS;
+2. rosbags.rosbag2.Reader on the bare file or directory: connections, types, counts, parsed QoS;
 3. rosbags.highlevel.AnyReader: decodes every message with the embedded definitions;
 4. get_typestore(Stores.ROS2_JAZZY).deserialize_cdr on the raw bytes of JointState and
    Float64MultiArray (the canonical Jazzy types, not the embedded definitions).
@@ -68,46 +68,48 @@ def as_plain(msg, ros_type):
     fail(f"unexpected type {ros_type}")
 
 
-def main():
-    if len(sys.argv) != 3:
-        fail("usage: read_bag.py BAG EXPECTED.json")
-    bag = Path(sys.argv[1])
-    expected = json.loads(Path(sys.argv[2]).read_text())
-    exp_msgs = expected["messages"]
-    exp_topics = expected["topics"]
+def mcap_files(bag):
+    """The MCAP files of a bare file or a rosbag2 directory, in metadata.yaml's order."""
+    if not bag.is_dir():
+        return [bag]
+    from ruamel.yaml import YAML
 
-    # 1. mcap + mcap_ros2, CRCs validated.
+    info = YAML(typ="safe").load((bag / "metadata.yaml").read_text())
+    info = info["rosbag2_bagfile_information"]
+    check(info["version"] == 9 and info["storage_identifier"] == "mcap", "metadata.yaml header")
+    return [bag / p for p in info["relative_file_paths"]]
+
+
+def read_mcap_file(path, exp_topics, exp_msgs, n, last, counts, meta, raw):
+    """Checks one MCAP file's header, channels and messages (the next ones of exp_msgs from
+    #n on); adds to counts, meta and raw; returns the next n and the last log time."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    with open(bag, "rb") as f:
+    with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
         header = reader.get_header()
         check(header.profile == "ros2", f"profile {header.profile!r}")
         check("rodr" in header.library, f"library {header.library!r}")
         summary = reader.get_summary()
-        check(summary is not None and summary.statistics is not None, "no statistics")
+        check(summary is not None and summary.statistics is not None, f"{path}: no statistics")
         stats = summary.statistics
-        check(stats.message_count == len(exp_msgs),
-              f"statistics: {stats.message_count} messages, expected {len(exp_msgs)}")
         by_topic = {c.topic: c for c in summary.channels.values()}
         for topic, t in exp_topics.items():
             ch = by_topic.get(topic)
-            check(ch is not None, f"mcap: no channel {topic}")
+            check(ch is not None, f"mcap {path}: no channel {topic}")
             check(ch.message_encoding == "cdr", f"{topic}: encoding {ch.message_encoding}")
             schema = summary.schemas[ch.schema_id]
             check(schema.name == t["type"], f"{topic}: schema {schema.name}")
             check(schema.encoding == "ros2msg", f"{topic}: schema encoding {schema.encoding}")
-            check(stats.channel_message_counts.get(ch.id, 0) == t["count"], f"{topic}: count")
+            counts[topic] = counts.get(topic, 0) + stats.channel_message_counts.get(ch.id, 0)
             check(ch.metadata.get("topic_type_hash", "").startswith("RIHS01_"),
                   f"{topic}: no topic_type_hash")
             check("offered_qos_profiles" in ch.metadata, f"{topic}: no offered_qos_profiles")
-        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        check(meta == expected["metadata"], f"metadata {meta} != {expected['metadata']}")
-        n = 0
-        raw = {}
-        last = -1
+        meta.update({m.name: dict(m.metadata) for m in reader.iter_metadata()})
+        in_file = 0
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            check(n < len(exp_msgs), f"mcap: more than {len(exp_msgs)} messages")
             e = exp_msgs[n]
             check(channel.topic == e["topic"], f"mcap #{n}: topic {channel.topic} != {e['topic']}")
             check(message.log_time == e["log_time"], f"mcap #{n}: log_time")
@@ -118,10 +120,32 @@ def main():
             check(got == e["fields"], f"mcap #{n} {channel.topic}: {got} != {e['fields']}")
             raw.setdefault(schema.name, []).append((bytes(message.data), e["fields"]))
             n += 1
-        check(n == len(exp_msgs), f"mcap: {n} messages")
-    print(f"mcap+mcap_ros2: {n} messages decoded, CRCs valid")
+            in_file += 1
+        check(stats.message_count == in_file, f"{path}: statistics {stats.message_count}")
+    return n, last
 
-    # 2. rosbags.rosbag2.Reader on the bare file.
+
+def main():
+    if len(sys.argv) != 3:
+        fail("usage: read_bag.py BAG EXPECTED.json")
+    bag = Path(sys.argv[1])
+    expected = json.loads(Path(sys.argv[2]).read_text())
+    exp_msgs = expected["messages"]
+    exp_topics = expected["topics"]
+
+    # 1. mcap + mcap_ros2, CRCs validated, file by file (a split bag's files in metadata.yaml's
+    #    order, each a complete MCAP with every channel).
+    files = mcap_files(bag)
+    counts, meta, raw, n, last = {}, {}, {}, 0, -1
+    for path in files:
+        n, last = read_mcap_file(path, exp_topics, exp_msgs, n, last, counts, meta, raw)
+    for topic, t in exp_topics.items():
+        check(counts.get(topic, 0) == t["count"], f"mcap {topic}: count {counts.get(topic, 0)}")
+    check(meta == expected["metadata"], f"metadata {meta} != {expected['metadata']}")
+    check(n == len(exp_msgs), f"mcap: {n} messages")
+    print(f"mcap+mcap_ros2: {n} messages decoded in {len(files)} file(s), CRCs valid")
+
+    # 2. rosbags.rosbag2.Reader on the bare file or the directory (its metadata.yaml).
     from rosbags.interfaces import QosDurability, QosHistory, QosReliability
     from rosbags.rosbag2 import Reader
 
