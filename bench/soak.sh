@@ -2,7 +2,7 @@
 # Soak: the lockstep pair with the recorder for MINUTES of wall time (and a real-time pair beside it
 # in another DDS domain), inside launch_scripts/netns.sh. Samples every process's RSS and CPU every
 # --interval seconds, then prints each one's RSS after warm-up, at the end and its peak, the growth
-# after warm-up (MB and MB/h), its CPU %, the messages recorded and lost, the nodes' resends; then
+# after warm-up (MB and MB/h; and of anonymous memory and file pages apart), its CPU %, the messages recorded and lost, the nodes' resends; then
 # runs `rodr-bag report` and `rodr-bag replay` on the bag under /usr/bin/time -v (wall, max RSS).
 #
 #   bench/soak.sh MINUTES [--interval S=10] [--warmup S=120] [--no-realtime] [--no-recorder]
@@ -11,8 +11,9 @@
 # --split-recorder BYTES records the same lockstep run a second time, split into files of BYTES
 # (`rodr-bag record --max-bag-size`, process recorder_split, bag directory DIR/split): the two
 # recorders' RSS side by side show what splitting holds flat.
-# --keep DIR keeps the bag, the logs and rss.csv (t_s,process,rss_kb,cpu_ticks) in DIR (else a
-# temporary folder, removed at the end; a 20 min soak makes a ~0.7 GB bag). --ctl / --plant add
+# --keep DIR keeps the bag, the logs and rss.csv (t_s,process,rss_kb,cpu_ticks,...) in DIR (else a
+# temporary folder, removed at the end; a 20 min soak makes a ~0.7 GB bag; rss.csv also has
+# anon_kb,file_kb: RssAnon and RssFile). --ctl / --plant add
 # ROS arguments to the lockstep controller / plant (e.g. --plant "-p duration_s:=600"). The
 # environment passes through (e.g. MALLOC_ARENA_MAX=2 to compare allocator settings).
 set -euo pipefail
@@ -78,7 +79,7 @@ fi
 echo "soak: ${minutes} min, ${names[*]} (lockstep in domain 85$([ "$realtime" = 1 ] && echo ", real time in 86")), into $dir" >&2
 
 csv="$dir/rss.csv"
-echo "t_s,process,rss_kb,cpu_ticks" >"$csv"
+echo "t_s,process,rss_kb,cpu_ticks,anon_kb,file_kb" >"$csv"
 t0=$(date +%s)
 end=$((t0 + $(awk -v m="$minutes" 'BEGIN { printf "%d", m * 60 }')))
 while :; do
@@ -90,9 +91,11 @@ while :; do
       tail -n 5 "$dir/${names[$i]}.err" >&2
       exit 1
     fi
-    rss=$(awk '/^VmRSS/ { print $2 }' "/proc/$p/status" 2>/dev/null || echo 0)
+    mem=$(awk '/^VmRSS/ { r = $2 } /^RssAnon/ { a = $2 } /^RssFile/ { f = $2 }
+      END { printf "%d %d %d", r, a, f }' "/proc/$p/status" 2>/dev/null || echo "0 0 0")
+    read -r rss anon file <<<"$mem"
     ticks=$(awk '{ print $14 + $15 }' "/proc/$p/stat" 2>/dev/null || echo 0)
-    echo "$((now - t0)),${names[$i]},$rss,$ticks" >>"$csv"
+    echo "$((now - t0)),${names[$i]},$rss,$ticks,$anon,$file" >>"$csv"
   done
   [ "$now" -ge "$end" ] && break
   sleep "$interval"
@@ -116,8 +119,10 @@ import csv, json, os, sys
 path, warmup, hz, d = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
 rows = {}
 for r in csv.DictReader(open(path)):
-    rows.setdefault(r["process"], []).append((float(r["t_s"]), int(r["rss_kb"]), int(r["cpu_ticks"])))
-print(f"{'process':14} {'RSS@warm-up':>11} {'RSS end':>8} {'peak':>7} {'growth':>8} {'MB/h':>7} {'CPU %':>6}  (MB; warm-up {warmup:.0f} s)")
+    rows.setdefault(r["process"], []).append((float(r["t_s"]), int(r["rss_kb"]), int(r["cpu_ticks"]),
+                                              int(r["anon_kb"]), int(r["file_kb"])))
+print(f"{'process':14} {'RSS@warm-up':>11} {'RSS end':>8} {'peak':>7} {'growth':>8} {'MB/h':>7} {'CPU %':>6}"
+      f" {'anon +':>7} {'file +':>7}  (MB; warm-up {warmup:.0f} s; anon/file: growth of RssAnon/RssFile)")
 for name, s in rows.items():
     t_end = s[-1][0]
     after = [x for x in s if x[0] >= warmup] or s[-1:]
@@ -126,7 +131,8 @@ for name, s in rows.items():
     span_h = max(e[0] - w[0], 1) / 3600
     growth = (e[1] - w[1]) / 1024
     cpu = 100 * (e[2] - s[0][2]) / hz / max(t_end - s[0][0], 1)
-    print(f"{name:14} {w[1]/1024:11.1f} {e[1]/1024:8.1f} {peak/1024:7.1f} {growth:8.1f} {growth/span_h:7.2f} {cpu:6.1f}")
+    print(f"{name:14} {w[1]/1024:11.1f} {e[1]/1024:8.1f} {peak/1024:7.1f} {growth:8.1f} {growth/span_h:7.2f} {cpu:6.1f}"
+          f" {(e[3]-w[3])/1024:7.1f} {(e[4]-w[4])/1024:7.1f}")
 def last_json(name):
     try:
         lines = [l for l in open(os.path.join(d, name + ".out")) if l.startswith("{")]

@@ -85,6 +85,8 @@ pub const NO_PUBLISHER_WARN: Duration = Duration::from_secs(5);
 pub const FINAL_QUIET: Duration = Duration::from_millis(200);
 /// ... or this long has passed.
 pub const FINAL_DRAIN: Duration = Duration::from_secs(2);
+/// How often the heap's free pages go back to the OS ([`rodr_ros::realtime::release_free_heap`]).
+pub const HEAP_TRIM_PERIOD: Duration = Duration::from_secs(10);
 /// How often discovery is looked at (new topics, writers' QoS).
 pub const DISCOVERY_PERIOD: Duration = Duration::from_secs(1);
 
@@ -827,6 +829,7 @@ impl Recorder {
     ) -> Result<RecordSummary> {
         let mut last_flush = Instant::now();
         let mut last_discovery: Option<Instant> = None;
+        let mut last_trim = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed)
                 || max_duration.is_some_and(|d| self.started.elapsed() >= d)
@@ -845,6 +848,10 @@ impl Recorder {
                         log(&format!("flushing failed: {e}"));
                     }
                 }
+            }
+            if last_trim.elapsed() >= HEAP_TRIM_PERIOD {
+                last_trim = Instant::now();
+                rodr_ros::realtime::release_free_heap();
             }
             if last_discovery.is_none_or(|t| t.elapsed() >= DISCOVERY_PERIOD) {
                 last_discovery = Some(Instant::now());

@@ -130,6 +130,25 @@ impl RealtimeSettings {
     }
 }
 
+/// Gives the heap's free pages back to the OS (glibc's `malloc_trim(0)`, which also releases
+/// free pages inside the heap, not only at its top); `true` if any were. For a long-running
+/// process whose live heap is flat but whose allocations churn (the recorder: RustDDS's receive
+/// buffers, a zstd context per bag file), so its RSS follows the live heap instead of the
+/// fragmentation's high water. It holds the malloc lock while it walks the heap, so it is not
+/// for a control loop. Elsewhere than glibc it does nothing.
+#[allow(unsafe_code)]
+pub fn release_free_heap() -> bool {
+    #[cfg(target_env = "gnu")]
+    {
+        // SAFETY: malloc_trim only returns free memory to the OS; any pad value is valid.
+        unsafe { libc::malloc_trim(0) == 1 }
+    }
+    #[cfg(not(target_env = "gnu"))]
+    {
+        false
+    }
+}
+
 /// At most `n` glibc malloc arenas (`mallopt(M_ARENA_MAX, n)`), before the threads that would
 /// create them start; elsewhere than glibc, a warning.
 #[allow(unsafe_code)]
