@@ -4,7 +4,9 @@ installed from pip into .venv by .ci/setup_venv.sh. What `ros2 topic echo`, `ros
 ROS 2 driver or simulator do, in a few lines of rclpy each (ros2cli itself is not on pip).
 
   echo TOPIC TYPE [--count N]      a default-QoS subscription (reliable, volatile, keep last 10, as
-                                   `ros2 topic echo`); one JSON line per message; exits 0 after N
+       [--depth D]                 `ros2 topic echo`); one JSON line per message; exits 0 after N.
+                                   --depth deepens only the local queue (what matches is the same:
+                                   reliable, volatile), so a slow Python loses nothing
   params NODE                      AsyncParameterClient: list, get, describe, set (one accepted, one
                                    refused) while /parameter_events is watched; one JSON object
   plant --states CSV               lockstep with /clock, as a simulator: sample k publishes /clock and
@@ -100,7 +102,7 @@ def echo(node, a) -> int:
         got.append(m)
         print(json.dumps(to_json(m)), flush=True)
 
-    node.create_subscription(cls, a.topic, on_msg, 10)
+    node.create_subscription(cls, a.topic, on_msg, a.depth)
     if not spin_until(node, lambda: node.count_publishers(a.topic) > 0, a.timeout):
         die(f"no publisher of {a.topic} within {a.timeout} s")
     print(json.dumps({"matched": a.topic}), file=sys.stderr, flush=True)
@@ -270,6 +272,7 @@ def parse_args(argv):
     e.add_argument("topic")
     e.add_argument("type")
     e.add_argument("--count", type=int, default=0, help="exit after this many (0: run until killed)")
+    e.add_argument("--depth", type=int, default=10, help="keep-last depth of the subscription")
     q = sub.add_parser("params")
     q.add_argument("node", help="e.g. rodr_controller")
     q.add_argument("--name", default="trajectory.amplitude_rad")

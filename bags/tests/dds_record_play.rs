@@ -606,7 +606,9 @@ fn a_played_bag_is_read_by_ros2_rclpy_with_default_qos() {
     let bag = dir.join("ten-seconds.mcap");
     let run = common::write_run(&bag, 1001, WriterOptions::default());
     let domain = 164;
-    // ROS 2 Jazzy rclpy on rmw_fastrtps_cpp, subscribed as `ros2 topic echo` is (keep last 10).
+    // ROS 2 Jazzy rclpy on rmw_fastrtps_cpp, subscribed with `ros2 topic echo`'s QoS (reliable,
+    // volatile) but a queue for the whole bag: with keep last 10 a Python starved for 100 ms on a
+    // loaded machine drops a sample on its own side (a CI run lost #874 of 1,001 so).
     let script = root().join("interop/rclpy_peer.py");
     let rclpy_echo = |name: &str, topic: &str, ty: &str| {
         Proc::spawn(
@@ -619,6 +621,8 @@ fn a_played_bag_is_read_by_ros2_rclpy_with_default_qos() {
                 ty,
                 "--count",
                 "1001",
+                "--depth",
+                "2000",
             ],
             domain,
             &dir,
