@@ -182,11 +182,6 @@ impl SplitWriter {
         }
     }
 
-    /// The file being written now.
-    pub fn current_path(&self) -> &Path {
-        &self.current_path
-    }
-
     /// Files started so far (1 for a single file).
     pub fn file_count(&self) -> usize {
         self.files.len()
@@ -305,10 +300,7 @@ impl SplitWriter {
             )?);
         }
         let done = std::mem::replace(&mut self.current, next);
-        let s = done.finish()?;
-        self.summary.messages += s.messages;
-        self.summary.chunks += s.chunks;
-        self.summary.time_range_ns = merge_ranges(self.summary.time_range_ns, s.time_range_ns);
+        add_file_summary(&mut self.summary, done.finish()?);
         self.ids = ids;
         self.current_path = path.clone();
         self.size_reached = false;
@@ -331,10 +323,7 @@ impl SplitWriter {
             mut summary,
             ..
         } = self;
-        let last = current.finish()?;
-        summary.messages += last.messages;
-        summary.chunks += last.chunks;
-        summary.time_range_ns = merge_ranges(summary.time_range_ns, last.time_range_ns);
+        add_file_summary(&mut summary, current.finish()?);
         write_metadata_yaml(&target, &channels, &files)?;
         Ok(summary)
     }
@@ -344,11 +333,14 @@ impl SplitWriter {
     }
 }
 
-fn merge_ranges(a: Option<(u64, u64)>, b: Option<(u64, u64)>) -> Option<(u64, u64)> {
-    match (a, b) {
+/// Adds a finished file's counts to the bag's.
+fn add_file_summary(total: &mut WriteSummary, file: WriteSummary) {
+    total.messages += file.messages;
+    total.chunks += file.chunks;
+    total.time_range_ns = match (total.time_range_ns, file.time_range_ns) {
         (Some((a0, a1)), Some((b0, b1))) => Some((a0.min(b0), a1.max(b1))),
         (a, b) => a.or(b),
-    }
+    };
 }
 
 fn channel_id(i: usize) -> Result<ChannelId> {

@@ -298,12 +298,7 @@ fn a_secured_lockstep_run_is_the_offline_run_and_no_intruder_reads_or_commands()
         Duration::from_secs(60),
         &[&ctl, &rec],
         "the recorder to match the controller's publishers",
-        || {
-            let e = rec.stderr();
-            CONTROLLER_TOPICS
-                .iter()
-                .all(|t| matched_publishers(&e, t) >= 1)
-        },
+        || recorder_matched(&rec.stderr()),
     );
     let log = dir.join("commands.csv");
     let log_param = format!("command_log_path:={}", log.display());

@@ -68,16 +68,19 @@ pub fn matched_publishers(recorder_stderr: &str, topic: &str) -> usize {
 /// The topics the controller publishes and a recorder must match before a lockstep run starts.
 pub const CONTROLLER_TOPICS: [&str; 2] = ["/motor_voltages", "/rodr_controller/reference"];
 
+/// The recorder's stderr says its readers matched a publisher of each of the controller's
+/// topics.
+pub fn recorder_matched(recorder_stderr: &str) -> bool {
+    CONTROLLER_TOPICS
+        .iter()
+        .all(|t| matched_publishers(recorder_stderr, t) >= 1)
+}
+
 /// Waits until the recorder's readers matched the controller's publishers (see record's start
 /// order): in a secured domain that is a handshake apart from the plant's.
 pub fn wait_recorder_matched(rec: &Proc, timeout: std::time::Duration) {
     assert!(
-        wait_until(timeout, || {
-            let e = rec.stderr();
-            CONTROLLER_TOPICS
-                .iter()
-                .all(|t| matched_publishers(&e, t) >= 1)
-        }),
+        wait_until(timeout, || recorder_matched(&rec.stderr())),
         "the recorder did not match the controller's publishers: {}",
         rec.stderr()
     );
