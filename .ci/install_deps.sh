@@ -8,7 +8,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 # libssl-dev + pkg-config: the openssl crate (RustDDS's DDS Security, rodr_ros's keystore checks);
 # libfastrtps-dev + fastddsgen + g++ + default-jre-headless (fastddsgen is Java but does not depend
 # on a runtime): interop/secure_peer, the secured Fast DDS 2.9 peer that
-# bags/tests/dds_security_peer.rs builds (Debian's Fast DDS has the DDS Security plugins).
+# system_tests/tests/dds_security_peer.rs builds (Debian's Fast DDS has the DDS Security plugins).
 pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl libssl-dev pkg-config
   libfastrtps-dev fastddsgen g++ default-jre-headless)
 missing=()

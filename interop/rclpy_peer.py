@@ -11,7 +11,7 @@ ROS 2 driver or simulator do, in a few lines of rclpy each (ros2cli itself is no
                                    refused) while /parameter_events is watched; one JSON object
   plant --states CSV               lockstep with /clock, as a simulator: sample k publishes /clock and
                                    /joint_states stamped t_k = k*sigma (q, qdot from the CSV that
-                                   `rodr_controller offline --csv` writes) and waits for the answer;
+                                   `rodr-offline --csv` writes) and waits for the answer;
                                    one line `k,v1,v2` per answer (shortest round-trip floats)
   driver --duration S              real time, as a hardware driver: /joint_states at --rate stamped
                                    with the ROS clock from motor_model.Plant driven by the newest
@@ -279,7 +279,7 @@ def parse_args(argv):
     q.add_argument("--value", default="[0.6, 0.5]", help="JSON of a value to set (accepted)")
     q.add_argument("--refused", default="[0.8]", help="JSON of a value the node must refuse")
     s = sub.add_parser("plant")
-    s.add_argument("--states", required=True, help="CSV of `rodr_controller offline --csv`")
+    s.add_argument("--states", required=True, help="CSV of `rodr-offline --csv`")
     s.add_argument("--samples", type=int, default=1000)
     s.add_argument("--sigma", type=float, default=0.001)
     s.add_argument("--names", nargs=2, default=["joint1", "joint2"])

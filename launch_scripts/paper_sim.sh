@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs one of the paper's simulations on the node pair (arm_plant_sim + rodr_controller as separate
 # processes over DDS), records it with rodr-bag, and writes the summary and the figures beside the
-# bag in a new run folder:  bags/<time>-<scenario>/{run.mcap, summary.json, summary.txt, fig*.png, logs/}
+# bag in a new run folder:  runs/<time>-<scenario>/{run.mcap, summary.json, summary.txt, fig*.png, logs/}
 #
 #   launch_scripts/paper_sim.sh [--scenario paper-sim1|paper-sim2|paper-sim3] [--duration S] [--seed N]
 #                               [--realtime] [--params-file FILE] [--out DIR] [--lan] [--host-network]
@@ -29,7 +29,7 @@ duration=""
 seed=""
 realtime=0
 params_file=""
-out="$root/bags"
+out="$root/runs"
 lan=0
 host_network=0
 secure=0
@@ -95,6 +95,8 @@ if [ "$lan" = 0 ]; then export ROS_LOCALHOST_ONLY=1; fi
 
 run="$out/$(date +%Y%m%d-%H%M%S)-$scenario"
 mkdir -p "$run/logs"
+# The run folder as the user should type it: relative to where the script was started.
+shown="$(realpath --relative-to="$PWD" "$run")"
 bag="$run/run.mcap"
 
 sim_time=true; [ "$realtime" = 1 ] && sim_time=false
@@ -135,7 +137,7 @@ died() { # index, status: report the process that ended and stop everything
   exit 1
 }
 
-echo "run folder: $run (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep)$([ "$secure" = 1 ] && echo ", SROS2 Enforce, keystore $keystore"))"
+echo "run folder: $shown (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] && echo real-time || echo lockstep)$([ "$secure" = 1 ] && echo ", SROS2 Enforce, keystore $keystore"))"
 start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario" \
   "${rec_ros_args[@]}"
 wait_for_log 0 '^recording ' 60 "it started"
@@ -194,8 +196,8 @@ fi
 echo
 echo "plant:      $(tail -n 1 "$run/logs/plant.out")"
 echo "controller: $(tail -n 1 "$run/logs/controller.out")"
-echo "bag:        $bag"
-echo "summary:    $run/summary.json"
+echo "bag:        $shown/run.mcap"
+echo "summary:    $shown/summary.json"
 echo "figures:    $(cd "$run" && ls fig*.png | tr '\n' ' ')"
 if [ -n "$lost" ]; then
   echo "$script: the bag lost data, the figures may not be the run's: $lost" >&2

@@ -7,7 +7,6 @@
 //! - [`disturbance`]: the external disturbance ξ of eq. (6), seedable and platform independent.
 //! - [`kinematics`]: forward (eq. 58) and inverse kinematics of the end point.
 //! - [`plant`]: the full state [q, q̇, I_a], integrated by fixed-step RK4 with a zero-order hold.
-//! - [`run_summary`]: the run figures of DESIGN.md, shared by the offline runner and `rodr-bag report`.
 //! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
 //!   [`PlantParams`], the one home the node and `rodr-bag` both read.
 //!
@@ -23,7 +22,6 @@ pub mod params;
 pub mod plant;
 #[cfg(feature = "node")]
 pub mod ros_params;
-pub mod run_summary;
 pub mod voltage_limiter;
 
 pub use error::PlantError;

@@ -8,8 +8,7 @@
 //! Prints one JSON line per run, with and without the recorder.
 #![allow(clippy::unwrap_used)]
 
-#[path = "../tests/support/mod.rs"]
-mod support;
+use test_support::bag_tools as support;
 
 use std::time::Duration;
 

@@ -3,7 +3,7 @@
 //!
 //! A run comes from a bag (its report, [`crate::report`], and its figures' series,
 //! [`RunFigures`]), from a summary file (JSON lines of [`RunSummary`], as
-//! `rodr_controller offline --json` and `rodr-bag report --json` print them: no series, so no
+//! `rodr-offline --json` and `rodr-bag report --json` print them: no series, so no
 //! curve), or from the offline runner (`--offline SCENARIO`, with its series). The table has
 //! the run summary's figures and the law's step cost; the figures are
 //! - fig. 7: the end-point error norms of every run with a series on one log plot;
@@ -18,7 +18,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use arm_plant_sim::run_summary::RunSummary;
+use closed_loop::run_summary::RunSummary;
 use nalgebra::Vector2;
 use plotters::prelude::*;
 use rodr_controller::{ControllerKind, ControllerParams, Sample};
@@ -198,8 +198,8 @@ pub fn from_offline(
     controller: Option<ControllerKind>,
     duration_s: Option<f64>,
 ) -> Result<ComparedRun> {
-    use rodr_controller::offline;
-    let usage = |e: rodr_controller::ControllerError| BagError::Usage(format!("{scenario}: {e}"));
+    use closed_loop::offline;
+    let usage = |e: closed_loop::ClosedLoopError| BagError::Usage(format!("{scenario}: {e}"));
     let mut s = offline::scenario(scenario).map_err(usage)?;
     if let Some(kind) = controller {
         s.controller.controller = kind;

@@ -15,8 +15,8 @@
 //!   joint states through a fresh controller, compared bit for bit with the recorded commands;
 //!   [`recorded`]: what both read from a bag; [`stream`] and [`feed`]: the run read as a stream
 //!   in log-time order, so `report`, `replay` and `plot` hold what their output needs, not the
-//!   bag ([`summary`]: the run summary in one pass); [`in_memory`]: the former in-memory report
-//!   and replay, the reference the streaming ones are tested against.
+//!   bag ([`summary`]: the run summary in one pass; the former in-memory report and replay, the
+//!   reference the streaming ones are tested against, is a test oracle in `test_support`).
 
 pub mod compare;
 pub mod dds;
@@ -25,7 +25,6 @@ pub mod export;
 pub mod feed;
 pub mod figures;
 pub mod ground_truth;
-pub mod in_memory;
 pub mod info;
 pub mod params;
 pub mod play;

@@ -1,5 +1,5 @@
 //! The `offered_qos_profiles` channel metadata that rosbag2 writes and `ros2 bag play` reads
-//! (shared/notes/mcap-rosbag2.md: rosbag2 v9 writes the policies as strings).
+//! (docs/notes/mcap-rosbag2.md: rosbag2 v9 writes the policies as strings).
 
 use ros2_client::qos::{Durability as RosDurability, History as RosHistory, WhenFull};
 

@@ -70,67 +70,36 @@ pub fn read(bag: &Bag, topics: &RunTopics, progress: ProgressFn<'_>) -> Result<R
     Ok(out)
 }
 
-/// A joint state the controller can use, in its joint order.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measured {
-    /// Positions (rad).
-    pub q_rad: [f64; 2],
-    /// Velocities (rad/s).
-    pub qdot_radps: [f64; 2],
-    /// Header stamp (ns).
-    pub stamp_ns: i64,
-}
-
-/// Picks `names` out of `msg` by name, with the controller node's refusals (its `JointMap`:
-/// array lengths must match the names, each joint exactly once, finite values).
-pub fn extract(names: &[String], msg: &JointState) -> std::result::Result<Measured, String> {
-    let n = msg.name.len();
-    if msg.position.len() != n || msg.velocity.len() != n {
-        return Err(format!(
-            "{} names but {} positions and {} velocities",
-            n,
-            msg.position.len(),
-            msg.velocity.len()
-        ));
-    }
-    if names.len() != 2 {
-        return Err(format!("{} joint names, the arm has 2", names.len()));
-    }
-    let mut q = [0.0; 2];
-    let mut qd = [0.0; 2];
-    for (j, want) in names.iter().enumerate() {
-        let mut found = msg.name.iter().enumerate().filter(|(_, m)| *m == want);
-        let i = match (found.next(), found.next()) {
-            (Some((i, _)), None) => i,
-            (Some(_), Some(_)) => return Err(format!("joint `{want}` appears twice")),
-            (None, _) => return Err(format!("joint `{want}` missing")),
-        };
-        q[j] = msg.position[i];
-        qd[j] = msg.velocity[i];
-        if !(q[j].is_finite() && qd[j].is_finite()) {
-            return Err(format!("non-finite position or velocity of `{want}`"));
-        }
-    }
-    Ok(Measured {
-        q_rad: q,
-        qdot_radps: qd,
-        stamp_ns: msg.header.stamp.as_nanos(),
-    })
-}
-
+pub use rodr_controller::lockstep_rules::MeasuredState as Measured;
+use rodr_controller::lockstep_rules::{extract_joints, LockstepRules, LockstepStep};
 pub use rodr_controller::sampling::{sample_index, sigma_ns};
 
-/// How the lockstep controller treats a joint state.
+/// Picks `names` out of `msg` by name, with the controller node's refusals
+/// ([`rodr_controller::lockstep_rules::extract_joints`]).
+pub fn extract(names: &[String], msg: &JointState) -> std::result::Result<Measured, String> {
+    extract_joints(
+        names,
+        &msg.name,
+        &msg.position,
+        &msg.velocity,
+        msg.header.stamp.as_nanos(),
+    )
+}
+
+/// How the lockstep controller treats a recorded joint state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Answer {
-    /// A new sample k: computed.
+    /// A new sample k: computed. After `restart` (sample 0 after a later one: the plant started
+    /// a new run) the node computes it with a fresh law.
     New {
         /// The sample index.
         k: i64,
         /// The state in the controller's joint order.
         state: Measured,
+        /// A new run starts with this sample.
+        restart: bool,
     },
-    /// The stamp of the last computed sample again: the same command is sent again.
+    /// The sample of the last computed one again: the same command is sent again.
     Resend {
         /// The sample index.
         k: i64,
@@ -139,46 +108,57 @@ pub enum Answer {
     Refused,
 }
 
-/// Classifies joint states as the lockstep node does, given the last computed sample.
+/// The controller node's lockstep rules ([`rodr_controller::lockstep_rules`]) applied to
+/// recorded joint states.
 #[derive(Debug, Clone)]
-pub struct LockstepRules {
+pub struct RecordedLockstep {
     names: Vec<String>,
-    sigma_ns: i64,
-    last_k: Option<i64>,
+    rules: LockstepRules,
 }
 
-impl LockstepRules {
+impl RecordedLockstep {
     /// For a controller with these joint names and σ.
     pub fn new(joint_names: &[String], sigma_s: f64) -> Self {
-        LockstepRules {
+        RecordedLockstep {
             names: joint_names.to_vec(),
-            sigma_ns: sigma_ns(sigma_s),
-            last_k: None,
+            rules: LockstepRules::new(sigma_s),
         }
     }
 
     /// What the node does with `msg`. A `New` answer counts as computed only after
-    /// [`Self::computed`] (the controller may still refuse the sample).
-    pub fn classify(&self, msg: &JointState) -> Answer {
+    /// [`Self::computed`] (the controller may still refuse the sample); a `New` with `restart`
+    /// has forgotten the samples before it.
+    pub fn classify(&mut self, msg: &JointState) -> Answer {
         let Ok(state) = extract(&self.names, msg) else {
             return Answer::Refused;
         };
-        let k = sample_index(state.stamp_ns, self.sigma_ns);
-        match self.last_k {
-            Some(last) if last == k => Answer::Resend { k },
-            Some(last) if k < last => Answer::Refused,
-            _ => Answer::New { k, state },
+        match self.rules.classify(state.stamp_ns) {
+            LockstepStep::New { k, .. } => Answer::New {
+                k,
+                state,
+                restart: false,
+            },
+            LockstepStep::Restart { .. } => {
+                self.rules.restart();
+                Answer::New {
+                    k: 0,
+                    state,
+                    restart: true,
+                }
+            }
+            LockstepStep::Resend { k } | LockstepStep::Merge { k, .. } => Answer::Resend { k },
+            LockstepStep::Backwards { .. } => Answer::Refused,
         }
     }
 
-    /// Marks sample `k` as computed.
-    pub fn computed(&mut self, k: i64) {
-        self.last_k = Some(k);
+    /// Marks the sample `k`, stamped `stamp_ns`, as computed.
+    pub fn computed(&mut self, k: i64, stamp_ns: i64) {
+        self.rules.answered(k, stamp_ns);
     }
 
     /// The last computed sample.
     pub fn last_k(&self) -> Option<i64> {
-        self.last_k
+        self.rules.last_k()
     }
 }
 
@@ -216,18 +196,32 @@ mod tests {
     #[test]
     fn lockstep_rules_follow_the_node() {
         let names = vec!["joint1".to_string(), "joint2".to_string()];
-        let mut r = LockstepRules::new(&names, 0.001);
+        let mut r = RecordedLockstep::new(&names, 0.001);
         let s = |ns| js(ns, &["joint1", "joint2"], &[0.0, 1.0]);
-        assert!(matches!(r.classify(&s(0)), Answer::New { k: 0, .. }));
-        r.computed(0);
+        let new = |a: Answer| match a {
+            Answer::New { k, state, restart } => (k, state, restart),
+            other => panic!("not new: {other:?}"),
+        };
+        let (k, state, restart) = new(r.classify(&s(0)));
+        assert_eq!((k, restart), (0, false));
+        r.computed(k, state.stamp_ns);
         assert_eq!(r.classify(&s(0)), Answer::Resend { k: 0 });
-        assert!(matches!(
-            r.classify(&s(1_000_000)),
-            Answer::New { k: 1, .. }
-        ));
-        r.computed(1);
+        let (k, state, _) = new(r.classify(&s(1_000_000)));
+        assert_eq!(k, 1);
+        r.computed(k, state.stamp_ns);
         assert_eq!(r.classify(&s(1_499_999)), Answer::Resend { k: 1 });
-        assert_eq!(r.classify(&s(0)), Answer::Refused);
+        let (k, state, _) = new(r.classify(&s(3_000_000)));
+        r.computed(k, state.stamp_ns);
+        assert_eq!(r.classify(&s(2_000_000)), Answer::Refused);
+        assert!(matches!(
+            r.classify(&s(0)),
+            Answer::New {
+                k: 0,
+                restart: true,
+                ..
+            }
+        ));
+        assert_eq!(r.last_k(), None);
         assert_eq!(sample_index(39_999_000_001, 1_000_000), 39_999);
         assert_eq!(sigma_ns(0.001), 1_000_000);
     }

@@ -21,7 +21,7 @@
 //!
 //! The bag is read as a stream ([`Feed`]): memory holds the controller, the states and answers
 //! of about [`EVENT_LEAD_NS`] of receive time (while parameter events are left to place) and the
-//! pending events, not the run. [`crate::in_memory::replay`] is the former in-memory replay.
+//! pending events, not the run. `test_support::in_memory::replay` is the former in-memory replay.
 
 use std::collections::VecDeque;
 use std::fmt;
@@ -34,7 +34,7 @@ use crate::error::{BagError, Result};
 use crate::feed::Feed;
 use crate::params::{self, ParamMap, ParamValue};
 use crate::reader::{Bag, ProgressFn};
-use crate::recorded::{bits_equal, Answer, LockstepRules, Logged};
+use crate::recorded::{bits_equal, Answer, Logged, RecordedLockstep};
 use crate::run::RunTopics;
 use crate::stream::RunStream;
 
@@ -147,14 +147,16 @@ impl fmt::Display for ReplayOutcome {
 
 /// A recorded parameter change of the controller: the updates, in the node's order.
 #[derive(Debug, Clone)]
-pub(crate) struct Event {
-    pub(crate) log_time_ns: u64,
-    pub(crate) updates: Vec<(String, ParamValue)>,
+pub struct Event {
+    /// When the recorder received it, ns.
+    pub log_time_ns: u64,
+    /// The parameters set, in the node's order.
+    pub updates: Vec<(String, ParamValue)>,
 }
 
 /// The controller's change in a recorded event (`None`: another node's, from before the
 /// parameters were fetched, or without a value the node takes).
-pub(crate) fn controller_event(
+pub fn controller_event(
     e: &Logged<ParameterEvent>,
     node: &str,
     after_ns: Option<u64>,
@@ -179,7 +181,7 @@ pub(crate) fn controller_event(
 /// `apply_change` of `rodr_controller::ros_params`): the parameters are updated first, then
 /// each change is applied at `t_now_s`. A change the controller refuses is skipped, as the node
 /// logs and skips it.
-pub(crate) fn apply_updates(
+pub fn apply_updates(
     ctl: &mut Controller,
     params: &mut ParamMap,
     updates: &[(String, ParamValue)],
@@ -248,7 +250,7 @@ struct Replayer<'f, 'a> {
     pending: VecDeque<Event>,
     ctl: Controller,
     params_now: ParamMap,
-    rules: LockstepRules,
+    rules: RecordedLockstep,
     sigma_s: f64,
     last_cmd: Option<Command>,
     out: ReplayOutcome,
@@ -281,8 +283,8 @@ impl Replayer<'_, '_> {
         });
     }
 
-    fn answered(&mut self, k: i64, cmd: Command) {
-        self.rules.computed(k);
+    fn answered(&mut self, k: i64, s: &Logged<JointState>, cmd: Command) {
+        self.rules.computed(k, s.msg.header.stamp.as_nanos());
         self.out.samples += 1;
         self.out.answers += 1;
         self.last_cmd = Some(cmd);
@@ -298,7 +300,17 @@ impl Replayer<'_, '_> {
                 Ok(Flow::Next)
             }
             Answer::Resend { k } => self.resend(k, n, s),
-            Answer::New { k, state } => {
+            Answer::New { k, state, restart } => {
+                if restart {
+                    // A plant that starts again from sample 0: the node restarts its law.
+                    self.ctl = rodr_controller::build(self.ctl.params().clone()).map_err(|e| {
+                        BagError::Params {
+                            record: format!("{}.parameters", self.node),
+                            reason: format!("cannot restart the controller: {e}"),
+                        }
+                    })?;
+                    self.last_cmd = None;
+                }
                 let sample = Sample {
                     t_s: rodr_controller::sampling::sample_time_s(k, self.sigma_s),
                     q_rad: state.q_rad.into(),
@@ -359,7 +371,7 @@ impl Replayer<'_, '_> {
                         Flow::Stop
                     }
                     None => {
-                        self.answered(k, cmd);
+                        self.answered(k, s, cmd);
                         Flow::Next
                     }
                 },
@@ -397,7 +409,7 @@ impl Replayer<'_, '_> {
             };
             if compare(&cmd, recorded).is_none() {
                 self.apply_placed(k, p, c, pm);
-                self.answered(k, cmd);
+                self.answered(k, s, cmd);
                 return Ok(Flow::Next);
             }
             first.get_or_insert(cmd);
@@ -496,7 +508,7 @@ pub fn replay(bag: &Bag, opts: &ReplayOptions, progress: ProgressFn<'_>) -> Resu
     let node = opts.controller_node.as_str();
     let (params_now, filled, ctl) = recorded_controller(bag, node)?;
     let sigma_s = ctl.params().sigma_s;
-    let rules = LockstepRules::new(&ctl.params().joint_names, sigma_s);
+    let rules = RecordedLockstep::new(&ctl.params().joint_names, sigma_s);
     let mut feed = Feed::new(RunStream::open(bag, &opts.topics, progress)?);
     let mut r = Replayer {
         feed: &mut feed,

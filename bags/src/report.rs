@@ -1,8 +1,8 @@
 //! `rodr-bag report`: the run summary of DESIGN.md ("The run summary") from a recorded run,
-//! the figures of [`arm_plant_sim::run_summary::SummaryBuilder`] (the offline runner's code)
+//! the figures of [`closed_loop::run_summary::SummaryBuilder`] (the offline runner's code)
 //! computed in one pass ([`StreamingSummary`]) as the bag streams in: memory holds running
 //! figures, the last period's window and the answers not yet paired, not the run
-//! ([`crate::in_memory::report`] is the former in-memory report, the streaming one's reference).
+//! (`test_support::in_memory::report` is the former in-memory report, the streaming one's reference).
 //!
 //! One sample per recorded joint state that got a command, in order: t_k, q from
 //! `/joint_states`, q_d from the reference with the same stamp, V = the command that answered
@@ -28,7 +28,7 @@
 //! and, in lockstep, fewer commands than references recorded (every answer publishes one of
 //! each; a lost command would shift every later pairing by order).
 
-use arm_plant_sim::run_summary::{RunInfo, RunSummary};
+use closed_loop::run_summary::{RunInfo, RunSummary};
 use nalgebra::Vector2;
 use rodr_controller::ControllerParams;
 
@@ -37,7 +37,7 @@ use crate::feed::Feed;
 use crate::ground_truth::RealtimePairer;
 use crate::params::{self, ParamMap, PlantRun};
 use crate::reader::{Bag, ProgressFn};
-use crate::recorded::{self, Answer, LockstepRules};
+use crate::recorded::{self, Answer, RecordedLockstep};
 use crate::run::RunTopics;
 use crate::stream::{RunMsg, RunStream};
 use crate::summary::StreamingSummary;
@@ -128,7 +128,7 @@ pub fn recorded_losses(bag: &Bag) -> Vec<String> {
 
 /// Lockstep: every answer publishes one command and one reference (the controller may add a
 /// 0 V command when it stops), so fewer commands than references means commands were lost.
-pub(crate) fn lockstep_losses(v: u64, r: u64) -> Vec<String> {
+pub fn lockstep_losses(v: u64, r: u64) -> Vec<String> {
     if v >= r {
         return Vec::new();
     }
@@ -228,7 +228,8 @@ impl RunParams {
     }
 }
 
-pub(crate) fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
+/// The two entries of a recorded `what` #`i`, or why there are not two.
+pub fn vector(v: &[f64], what: &str, i: usize) -> Result<Vector2<f64>> {
     match v {
         [a, b] => Ok(Vector2::new(*a, *b)),
         _ => Err(BagError::MissingData(format!(
@@ -253,7 +254,7 @@ fn scenario_name(bag: &Bag, opts: &ReportOptions) -> String {
 }
 
 /// The fixed fields of the summary, with this last period.
-pub(crate) fn run_info(bag: &Bag, opts: &ReportOptions, rp: &RunParams, period_s: f64) -> RunInfo {
+pub fn run_info(bag: &Bag, opts: &ReportOptions, rp: &RunParams, period_s: f64) -> RunInfo {
     let plant = &rp.plant.params;
     RunInfo {
         scenario: scenario_name(bag, opts),
@@ -269,7 +270,7 @@ pub(crate) fn run_info(bag: &Bag, opts: &ReportOptions, rp: &RunParams, period_s
 
 /// The trajectory period for the last-period figure, capped at the run's duration: the
 /// plant's recorded duration, else `samples`·σ.
-pub(crate) fn last_period_s(rp: &RunParams, samples: u64) -> f64 {
+pub fn last_period_s(rp: &RunParams, samples: u64) -> f64 {
     let duration_s = if rp.plant.duration_s > 0.0 {
         rp.plant.duration_s
     } else {
@@ -284,7 +285,7 @@ fn span_s(span: Option<(u64, u64)>) -> f64 {
 }
 
 /// A sample of the summary: t, q, q_d, V.
-pub(crate) type Row = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
+pub type Row = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
 
 /// Answer `n` paired with the state of sample k; `None` if the recording lacks it.
 fn answer_row(
@@ -327,7 +328,7 @@ fn lockstep_summary(
     summary: &mut StreamingSummary,
     warnings: &mut Vec<String>,
 ) -> Result<()> {
-    let mut rules = LockstepRules::new(&ctl.joint_names, ctl.sigma_s);
+    let mut rules = RecordedLockstep::new(&ctl.joint_names, ctl.sigma_s);
     let (mut answer, mut refused) = (0usize, 0u64);
     while let Some(s) = feed.next_state()? {
         let (k, state) = match rules.classify(&s.msg) {
@@ -340,7 +341,7 @@ fn lockstep_summary(
                 feed.forget_answers_before(answer);
                 continue;
             }
-            Answer::New { k, state } => (k, state),
+            Answer::New { k, state, .. } => (k, state),
         };
         let Some((t, q, q_d, v)) = answer_row(feed, answer, k, &state, ctl)? else {
             let c = feed.counts();
@@ -351,7 +352,7 @@ fn lockstep_summary(
             ));
             break;
         };
-        rules.computed(k);
+        rules.computed(k, state.stamp_ns);
         summary.push(t, &q, &q_d, &v);
         answer += 1;
         feed.forget_answers_before(answer);

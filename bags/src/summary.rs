@@ -1,5 +1,5 @@
 //! The run summary of DESIGN.md in one pass with bounded state: the figures of
-//! [`arm_plant_sim::run_summary::SummaryBuilder`] (the offline runner's code, which keeps every
+//! [`closed_loop::run_summary::SummaryBuilder`] (the offline runner's code, which keeps every
 //! sample), computed as samples arrive. Maxima, counts, the settle time and the RMS voltage step
 //! are running values; the last-period maximum keeps a window of the last trajectory period
 //! only, as a monotone queue (a sample whose error a later one equals or exceeds can never be the
@@ -12,7 +12,7 @@
 use std::collections::VecDeque;
 
 use arm_plant_sim::kinematics;
-use arm_plant_sim::run_summary::{
+use closed_loop::run_summary::{
     RunInfo, RunSummary, AFTER_S, SETTLE_THRESHOLD_M, VOLTAGE_STEP_AFTER_S,
 };
 use nalgebra::Vector2;
@@ -219,7 +219,7 @@ impl StreamingSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use arm_plant_sim::run_summary::SummaryBuilder;
+    use closed_loop::run_summary::SummaryBuilder;
 
     fn info(period_s: f64) -> RunInfo {
         RunInfo {

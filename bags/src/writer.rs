@@ -1,4 +1,4 @@
-//! Writing a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read (shared/notes/mcap-rosbag2.md,
+//! Writing a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read (docs/notes/mcap-rosbag2.md,
 //! "What the file must hold").
 //!
 //! Crash safety: messages go into chunks of at most [`WriterOptions::chunk_size`] uncompressed

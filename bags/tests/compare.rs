@@ -2,8 +2,8 @@
 //! gives the same figures; the table and figs. 7-8 are written; bad input exits 2 naming it.
 #![allow(clippy::unwrap_used)]
 
-mod lockstep;
-mod support;
+use test_support::bag_tools as support;
+use test_support::lockstep_bag as lockstep;
 
 use support::run_rodr_bag as rodr_bag;
 
@@ -12,8 +12,8 @@ use std::path::Path;
 use bags::compare;
 use bags::report::ReportOptions;
 use bags::Bag;
+use closed_loop::offline;
 use lockstep::Synth;
-use rodr_controller::offline;
 
 /// A PNG's width and height from its IHDR chunk.
 fn png_size(path: &Path) -> (u32, u32) {
@@ -29,7 +29,7 @@ fn png_size(path: &Path) -> (u32, u32) {
     (be(16), be(20))
 }
 
-fn without_wall_time(mut s: arm_plant_sim::run_summary::RunSummary) -> String {
+fn without_wall_time(mut s: closed_loop::run_summary::RunSummary) -> String {
     s.wall_time_s = 0.0;
     serde_json::to_string(&s).unwrap()
 }

@@ -3,7 +3,7 @@
 //! damage report with what is still readable), never a panic.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use test_support::synthetic_bag as common;
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};

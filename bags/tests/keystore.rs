@@ -4,7 +4,7 @@
 //! No DDS here: the secured nodes are issue 9's next step.
 #![allow(clippy::unwrap_used)]
 
-mod support;
+use test_support::bag_tools as support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,11 +1,11 @@
-//! Interop with readers and writers rodr did not write (shared/notes/mcap-rosbag2.md, "Readers to
+//! Interop with readers and writers rodr did not write (docs/notes/mcap-rosbag2.md, "Readers to
 //! test against"): Python `mcap` + `mcap-ros2-support` and `rosbags` from the workspace venv.
 //!
 //! The interpreter is `$RODR_PYTHON`, else `<workspace>/.venv/bin/python`; create the venv with
 //! `.ci/setup_venv.sh`. A missing interpreter fails these tests (it does not skip them).
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use test_support::synthetic_bag as common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,8 +3,8 @@
 //! a recorded parameter change took effect, and reports the first tampered or unexplained answer.
 #![allow(clippy::unwrap_used)]
 
-mod lockstep;
-mod support;
+use test_support::bag_tools as support;
+use test_support::lockstep_bag as lockstep;
 
 use support::run_rodr_bag as rodr_bag;
 
@@ -13,8 +13,8 @@ use std::process::Command;
 use bags::replay::{replay, ReplayOptions};
 use bags::report::{report, Pairing, ReportOptions};
 use bags::Bag;
+use closed_loop::offline;
 use lockstep::{Change, Synth};
-use rodr_controller::offline;
 
 fn quiet(_: u64, _: u64) {}
 
@@ -28,7 +28,7 @@ fn sim1(duration: f64) -> offline::Scenario {
 fn assert_reports_like_offline(
     bag: &Bag,
     sc: &offline::Scenario,
-) -> arm_plant_sim::run_summary::RunSummary {
+) -> closed_loop::run_summary::RunSummary {
     let mut want = offline::run(sc, |_| {}).unwrap();
     let mut got = report(bag, &ReportOptions::default(), &mut quiet)
         .unwrap()

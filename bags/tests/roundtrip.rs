@@ -2,7 +2,7 @@
 //! the run extraction, CSV export, figures and the `rodr-bag` binary on top of it.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use test_support::synthetic_bag as common;
 
 use std::process::Command;
 

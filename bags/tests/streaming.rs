@@ -7,16 +7,17 @@
 //! plant), and the committed recording of a real run.
 #![allow(clippy::unwrap_used)]
 
-mod lockstep;
+use test_support::lockstep_bag as lockstep;
 
 use std::path::{Path, PathBuf};
 
 use bags::params::{self, ParamValue};
 use bags::writer::BagWriter;
-use bags::{in_memory, replay, report, Bag};
+use bags::{replay, report, Bag};
+use closed_loop::offline;
 use lockstep::{Change, Synth};
 use msgs::{Float64MultiArray, Header, JointState, Time};
-use rodr_controller::offline;
+use test_support::in_memory;
 
 fn quiet(_: u64, _: u64) {}
 

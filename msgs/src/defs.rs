@@ -1,4 +1,4 @@
-//! `ros2msg` definition texts (see `/work/shared/notes/mcap-rosbag2.md`).
+//! `ros2msg` definition texts (see `docs/notes/mcap-rosbag2.md`).
 //!
 //! Each type's own text is its Jazzy `.msg` file with comments dropped (fields and constants
 //! kept). A full definition is the root text followed by every dependency, each after a line of

@@ -1,11 +1,9 @@
-//! Criterion benchmarks: one controller step, the full 40 s paper-sim1 offline run, and one step
-//! of each law (rodr, rtomndr, pd) through the controller interface.
+//! Criterion benchmarks: one controller step, and one step of each law (rodr, rtomndr, pd)
+//! through the controller interface (the 40 s offline run: `cargo bench -p closed_loop`).
 //! Run: `cargo bench -p rodr_controller --bench control_step`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use rodr_controller::offline;
 use rodr_controller::{ControllerKind, ControllerParams, RodrController, Sample};
-use std::time::Duration;
 
 fn controller_step(c: &mut Criterion) {
     let mut ctl = RodrController::new(ControllerParams::default()).expect("default parameters");
@@ -45,16 +43,6 @@ fn controller_step(c: &mut Criterion) {
     });
 }
 
-fn offline_run(c: &mut Criterion) {
-    let scenario = offline::scenario("paper-sim1").expect("known scenario");
-    let mut g = c.benchmark_group("offline");
-    g.sample_size(10).measurement_time(Duration::from_secs(8));
-    g.bench_function("paper_sim1_40s", |b| {
-        b.iter(|| black_box(offline::run(&scenario, |_| {})))
-    });
-    g.finish();
-}
-
 /// One step of each law behind the controller interface (what the node calls), on the same
 /// samples: the cost behind the paper's "less computational".
 fn each_law_step(c: &mut Criterion) {
@@ -81,5 +69,5 @@ fn each_law_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controller_step, offline_run, each_law_step);
+criterion_group!(benches, controller_step, each_law_step);
 criterion_main!(benches);

@@ -19,12 +19,6 @@ pub enum ControllerError {
     /// The sample time went backwards.
     #[error("sample time {t_s} s is before the previous sample's {previous_s} s")]
     TimeWentBackwards { t_s: f64, previous_s: f64 },
-    /// A scenario name that is not known.
-    #[error("unknown scenario `{0}` (known: paper-sim1, paper-sim2, paper-sim3)")]
-    UnknownScenario(String),
-    /// The simulated plant refused its parameters or diverged (offline runner only).
-    #[error("plant: {0}")]
-    Plant(String),
 }
 
 pub(crate) fn invalid(name: &str, reason: impl Into<String>) -> ControllerError {

@@ -1,11 +1,11 @@
 //! The seam between the control laws and everything that runs them (the node, the offline
 //! runner, `rodr-bag replay` and `report`): [`ControlLaw`]. A law is a plain struct whose step
-//! takes the sample (with its time) and returns the command; no clock, no I/O. [`build`] makes
-//! the one `ControllerParams::controller` names.
+//! takes the sample (with its time) and returns the command; no clock, no I/O.
+//! [`crate::builder::build`] makes the one `ControllerParams::controller` names.
 
+use crate::command::{check_sample, Command, Sample};
 use crate::error::{invalid, ControllerError};
 use crate::params::{ControllerKind, ControllerParams};
-use crate::rodr::{Command, Sample};
 use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 
 /// A control law of the arm: what the node, the offline runner and replay know about it.
@@ -56,15 +56,6 @@ impl Clone for Box<dyn ControlLaw> {
     fn clone(&self) -> Self {
         self.clone_law()
     }
-}
-
-/// The law `params.controller` names, at k = 0.
-pub fn build(params: ControllerParams) -> Result<Controller, ControllerError> {
-    Ok(match params.controller {
-        ControllerKind::Rodr => Box::new(crate::rodr::RodrController::new(params)?),
-        ControllerKind::Rtomndr => Box::new(crate::rtomndr::RtomndrController::new(params)?),
-        ControllerKind::Pd => Box::new(crate::pd::PdController::new(params)?),
-    })
 }
 
 /// What every law keeps besides its own memory: its parameters, its trajectory, the last
@@ -149,35 +140,6 @@ macro_rules! answer_from_base {
     };
 }
 pub(crate) use answer_from_base;
-
-/// Refuses a sample with a non-finite entry, or one not after `last_t_s`.
-pub(crate) fn check_sample(sample: &Sample, last_t_s: Option<f64>) -> Result<(), ControllerError> {
-    let t = sample.t_s;
-    if !t.is_finite() {
-        return Err(ControllerError::NonFiniteSample {
-            what: "time",
-            t_s: t,
-        });
-    }
-    if !sample.q_rad.iter().all(|v| v.is_finite()) {
-        return Err(ControllerError::NonFiniteSample {
-            what: "position",
-            t_s: t,
-        });
-    }
-    if !sample.qdot_radps.iter().all(|v| v.is_finite()) {
-        return Err(ControllerError::NonFiniteSample {
-            what: "velocity",
-            t_s: t,
-        });
-    }
-    match last_t_s {
-        Some(previous_s) if t <= previous_s => {
-            Err(ControllerError::TimeWentBackwards { t_s: t, previous_s })
-        }
-        _ => Ok(()),
-    }
-}
 
 /// A blend time a law accepts at run time.
 pub(crate) fn checked_blend_s(blend_s: f64) -> Result<f64, ControllerError> {

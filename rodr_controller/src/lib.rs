@@ -6,18 +6,23 @@
 //! - [`riccati_gain`]: the time-varying LQ gain, eq. (31)-(32), from p_{-1} = 0.
 //! - [`rodr`]: the time-delay estimate of the lumped uncertainty, eq. (24)-(26), and the law, eq. (34).
 //! - [`trajectory`]: desired trajectories (harmonic, periodic spline) and run-time blends.
-//! - [`offline`] (feature `offline`): the closed loop with the simulated arm in one process.
+//! - [`command`]: the [`Sample`] a law takes and the [`Command`] it gives, and the clip.
+//! - [`law`]: the seam every law sits behind ([`ControlLaw`]); [`builder`]: the law the
+//!   parameters name.
+//! - [`lockstep_rules`]: which joint states a lockstep controller answers, and how.
 //! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
 //!   [`ControllerParams`], the one home the node and `rodr-bag` both read.
 //!
 //! With `--no-default-features` the library depends on nalgebra, serde and thiserror only: no
-//! ROS 2, no DDS, no simulator (CI checks the dependency tree).
+//! ROS 2, no DDS, no simulator (CI checks the dependency tree). The closed loop with the
+//! simulated arm is the crate above both, `closed_loop`.
 
+pub mod builder;
+pub mod command;
 pub mod error;
 pub mod law;
+pub mod lockstep_rules;
 pub mod nominal_model;
-#[cfg(feature = "offline")]
-pub mod offline;
 pub mod params;
 pub mod pd;
 pub mod riccati_gain;
@@ -29,11 +34,13 @@ pub mod sample_stream;
 pub mod sampling;
 pub mod trajectory;
 
+pub use builder::build;
+pub use command::{Command, Sample};
 pub use error::ControllerError;
-pub use law::{build, ControlLaw, Controller};
+pub use law::{ControlLaw, Controller};
 pub use params::{
-    ControllerKind, ControllerParams, JointLimits, LqDesign, LqWeights, NominalLinks, PdGains,
+    ControllerKind, ControllerParams, LqDesign, LqWeights, NominalLinks, PdGains,
     UncertaintyFeedback,
 };
-pub use rodr::{Command, RodrController, Sample};
-pub use trajectory::{DesiredState, TrajectorySpec};
+pub use rodr::RodrController;
+pub use trajectory::{DesiredState, JointLimits, TrajectorySpec};

@@ -2,7 +2,7 @@
 
 use crate::error::{invalid, ControllerError};
 use crate::nominal_model::NominalMotorParams;
-use crate::trajectory::TrajectorySpec;
+use crate::trajectory::{JointLimits, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
 /// Largest sampling period accepted, s.
@@ -95,24 +95,6 @@ impl ControllerKind {
             .into_iter()
             .find(|k| k.name() == name)
             .ok_or_else(|| invalid("controller", format!("`{name}`: not rodr, rtomndr or pd")))
-    }
-}
-
-/// The joint range a trajectory must stay in (parameters `joint_limits.*`), rad.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointLimits {
-    pub lower_rad: [f64; 2],
-    pub upper_rad: [f64; 2],
-}
-
-impl Default for JointLimits {
-    /// ±π on both joints: admits the paper's path (|q_d| ≤ 1 rad) and its start q(0) = [0, π/2].
-    fn default() -> Self {
-        Self {
-            lower_rad: [-std::f64::consts::PI; 2],
-            upper_rad: [std::f64::consts::PI; 2],
-        }
     }
 }
 

@@ -2,10 +2,10 @@
 //! V_i = kp_i·e_i + kd_i·ė_i with e = q_d − q, clipped to ±voltage_limit_v. No model, no
 //! memory: a gap or a reset changes nothing.
 
+use crate::command::{clip, Command, Sample};
 use crate::error::ControllerError;
 use crate::law::{answer_from_base, ControlLaw, LawBase};
 use crate::params::{ControllerKind, ControllerParams};
-use crate::rodr::{clip, Command, Sample};
 use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 use nalgebra::Vector2;
 

@@ -4,46 +4,24 @@
 //! A plain struct with a `step` method: the sample's time comes in with the sample; no clock, no I/O,
 //! no allocation per step.
 
+use crate::command::{clip, Command, Sample};
 use crate::error::ControllerError;
+use crate::law::{answer_from_base, ControlLaw, LawBase};
 use crate::nominal_model::NominalModel;
-use crate::params::{ControllerParams, LqDesign, UncertaintyFeedback};
+use crate::params::{ControllerKind, ControllerParams, LqDesign, UncertaintyFeedback};
 use crate::riccati_gain::RiccatiGain;
-use crate::trajectory::{DesiredState, ReferenceGenerator, TrajectorySpec};
+use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 use nalgebra::{Vector2, Vector4, Vector6};
-
-/// One sample of the measured joint state, in joint-name order.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample {
-    /// t_k, s.
-    pub t_s: f64,
-    pub q_rad: Vector2<f64>,
-    pub qdot_radps: Vector2<f64>,
-}
-
-/// The controller's answer to one sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Command {
-    /// V_k after the clip: finite and within ±voltage_limit_v, V.
-    pub voltage_v: Vector2<f64>,
-    /// q_d, q̇_d, q̈_d at t_k.
-    pub desired: DesiredState,
-    /// Motors whose voltage was clipped.
-    pub saturated: [bool; 2],
-    /// Estimate of the lumped uncertainty ψ_{k-1} (least-squares solution of eq. 24), V.
-    pub lumped_uncertainty_v: Vector2<f64>,
-    /// True once K_k has converged.
-    pub gain_converged: bool,
-}
 
 /// The RODR controller and all its state.
 #[derive(Debug, Clone)]
 pub struct RodrController {
-    params: ControllerParams,
+    /// The parameters, the trajectory, the last sample's time, the samples answered.
+    base: LawBase,
     model: NominalModel,
     riccati: RiccatiGain,
     /// `lq_design: delay_augmented`: the gain on [E_k; W_{k-1}].
     augmented: Option<RiccatiGain<6>>,
-    reference: ReferenceGenerator,
     /// E_{k-1}.
     e_prev: Vector4<f64>,
     /// U_{k-1} (as fed back, see [`UncertaintyFeedback`]).
@@ -52,8 +30,6 @@ pub struct RodrController {
     u_prev2: Vector2<f64>,
     /// The voltage fed back for k-1 (to form `u_prev2` at the next sample).
     v_prev: Vector2<f64>,
-    last_t_s: Option<f64>,
-    samples: u64,
     /// False until a sample was answered (and after [`RodrController::reset_memory`]).
     memory_valid: bool,
     /// ψ̂ of the last step (held over a gap, see [`RodrController::bridge_gap`]).
@@ -67,10 +43,10 @@ pub struct RodrController {
 impl RodrController {
     /// A controller at k = 0 (p_{-1} = 0, U_0 = 0).
     pub fn new(params: ControllerParams) -> Result<Self, ControllerError> {
-        params.validate()?;
+        let base = LawBase::new(params)?;
+        let params = &base.params;
         let model = NominalModel::new(&params.nominal, params.sigma_s)?;
         let riccati = RiccatiGain::new(model.a, model.b, params.lq.q_diag, params.lq.r_diag)?;
-        let reference = ReferenceGenerator::new(params.trajectory.clone())?;
         let augmented = match params.lq_design {
             LqDesign::Paper => None,
             LqDesign::DelayAugmented => Some(RiccatiGain::delay_augmented(
@@ -81,27 +57,19 @@ impl RodrController {
             )),
         };
         Ok(Self {
-            params,
+            base,
             model,
             riccati,
             augmented,
-            reference,
             e_prev: Vector4::zeros(),
             u_prev: Vector2::zeros(),
             u_prev2: Vector2::zeros(),
             v_prev: Vector2::zeros(),
-            last_t_s: None,
-            samples: 0,
             memory_valid: false,
             psi_prev: Vector2::zeros(),
             bridging: false,
             w_prev: Vector2::zeros(),
         })
-    }
-
-    /// The parameters in force.
-    pub fn params(&self) -> &ControllerParams {
-        &self.params
     }
 
     /// The nominal model.
@@ -113,38 +81,6 @@ impl RodrController {
     /// with `lq_design: delay_augmented` it is not advanced (the augmented one is used).
     pub fn riccati(&self) -> &RiccatiGain {
         &self.riccati
-    }
-
-    /// Samples answered so far.
-    pub fn samples(&self) -> u64 {
-        self.samples
-    }
-
-    /// Changes the trajectory at run time, blending over `trajectory.blend_s` from `t_now_s`
-    /// (`built` = `spec.build()`; [`crate::ControlLaw::set_trajectory`] builds it).
-    pub fn set_built_trajectory(
-        &mut self,
-        spec: TrajectorySpec,
-        built: crate::trajectory::Trajectory,
-        t_now_s: f64,
-    ) -> Result<(), ControllerError> {
-        let blend = self.params.blend_s;
-        self.reference
-            .set_built(spec.clone(), built, t_now_s, blend)?;
-        self.params.trajectory = spec;
-        Ok(())
-    }
-
-    /// Changes the blend time used by later trajectory changes.
-    pub fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
-        self.params.blend_s = crate::law::checked_blend_s(blend_s)?;
-        Ok(())
-    }
-
-    /// Changes the controller's clip, V (finite and > 0).
-    pub fn set_voltage_limit_v(&mut self, limit_v: f64) -> Result<(), ControllerError> {
-        self.params.voltage_limit_v = crate::law::checked_voltage_limit_v(limit_v)?;
-        Ok(())
     }
 
     /// Forgets E_{k-1} and U_{k-1}: the next sample is answered as sample 0 is (U = 0), while the
@@ -160,11 +96,6 @@ impl RodrController {
     /// and estimation resumes from the sample after it. Before any answer this does nothing.
     pub fn bridge_gap(&mut self) {
         self.bridging = self.memory_valid;
-    }
-
-    /// The desired state at t without stepping (for references of refused samples, plots).
-    pub fn desired_at(&mut self, t_s: f64) -> DesiredState {
-        self.reference.sample(t_s)
     }
 
     /// Like [`step`](Self::step), from slices in joint-name order (checks their length).
@@ -193,8 +124,7 @@ impl RodrController {
     /// Answers sample k with V_k. A refused sample leaves the controller's state untouched.
     pub fn step(&mut self, sample: &Sample) -> Result<Command, ControllerError> {
         let t = sample.t_s;
-        crate::law::check_sample(sample, self.last_t_s)?;
-        let desired = self.reference.sample(t);
+        let desired = self.base.begin(sample)?;
         let x_d = Vector4::new(
             desired.q_rad[0],
             desired.q_rad[1],
@@ -224,7 +154,7 @@ impl RodrController {
         } else {
             // eq. (24): Bψ_{k-1} = E_k − A E_{k-1} − B U_{k-1}; ψ_{k-1} by least squares.
             // With an actuation delay d, the last period saw V_{k-2} over d and V_{k-1} after it.
-            let alpha = self.params.actuation_delay_s / self.params.sigma_s;
+            let alpha = self.base.params.actuation_delay_s / self.base.params.sigma_s;
             let u_last = self.u_prev * (1.0 - alpha) + self.u_prev2 * alpha;
             let b_psi = e - self.model.a * self.e_prev - self.model.b * u_last;
             let psi = self.model.b_pinv * b_psi;
@@ -239,8 +169,8 @@ impl RodrController {
             (Vector2::zeros(), Vector2::zeros())
         };
         // eq. (17): V = V_d − U, then the controller's own clip (Assumption 3).
-        let (voltage_v, saturated) = clip(&(v_d - u), self.params.voltage_limit_v);
-        let u_fed_back = match self.params.uncertainty_feedback {
+        let (voltage_v, saturated) = clip(&(v_d - u), self.base.params.voltage_limit_v);
+        let u_fed_back = match self.base.params.uncertainty_feedback {
             UncertaintyFeedback::Applied => v_d - voltage_v,
             UncertaintyFeedback::Unclipped => u,
         };
@@ -259,8 +189,7 @@ impl RodrController {
         self.u_prev = u_fed_back;
         self.u_prev2 = u_prev2;
         self.v_prev = v_prev;
-        self.last_t_s = Some(t);
-        self.samples += 1;
+        self.base.answered(t);
         // A non-finite memory (an overflow in extreme states) is forgotten: the next sample
         // restarts as sample 0 does, rather than carrying NaN forward.
         self.memory_valid = memory_finite;
@@ -302,60 +231,19 @@ impl RodrController {
     }
 }
 
-/// Clips to ±limit; a non-finite entry becomes 0 V (never sent to a motor).
-pub fn clip(v: &Vector2<f64>, limit_v: f64) -> (Vector2<f64>, [bool; 2]) {
-    let mut out = Vector2::zeros();
-    let mut sat = [false; 2];
-    for i in 0..2 {
-        out[i] = if v[i].is_finite() {
-            if v[i].abs() >= limit_v {
-                sat[i] = true;
-            }
-            v[i].clamp(-limit_v, limit_v)
-        } else {
-            0.0
-        };
-    }
-    (out, sat)
-}
+impl ControlLaw for RodrController {
+    answer_from_base!();
 
-impl crate::law::ControlLaw for RodrController {
-    fn kind(&self) -> crate::params::ControllerKind {
-        crate::params::ControllerKind::Rodr
-    }
-    fn params(&self) -> &ControllerParams {
-        RodrController::params(self)
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Rodr
     }
     fn step(&mut self, sample: &Sample) -> Result<Command, ControllerError> {
         RodrController::step(self, sample)
-    }
-    fn set_built_trajectory(
-        &mut self,
-        spec: TrajectorySpec,
-        built: crate::trajectory::Trajectory,
-        t_now_s: f64,
-    ) -> Result<(), ControllerError> {
-        RodrController::set_built_trajectory(self, spec, built, t_now_s)
-    }
-    fn set_blend_s(&mut self, blend_s: f64) -> Result<(), ControllerError> {
-        RodrController::set_blend_s(self, blend_s)
-    }
-    fn set_voltage_limit_v(&mut self, limit_v: f64) -> Result<(), ControllerError> {
-        RodrController::set_voltage_limit_v(self, limit_v)
     }
     fn reset_memory(&mut self) {
         RodrController::reset_memory(self)
     }
     fn bridge_gap(&mut self) {
         RodrController::bridge_gap(self)
-    }
-    fn desired_at(&mut self, t_s: f64) -> DesiredState {
-        RodrController::desired_at(self, t_s)
-    }
-    fn samples(&self) -> u64 {
-        RodrController::samples(self)
-    }
-    fn clone_law(&self) -> Box<dyn crate::law::ControlLaw> {
-        Box::new(self.clone())
     }
 }

@@ -13,10 +13,10 @@
 //!   origin": the two-step deadbeat E_{k+2} = A_k²E_k + [A_kB_k, B_k][U_k; U_{k+1}] = 0 solved
 //!   with the minimum-norm pseudo-inverse, its first block applied (U_k = −K_k E_k − ψ̂).
 
+use crate::command::{clip, Command, Sample};
 use crate::error::ControllerError;
 use crate::law::{answer_from_base, ControlLaw, LawBase};
 use crate::params::{ControllerKind, ControllerParams, NominalLinks, UncertaintyFeedback};
-use crate::rodr::{clip, Command, Sample};
 use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Matrix4x2, SMatrix, Vector2, Vector4, Vector6};
 

@@ -8,6 +8,24 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
+/// The joint range a trajectory must stay in (parameters `joint_limits.*`), rad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimits {
+    pub lower_rad: [f64; 2],
+    pub upper_rad: [f64; 2],
+}
+
+impl Default for JointLimits {
+    /// ±π on both joints: admits the paper's path (|q_d| ≤ 1 rad) and its start q(0) = [0, π/2].
+    fn default() -> Self {
+        Self {
+            lower_rad: [-std::f64::consts::PI; 2],
+            upper_rad: [std::f64::consts::PI; 2],
+        }
+    }
+}
+
 /// Desired joint motion at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DesiredState {
@@ -127,7 +145,7 @@ pub fn check_followable(
     spec: &TrajectorySpec,
     built: &Trajectory,
     sigma_s: f64,
-    limits: &crate::params::JointLimits,
+    limits: &JointLimits,
 ) -> Result<(), ControllerError> {
     let nyquist_hz = 0.5 / sigma_s;
     match spec {
@@ -161,7 +179,7 @@ pub fn check_followable(
 fn check_range(
     built: &Trajectory,
     period_s: f64,
-    limits: &crate::params::JointLimits,
+    limits: &JointLimits,
 ) -> Result<(), ControllerError> {
     for t_s in period_check_times(period_s) {
         let q = built.sample(t_s).q_rad;

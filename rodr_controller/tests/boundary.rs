@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)] // tests: a failed unwrap is a failed test
 
 use nalgebra::Vector2;
-use rodr_controller::{ControllerError, ControllerParams, RodrController, Sample};
+use rodr_controller::{ControlLaw, ControllerError, ControllerParams, RodrController, Sample};
 
 fn sample(t_s: f64, q: [f64; 2], qd: [f64; 2]) -> Sample {
     Sample {
@@ -148,7 +148,7 @@ fn the_command_is_always_finite_and_within_the_limit() {
             assert!(v.is_finite() && v.abs() <= 40.0, "k = {k}: {v}");
         }
     }
-    let clipped = rodr_controller::rodr::clip(&Vector2::new(f64::NAN, -1e9), 40.0);
+    let clipped = rodr_controller::command::clip(&Vector2::new(f64::NAN, -1e9), 40.0);
     assert_eq!(clipped.0, Vector2::new(0.0, -40.0));
 }
 

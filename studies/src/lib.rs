@@ -1,4 +1,4 @@
-//! Parameter studies of the offline closed loop (`rodr_controller::offline`): a YAML study file
+//! Parameter studies of the offline closed loop (`closed_loop::offline`): a YAML study file
 //! sets axes (controller, scenario, seed, σ, inductance, payload, nominal-model scale,
 //! disturbance, actuation delay, duration); the grid (Cartesian product) or a Monte-Carlo set of
 //! runs is checked, run in parallel with rayon (order kept: the rows are the same bit for bit

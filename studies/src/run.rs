@@ -3,8 +3,9 @@
 use crate::grid::Point;
 use crate::payload::with_payload;
 use crate::study_file::{AxisKey, AxisValue, Study, StudyError};
-use arm_plant_sim::run_summary::RunSummary;
-use rodr_controller::offline::{self, Scenario};
+use closed_loop::offline::{self, Scenario};
+use closed_loop::run_summary::RunSummary;
+use closed_loop::ClosedLoopError;
 use rodr_controller::{ControllerError, ControllerKind};
 use serde::Serialize;
 
@@ -236,9 +237,11 @@ fn classify(summary: RunSummary) -> Outcome {
     }
 }
 
-fn from_error(e: ControllerError) -> Outcome {
-    let diverged = matches!(e, ControllerError::NonFiniteSample { .. })
-        || matches!(&e, ControllerError::Plant(m) if m.contains("non-finite"));
+fn from_error(e: ClosedLoopError) -> Outcome {
+    let diverged = matches!(
+        e,
+        ClosedLoopError::Controller(ControllerError::NonFiniteSample { .. })
+    ) || matches!(&e, ClosedLoopError::Plant(m) if m.contains("non-finite"));
     Outcome {
         status: if diverged {
             Status::Diverged

@@ -1,7 +1,7 @@
 //! The study file: YAML in, checked axes out. Every error names the key it is about
 //! (`axes.sigma_s: empty list`); the caller prefixes the file name.
 
-use rodr_controller::offline::SCENARIOS;
+use closed_loop::offline::SCENARIOS;
 use rodr_controller::ControllerKind;
 use serde::Deserialize;
 use serde_yaml::Value;

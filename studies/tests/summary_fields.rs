@@ -4,10 +4,10 @@ use rodr_study::output::{SUMMARY_FIELDS, SUMMARY_FIELDS_LEFT_OUT};
 
 #[test]
 fn every_run_summary_field_is_in_the_rows_or_deliberately_left_out() {
-    let s = rodr_controller::offline::scenario("paper-sim1")
+    let s = closed_loop::offline::scenario("paper-sim1")
         .expect("scenario")
         .with_duration(0.05);
-    let summary = rodr_controller::offline::run(&s, |_| {}).expect("a short run");
+    let summary = closed_loop::offline::run(&s, |_| {}).expect("a short run");
     let v = serde_json::to_value(&summary).expect("json");
     let keys: std::collections::BTreeSet<&str> = v
         .as_object()

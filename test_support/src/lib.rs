@@ -1,8 +1,21 @@
-//! Test-only helpers shared by the DDS tests of `bags` and `rodr_controller` (a dev-dependency
-//! only): the workspace binaries and the Python interop peer as child processes with a ROS domain
-//! of each test's own, inside the loopback-only network namespace (`launch_scripts/netns.sh`).
+//! The workspace's one set of test helpers (a dev-dependency only): the workspace binaries and
+//! the Python interop peer as child processes with a ROS domain of each test's own, inside the
+//! loopback-only network namespace (`launch_scripts/netns.sh`), and:
+//! - [`nodes`]: helpers that know the nodes and the interop peers' output;
+//! - [`bag_tools`]: `rodr-bag` and the recorder as processes; [`security`]: SROS2 keystores;
+//! - [`synthetic_bag`] and [`lockstep_bag`]: bags written without DDS (a synthetic run; a
+//!   lockstep run stepped in one process as the node pair does);
+//! - [`in_memory`]: the former in-memory report and replay, the oracle the streaming ones are
+//!   tested against;
+//! - [`two_hosts`]: two network namespaces joined by a veth pair.
 #![allow(clippy::unwrap_used)] // test support: a failed unwrap is a failed test
 
+pub mod bag_tools;
+pub mod in_memory;
+pub mod lockstep_bag;
+pub mod nodes;
+pub mod security;
+pub mod synthetic_bag;
 pub mod two_hosts;
 
 use std::io::Read;

@@ -93,7 +93,7 @@ enum Command {
     /// and each law's step cost, and figs. 7 (error norms, log scale) and 8 (motor voltages).
     Compare {
         /// Bags (.mcap files or rosbag2 directories) or summary files (JSON lines, as
-        /// `rodr_controller offline --json` and `rodr-bag report --json` print them).
+        /// `rodr-offline --json` and `rodr-bag report --json` print them).
         runs: Vec<PathBuf>,
         /// Also run a scenario offline, in this process (repeatable): paper-sim1, paper-sim2 or
         /// paper-sim3, optionally with another law as SCENARIO:LAW (rodr, rtomndr, pd).

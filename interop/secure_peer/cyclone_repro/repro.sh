@@ -9,14 +9,14 @@
 # --optional-fields: Cyclone's Authentication/IncludeOptionalFields (dh1, hash_c1, hash_c2 in the reply
 # and final tokens). --rtps-protection KIND: the governance's rtps_protection_kind edited (ENCRYPT in
 # make_keystore.sh) and signed again with the keystore's permissions CA. Needs: apt-get install libddsc0debian cyclonedds-dev, gcc, the rodr release
-# binaries (RODR=/work/main by default), root or user namespaces (launch_scripts/netns.sh).
+# binaries (RODR, else the workspace this script is in), root or user namespaces (launch_scripts/netns.sh).
 # Exit 0 if the handshake worked (both writers discovered), 1 if not (the expected result).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-# The rodr workspace: RODR, else the one this script is in (interop/secure_peer/cyclone_repro), else /work/main.
+# The rodr workspace: RODR, else the one this script is in (interop/secure_peer/cyclone_repro).
 if [ -n "${RODR:-}" ]; then rodr="$RODR"
 elif [ -f "$here/../../../launch_scripts/make_keystore.sh" ]; then rodr="$(cd "$here/../../.." && pwd)"
-else rodr=/work/main; fi
+else echo "repro.sh: set RODR to the rodr workspace" >&2; exit 2; fi
 optional=false; dp=NONE; rtps=""; work=""
 while [ $# -gt 0 ]; do
   case "$1" in

@@ -1,19 +1,19 @@
-//! Lockstep (`use_sim_time:=true`): the plant owns time. Every joint state is answered with exactly
-//! one command: a new stamp is computed at t_k = k·σ with k = round(stamp/σ) (the offline
-//! runner's k·σ, so both are bit-identical); a stamp already answered gets the byte-identical
-//! command again without recomputing. Unusable messages are refused with a logged reason and get
-//! no answer (the plant never sends them; a third party's message must not be answered with a
-//! command the plant would take for its own).
+//! Lockstep (`use_sim_time:=true`): the plant owns time, and every joint state is answered by the
+//! rules of [`rodr_controller::lockstep_rules`] (the same copy `rodr-bag replay` reads): a new
+//! sample is stepped at t_k = k·σ (the offline runner's k·σ, so both are bit-identical); a stamp
+//! already answered gets the byte-identical command again without recomputing. Unusable messages
+//! are refused with a logged reason and get no answer (the plant never sends them; a third
+//! party's message must not be answered with a command the plant would take for its own).
 
-use super::{apply_change, changes_from_updates, reference_message, voltage_message, Io, JointMap};
+use super::{apply_change, changes_from_updates, measured, reference_message, voltage_message, Io};
 use futures::StreamExt;
 use msgs::{JointState, JointState2, MotorVoltages2};
-use rodr_controller::{ControlLaw, Controller, Sample};
-use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosNode};
+use rodr_controller::lockstep_rules::{JointMap, LockstepRules, LockstepStep, MeasuredState};
+use rodr_controller::sampling::sample_time_s;
+use rodr_controller::{Controller, Sample};
+use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-
-use rodr_controller::sampling::{sample_index, sample_time_s, sigma_ns as sigma_in_ns};
 
 #[derive(Debug, Default)]
 struct Counters {
@@ -31,165 +31,210 @@ struct Counters {
 /// it matched for 50 s).
 const STUCK_AFTER: u32 = 2;
 
-pub fn run(
-    node: &mut RosNode,
-    io: Io,
-    mut ctl: Controller,
-    stop: &AtomicBool,
-) -> Result<(), String> {
-    let voltages = RenewablePublisher::new(io.voltages, STUCK_AFTER);
-    let references = RenewablePublisher::new(io.reference, STUCK_AFTER);
-    let states = io.states;
-    let sigma_s = ctl.params().sigma_s;
-    let sigma_ns = sigma_in_ns(sigma_s);
-    let map = JointMap::new(&ctl.params().joint_names);
-    // The sample last answered: (k, its stamp, the answer).
-    let mut last: Option<(i64, i64, MotorVoltages2, JointState2)> = None;
-    let mut counters = Counters::default();
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
-    let mut state_timeout_s = ctl.params().state_timeout_s;
-    let logger = node.logger().clone();
-    let mut stream = std::pin::pin!(states.async_stream());
+/// The messages of the sample answered last.
+type Answer = (MotorVoltages2, JointState2);
+
+/// The lockstep loop's state: the law, the rules, the answer last sent.
+struct LockstepLoop {
+    ctl: Controller,
+    map: JointMap,
+    rules: LockstepRules,
+    last: Option<Answer>,
+    counters: Counters,
+    limiter: RateLimitedLog,
+    logger: RosLogger,
+    state_timeout_s: f64,
+    voltages: RenewablePublisher<MotorVoltages2>,
+    references: RenewablePublisher<JointState2>,
+}
+
+pub fn run(node: &mut RosNode, io: Io, ctl: Controller, stop: &AtomicBool) -> Result<(), String> {
+    let mut lp = LockstepLoop {
+        map: JointMap::new(&ctl.params().joint_names),
+        rules: LockstepRules::new(ctl.params().sigma_s),
+        state_timeout_s: ctl.params().state_timeout_s,
+        ctl,
+        last: None,
+        counters: Counters::default(),
+        limiter: RateLimitedLog::new(Duration::from_secs(2)),
+        logger: node.logger().clone(),
+        voltages: RenewablePublisher::new(io.voltages, STUCK_AFTER),
+        references: RenewablePublisher::new(io.reference, STUCK_AFTER),
+    };
+    let mut stream = std::pin::pin!(io.states.async_stream());
     smol::block_on(async {
         let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                break;
-            }
+        while !stop.load(Ordering::Relaxed) {
             futures::select! {
                 r = stream.select_next_some() => {
-                    let Some(msg) = limiter.read_ok(&logger, "/joint_states", r) else { continue };
-                    let s = match map.extract(&msg) {
-                        Ok(s) => s,
-                        Err(reason) => {
-                            counters.refused += 1;
-                            limiter.log(&logger, LogLevel::Warn, "refused", &format!("refused a joint state: {reason}"));
-                            continue;
-                        }
-                    };
-                    let k = sample_index(s.stamp_ns, sigma_ns);
-                    let (volts, reference) = match &last {
-                        Some((last_k, stamp, v, r)) if *last_k == k => {
-                            if *stamp == s.stamp_ns {
-                                counters.resent += 1;
-                            } else {
-                                counters.merged += 1;
-                                limiter.log_with(&logger, LogLevel::Warn, "merged", || format!(
-                                    "joint states stamped {stamp} ns and {} ns both round to sample {k}: the plant's σ is smaller than sigma_s = {sigma_s} s; answering with sample {k}'s command", s.stamp_ns));
-                            }
-                            (*v, r.clone())
-                        }
-                        Some((last_k, _, _, _)) if k == 0 && *last_k > 0 => {
-                            // A plant that starts again from sample 0: a new run, a fresh controller.
-                            logger.warn(&format!("joint state of sample 0 after sample {last_k}: a new run starts, the controller restarts"));
-                            match rodr_controller::build(ctl.params().clone()) {
-                                Ok(fresh) => ctl = fresh,
-                                Err(e) => {
-                                    logger.error(&format!("cannot restart the controller: {e}"));
-                                    continue;
-                                }
-                            }
-                            last = None;
-                            match answer(ctl.as_mut(), &map, &msg, &s, k, sigma_s) {
-                                Ok((v, r)) => {
-                                    counters.answered += 1;
-                                    last = Some((k, s.stamp_ns, v, r.clone()));
-                                    (v, r)
-                                }
-                                Err(e) => {
-                                    counters.refused += 1;
-                                    limiter.log(&logger, LogLevel::Warn, "step", &format!("refused a joint state: {e}"));
-                                    continue;
-                                }
-                            }
-                        }
-                        Some((last_k, _, _, _)) if k < *last_k => {
-                            counters.refused += 1;
-                            limiter.log(&logger, LogLevel::Warn, "backwards",
-                                &format!("refused a joint state: stamp {} ns (sample {k}) is before sample {last_k}", s.stamp_ns));
-                            continue;
-                        }
-                        _ => {
-                            if let Some((last_k, _, _, _)) = &last {
-                                if k != *last_k + 1 {
-                                    limiter.log(&logger, LogLevel::Warn, "gap", &format!(
-                                        "sample {k} follows sample {last_k}: the plant's σ differs from sigma_s = {sigma_s} s or samples were lost; the nominal model assumes one σ per sample"));
-                                }
-                            }
-                            match answer(ctl.as_mut(), &map, &msg, &s, k, sigma_s) {
-                                Ok((v, r)) => {
-                                    counters.answered += 1;
-                                    last = Some((k, s.stamp_ns, v, r.clone()));
-                                    (v, r)
-                                }
-                                Err(e) => {
-                                    counters.refused += 1;
-                                    limiter.log(&logger, LogLevel::Warn, "step", &format!("refused a joint state: {e}"));
-                                    continue;
-                                }
-                            }
-                        }
-                    };
-                    if voltages.publish(volts).is_err() {
-                        counters.publish_failures += 1;
-                        limiter.log(&logger, LogLevel::Warn, "publish", "publishing /motor_voltages failed (send window full)");
-                    }
-                    if references.publish(reference).is_err() {
-                        counters.publish_failures += 1;
+                    if let Some(msg) = lp.limiter.read_ok(&lp.logger, "/joint_states", r) {
+                        lp.on_joint_state(&msg);
                     }
                 }
-                _ = tick.next() => {
-                    rodr_ros::renewable::renew_if_stuck(node, &voltages, "/motor_voltages", &rodr_ros::qos::motor_voltages_qos());
-                    rodr_ros::renewable::renew_if_stuck(node, &references, "/rodr_controller/reference", &rodr_ros::qos::reference_qos());
-                    let updates = node.poll_param_updates();
-                    if !updates.is_empty() {
-                        let t_now = last.as_ref().map_or(0.0, |(k, _, _, _)| *k as f64 * sigma_s);
-                        for change in changes_from_updates(node.params(), &updates) {
-                            let line = apply_change(ctl.as_mut(), &change, t_now, &mut state_timeout_s);
-                            logger.info(&line);
-                        }
-                    }
-                }
+                _ = tick.next() => lp.on_tick(node),
             }
         }
     });
-    // Leave a plant still running at 0 V rather than at the last answer: one 0 V (a lockstep
-    // plant takes each command as the answer to a state), then the writer stays for
-    // stop_zero_hold_s so the reliable protocol can repair it if it was lost.
-    if voltages.publish(MotorVoltages2([0.0, 0.0])).is_err() {
-        counters.publish_failures += 1;
-    }
-    std::thread::sleep(Duration::from_secs_f64(ctl.params().stop_zero_hold_s));
-    let summary = format!(
-        "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"merged\": {}, \"refused\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
-        counters.answered,
-        counters.resent,
-        counters.merged,
-        counters.refused,
-        counters.publish_failures,
-        voltages.renewals() + references.renewals()
-    );
-    logger.info(&format!("loop statistics: {summary}"));
-    println!("{summary}");
+    lp.finish();
     Ok(())
 }
 
-/// Computes the answer to sample k.
-fn answer(
-    ctl: &mut dyn ControlLaw,
-    map: &JointMap,
-    msg: &JointState,
-    s: &super::MeasuredState,
-    k: i64,
-    sigma_s: f64,
-) -> Result<(MotorVoltages2, JointState2), rodr_controller::ControllerError> {
-    let cmd = ctl.step(&Sample {
-        t_s: sample_time_s(k, sigma_s),
-        q_rad: s.q_rad.into(),
-        qdot_radps: s.qdot_radps.into(),
-    })?;
-    Ok((
-        voltage_message(&cmd),
-        reference_message(&cmd, msg.header.stamp, map.names()),
-    ))
+impl LockstepLoop {
+    /// Answers one joint state by the lockstep rules, or refuses it with a logged reason.
+    fn on_joint_state(&mut self, msg: &JointState) {
+        let s = match measured(&self.map, msg) {
+            Ok(s) => s,
+            Err(reason) => {
+                return self.refuse("refused", format!("refused a joint state: {reason}"))
+            }
+        };
+        let answer = match self.rules.classify(s.stamp_ns) {
+            LockstepStep::Resend { .. } => {
+                self.counters.resent += 1;
+                self.last.clone()
+            }
+            LockstepStep::Merge {
+                k,
+                answered_stamp_ns,
+            } => {
+                self.counters.merged += 1;
+                let sigma_s = self.ctl.params().sigma_s;
+                self.limiter.log_with(&self.logger, LogLevel::Warn, "merged", || format!(
+                    "joint states stamped {answered_stamp_ns} ns and {} ns both round to sample {k}: the plant's σ is smaller than sigma_s = {sigma_s} s; answering with sample {k}'s command", s.stamp_ns));
+                self.last.clone()
+            }
+            LockstepStep::Restart { after } => self.restart(after, msg, &s),
+            LockstepStep::Backwards { k, last_k } => {
+                return self.refuse(
+                    "backwards",
+                    format!(
+                        "refused a joint state: stamp {} ns (sample {k}) is before sample {last_k}",
+                        s.stamp_ns
+                    ),
+                );
+            }
+            LockstepStep::New { k, after } => {
+                if let Some(last_k) = after {
+                    let sigma_s = self.ctl.params().sigma_s;
+                    self.limiter.log(&self.logger, LogLevel::Warn, "gap", &format!(
+                        "sample {k} follows sample {last_k}: the plant's σ differs from sigma_s = {sigma_s} s or samples were lost; the nominal model assumes one σ per sample"));
+                }
+                self.answer_new(k, msg, &s)
+            }
+        };
+        if let Some((volts, reference)) = answer {
+            self.publish(volts, reference);
+        }
+    }
+
+    /// A plant that starts again from sample 0: a new run, a fresh controller.
+    fn restart(&mut self, after: i64, msg: &JointState, s: &MeasuredState) -> Option<Answer> {
+        self.logger.warn(&format!(
+            "joint state of sample 0 after sample {after}: a new run starts, the controller restarts"
+        ));
+        match rodr_controller::build(self.ctl.params().clone()) {
+            Ok(fresh) => self.ctl = fresh,
+            Err(e) => {
+                self.logger
+                    .error(&format!("cannot restart the controller: {e}"));
+                return None;
+            }
+        }
+        self.rules.restart();
+        self.last = None;
+        self.answer_new(0, msg, s)
+    }
+
+    /// Steps the law on sample k; the answer becomes the one last sent.
+    fn answer_new(&mut self, k: i64, msg: &JointState, s: &MeasuredState) -> Option<Answer> {
+        let sample = Sample {
+            t_s: sample_time_s(k, self.ctl.params().sigma_s),
+            q_rad: s.q_rad.into(),
+            qdot_radps: s.qdot_radps.into(),
+        };
+        match self.ctl.step(&sample) {
+            Ok(cmd) => {
+                let answer = (
+                    voltage_message(&cmd),
+                    reference_message(&cmd, msg.header.stamp, self.map.names()),
+                );
+                self.counters.answered += 1;
+                self.rules.answered(k, s.stamp_ns);
+                self.last = Some(answer.clone());
+                Some(answer)
+            }
+            Err(e) => {
+                self.refuse("step", format!("refused a joint state: {e}"));
+                None
+            }
+        }
+    }
+
+    fn refuse(&mut self, key: &'static str, line: String) {
+        self.counters.refused += 1;
+        self.limiter.log(&self.logger, LogLevel::Warn, key, &line);
+    }
+
+    fn publish(&mut self, volts: MotorVoltages2, reference: JointState2) {
+        if self.voltages.publish(volts).is_err() {
+            self.counters.publish_failures += 1;
+            self.limiter.log(
+                &self.logger,
+                LogLevel::Warn,
+                "publish",
+                "publishing /motor_voltages failed (send window full)",
+            );
+        }
+        if self.references.publish(reference).is_err() {
+            self.counters.publish_failures += 1;
+        }
+    }
+
+    /// Every 20 ms: writers renewed if stuck, parameter changes applied.
+    fn on_tick(&mut self, node: &mut RosNode) {
+        rodr_ros::renewable::renew_if_stuck(
+            node,
+            &self.voltages,
+            "/motor_voltages",
+            &rodr_ros::qos::motor_voltages_qos(),
+        );
+        rodr_ros::renewable::renew_if_stuck(
+            node,
+            &self.references,
+            "/rodr_controller/reference",
+            &rodr_ros::qos::reference_qos(),
+        );
+        let updates = node.poll_param_updates();
+        if updates.is_empty() {
+            return;
+        }
+        let sigma_s = self.ctl.params().sigma_s;
+        let t_now = self.rules.last_k().map_or(0.0, |k| k as f64 * sigma_s);
+        for change in changes_from_updates(node.params(), &updates) {
+            let line = apply_change(self.ctl.as_mut(), &change, t_now, &mut self.state_timeout_s);
+            self.logger.info(&line);
+        }
+    }
+
+    /// Leaves a plant still running at 0 V rather than at the last answer: one 0 V (a lockstep
+    /// plant takes each command as the answer to a state), then the writer stays for
+    /// stop_zero_hold_s so the reliable protocol can repair it if it was lost. Prints the summary.
+    fn finish(mut self) {
+        if self.voltages.publish(MotorVoltages2([0.0, 0.0])).is_err() {
+            self.counters.publish_failures += 1;
+        }
+        std::thread::sleep(Duration::from_secs_f64(self.ctl.params().stop_zero_hold_s));
+        let c = &self.counters;
+        let summary = format!(
+            "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"merged\": {}, \"refused\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
+            c.answered,
+            c.resent,
+            c.merged,
+            c.refused,
+            c.publish_failures,
+            self.voltages.renewals() + self.references.renewals()
+        );
+        self.logger.info(&format!("loop statistics: {summary}"));
+        println!("{summary}");
+    }
 }

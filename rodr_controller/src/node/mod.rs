@@ -26,8 +26,7 @@ reconstructed: docs/RTOMNDR.md) or pd (a model-free baseline).
 
 USAGE
   rodr_controller [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]...]
-  rodr_controller offline --scenario paper-sim1|paper-sim2|paper-sim3 [--controller rodr|rtomndr|pd] [...]
-                                                 (the closed loop in one process)
+  (the closed loop with the simulated arm in one process: rodr-offline --scenario paper-sim1 [...])
 
 TOPICS (remap with -r /joint_states:=/my_arm/joint_states)
   subscribes  /joint_states               sensor_msgs/msg/JointState   reliable, keep last 10
@@ -88,71 +87,18 @@ ENVIRONMENT
   ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.
 ";
 
-/// Maps joint states onto the controller's joint order by name.
-#[derive(Debug, Clone)]
-pub struct JointMap {
-    names: Arc<[String]>,
+pub use rodr_controller::lockstep_rules::{JointMap, MeasuredState};
+
+/// Picks the controller's joints out of a `/joint_states` message, or says why it cannot be used.
+pub fn measured(map: &JointMap, msg: &JointState) -> Result<MeasuredState, String> {
+    map.extract(
+        &msg.name,
+        &msg.position,
+        &msg.velocity,
+        msg.header.stamp.as_nanos(),
+    )
 }
 
-/// A joint state the controller can use.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MeasuredState {
-    pub q_rad: [f64; 2],
-    pub qdot_radps: [f64; 2],
-    pub stamp_ns: i64,
-}
-
-impl JointMap {
-    pub fn new(names: &[String]) -> Self {
-        Self {
-            names: names.into(),
-        }
-    }
-
-    /// Picks the controller's joints out of `msg`, or says why the message cannot be used.
-    pub fn extract(&self, msg: &JointState) -> Result<MeasuredState, String> {
-        let n = msg.name.len();
-        if msg.position.len() != n || msg.velocity.len() != n {
-            return Err(format!(
-                "{} names but {} positions and {} velocities",
-                n,
-                msg.position.len(),
-                msg.velocity.len()
-            ));
-        }
-        let mut q = [0.0; 2];
-        let mut qd = [0.0; 2];
-        for (j, want) in self.names.iter().enumerate() {
-            let mut found = msg.name.iter().enumerate().filter(|(_, m)| *m == want);
-            let i = match (found.next(), found.next()) {
-                (Some((i, _)), None) => i,
-                (Some(_), Some(_)) => return Err(format!("joint `{want}` appears twice")),
-                (None, _) => {
-                    return Err(format!(
-                        "joint `{want}` missing (message has {:?}; see parameter joint_names)",
-                        msg.name
-                    ))
-                }
-            };
-            q[j] = msg.position[i];
-            qd[j] = msg.velocity[i];
-            if !(q[j].is_finite() && qd[j].is_finite()) {
-                return Err(format!("non-finite position or velocity of `{want}`"));
-            }
-        }
-        Ok(MeasuredState {
-            q_rad: q,
-            qdot_radps: qd,
-            stamp_ns: msg.header.stamp.as_nanos(),
-        })
-    }
-
-    pub fn names(&self) -> &Arc<[String]> {
-        &self.names
-    }
-}
-
-/// The messages of one answer.
 /// At stop: 0 V every `sigma` for `hold_s` (at least once), through `publish`, so a 0 V lost on
 /// the way is repaired (reliable QoS, writer still alive) or superseded before the writer goes.
 /// ros2-client 0.12's `Publisher` cannot wait for acknowledgements, so the hold is timed; returns
@@ -263,55 +209,4 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     };
     node.logger().info("shutting down");
     result.map_err(|e| (1, e))
-}
-
-#[cfg(test)]
-#[allow(clippy::unwrap_used)]
-mod tests {
-    use super::*;
-    use msgs::Header;
-
-    fn js(names: &[&str], q: &[f64], v: &[f64]) -> JointState {
-        JointState {
-            header: Header {
-                stamp: Time { sec: 1, nanosec: 5 },
-                frame_id: String::new(),
-            },
-            name: names.iter().map(|s| s.to_string()).collect(),
-            position: q.to_vec(),
-            velocity: v.to_vec(),
-            effort: vec![],
-        }
-    }
-
-    #[test]
-    fn joints_are_mapped_by_name() {
-        let m = JointMap::new(&["joint1".into(), "joint2".into()]);
-        let s = m
-            .extract(&js(
-                &["joint2", "gripper", "joint1"],
-                &[2.0, 9.0, 1.0],
-                &[20.0, 90.0, 10.0],
-            ))
-            .unwrap();
-        assert_eq!(s.q_rad, [1.0, 2.0]);
-        assert_eq!(s.qdot_radps, [10.0, 20.0]);
-        assert_eq!(s.stamp_ns, 1_000_000_005);
-        assert!(m
-            .extract(&js(&["joint1"], &[1.0], &[1.0]))
-            .unwrap_err()
-            .contains("joint2"));
-        assert!(m
-            .extract(&js(&["joint1", "joint2"], &[1.0], &[1.0, 2.0]))
-            .unwrap_err()
-            .contains("positions"));
-        assert!(m
-            .extract(&js(&["joint1", "joint2"], &[1.0, f64::NAN], &[1.0, 2.0]))
-            .unwrap_err()
-            .contains("non-finite"));
-        assert!(m
-            .extract(&js(&["joint1", "joint1", "joint2"], &[1.0; 3], &[1.0; 3]))
-            .unwrap_err()
-            .contains("twice"));
-    }
 }

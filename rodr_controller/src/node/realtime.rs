@@ -11,7 +11,7 @@
 //! control math does not allocate.
 
 use super::{apply_change, changes_from_updates, reference_message, voltage_message, Change, Io};
-use super::{JointMap, MeasuredState};
+use super::{measured, JointMap, MeasuredState};
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::sample_stream::{Arrival, SampleStream};
 use rodr_controller::{Controller, Sample};
@@ -265,7 +265,7 @@ impl<'a> ControlLoop<'a> {
         let mut newest = None;
         while let Some(msg) = take_logged(states, &mut self.limiter, self.logger, "/joint_states") {
             self.stats.received += 1;
-            match self.map.extract(&msg) {
+            match measured(&self.map, &msg) {
                 Ok(s) => newest = Some(s),
                 Err(reason) => {
                     self.stats.refused += 1;
