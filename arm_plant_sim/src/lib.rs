@@ -7,7 +7,7 @@
 //! - [`disturbance`]: the external disturbance ξ of eq. (6), seedable and platform independent.
 //! - [`kinematics`]: forward (eq. 58) and inverse kinematics of the end point.
 //! - [`plant`]: the full state [q, q̇, I_a], integrated by fixed-step RK4 with a zero-order hold.
-//! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
+//! - [`ros_params`] (feature `params`): the node's ROS parameters and their mapping onto
 //!   [`PlantParams`], the one home the node and `rodr-bag` both read.
 //!
 //! With `--no-default-features` the library has no ROS 2 or DDS dependency.
@@ -20,7 +20,7 @@ pub mod error;
 pub mod kinematics;
 pub mod params;
 pub mod plant;
-#[cfg(feature = "node")]
+#[cfg(feature = "params")]
 pub mod ros_params;
 pub mod voltage_limiter;
 

@@ -3,7 +3,7 @@
 
 use crate::kinematics::ElbowBranch;
 use crate::PlantParams;
-use rodr_ros::ParamValue;
+use rodr_params::ParamValue;
 use std::collections::BTreeMap;
 
 /// Parameters that may change while the node runs; every other one is fixed after start.
@@ -30,7 +30,7 @@ pub struct NodeSettings {
     /// this range (an emulated network), s.
     pub extra_delay_s: [f64; 2],
     /// Real-time scheduling of the simulation thread.
-    pub realtime: rodr_ros::RealtimeSettings,
+    pub realtime: rodr_params::realtime::RealtimeSettings,
 }
 
 fn d2(v: [f64; 2]) -> ParamValue {
@@ -115,8 +115,8 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         ),
     ]
     .into_iter()
-    .chain(rodr_ros::realtime::declared())
-    .chain(rodr_ros::input_qos::declared())
+    .chain(rodr_params::realtime::declared())
+    .chain(rodr_params::input_qos::declared())
     .collect()
 }
 
@@ -141,16 +141,16 @@ fn actuation(
             "`actuation.extra_delay_s` = {extra:?} must be [min, max] with 0 <= min <= max <= 1 s"
         ));
     }
-    for (name, _) in rodr_ros::realtime::declared() {
-        if let Some(Err(e)) = rodr_ros::realtime::check(&name, get(m, &name)?) {
+    for (name, _) in rodr_params::realtime::declared() {
+        if let Some(Err(e)) = rodr_params::realtime::check(&name, get(m, &name)?) {
             return Err(format!("`{name}`: {e}"));
         }
     }
-    rodr_ros::input_qos::reader_qos(m)?;
+    rodr_params::input_qos::from_params(m)?;
     Ok((mode, extra))
 }
 
-use rodr_ros::param_map::{f64_array, f64_of, f64_vec as vec_of, get};
+use rodr_params::map::{f64_array, f64_of, f64_vec as vec_of, get};
 
 fn array2(m: &BTreeMap<String, ParamValue>, name: &str) -> Result<[f64; 2], String> {
     f64_array::<2>(m, name)
@@ -287,7 +287,7 @@ pub fn plant_params(
             .unwrap_or(false),
         actuation,
         extra_delay_s,
-        realtime: rodr_ros::RealtimeSettings::from_params(m),
+        realtime: rodr_params::realtime::RealtimeSettings::from_params(m),
     };
     Ok((p, settings))
 }

@@ -227,9 +227,6 @@ pub enum BagError {
     /// No font to label figures with.
     #[error("no font for figure text: {0}")]
     NoFont(String),
-    /// The DDS side (context, node, endpoints, parameter services) failed.
-    #[error("DDS: {0}")]
-    Ros(#[from] rodr_ros::RosError),
     /// Recorded node parameters that cannot be used (missing, unparsable, refused).
     #[error("recorded parameters `{record}`: {reason}")]
     Params {
@@ -244,12 +241,6 @@ pub enum BagError {
     /// The output file exists and overwriting was not asked for.
     #[error("{}: exists; choose another output or pass --overwrite to replace it", .0.display())]
     OutputExists(PathBuf),
-    /// `play --wait-for-readers`: the readers did not come.
-    #[error("{0}")]
-    NoReaders(String),
-    /// A recording that holds no message at all.
-    #[error("nothing was recorded: {0}")]
-    NothingRecorded(String),
 }
 
 impl BagError {

@@ -1,4 +1,5 @@
-//! MCAP bags for rodr (DESIGN.md, "Parts and how data flows": `bags`).
+//! MCAP bags for rodr (DESIGN.md, "Parts and how data flows": `bags`), without the middleware:
+//! no DDS in this crate's dependency tree (recording and playing over DDS are `rodr_bag`'s).
 //!
 //! - [`writer::BagWriter`]: writes a bare `.mcap` that `ros2 bag`, Foxglove and rosbags read;
 //!   [`split::SplitWriter`]: a recording as one file or a rosbag2 directory split by size or time;
@@ -8,8 +9,6 @@
 //!   run streamed and thinned to the figures' pixels); [`info`]: the summary `rodr-bag info`
 //!   prints;
 //! - [`qos`]: the rosbag2 `offered_qos_profiles` YAML;
-//! - [`record`] and [`play`]: the DDS half of `rodr-bag` (record topics as received, play them
-//!   back with their recorded timing); [`dds`]: the topic table and a raw writer;
 //! - [`params`]: the nodes' parameters stored in the bag, and the nodes' parameter mappings;
 //! - [`report`]: the run summary of DESIGN.md from a recorded run; [`replay`]: the recorded
 //!   joint states through a fresh controller, compared bit for bit with the recorded commands;
@@ -19,7 +18,6 @@
 //!   reference the streaming ones are tested against, is a test oracle in `test_support`).
 
 pub mod compare;
-pub mod dds;
 pub mod error;
 pub mod export;
 pub mod feed;
@@ -27,11 +25,9 @@ pub mod figures;
 pub mod ground_truth;
 pub mod info;
 pub mod params;
-pub mod play;
 pub mod plot;
 pub mod qos;
 pub mod reader;
-pub mod record;
 pub mod recorded;
 pub mod replay;
 pub mod report;

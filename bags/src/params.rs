@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use arm_plant_sim::PlantParams;
 use msgs::ParameterValueMsg;
 use rodr_controller::{ControllerParams, TrajectorySpec};
-pub use rodr_ros::ParamValue;
+pub use rodr_params::ParamValue;
 
 use crate::error::{BagError, Result};
 use crate::reader::Bag;

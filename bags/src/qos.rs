@@ -1,7 +1,7 @@
 //! The `offered_qos_profiles` channel metadata that rosbag2 writes and `ros2 bag play` reads
 //! (docs/notes/mcap-rosbag2.md: rosbag2 v9 writes the policies as strings).
 
-use ros2_client::qos::{Durability as RosDurability, History as RosHistory, WhenFull};
+use std::time::Duration;
 
 /// History policy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,8 +30,17 @@ pub enum Durability {
     TransientLocal,
 }
 
-/// One publisher's offered QoS, as far as the bag records it. Deadline, lifespan and liveliness
-/// lease are infinite and liveliness is automatic (the ROS 2 defaults, which rodr's nodes use).
+/// Liveliness policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Liveliness {
+    /// Asserted by the middleware.
+    Automatic,
+    /// Asserted by the publisher, per topic.
+    ManualByTopic,
+}
+
+/// One publisher's offered QoS, as the bag records it. A duration of `None` is infinite (the ROS
+/// 2 default, which rodr's nodes use).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct QosProfile {
     /// History policy and depth.
@@ -40,6 +49,14 @@ pub struct QosProfile {
     pub reliability: Reliability,
     /// Durability policy.
     pub durability: Durability,
+    /// Deadline.
+    pub deadline: Option<Duration>,
+    /// Lifespan.
+    pub lifespan: Option<Duration>,
+    /// Liveliness policy.
+    pub liveliness: Liveliness,
+    /// Liveliness lease duration.
+    pub liveliness_lease: Option<Duration>,
 }
 
 impl QosProfile {
@@ -50,41 +67,61 @@ impl QosProfile {
             history: History::KeepLast(depth),
             reliability: Reliability::Reliable,
             durability: Durability::Volatile,
+            deadline: None,
+            lifespan: None,
+            liveliness: Liveliness::Automatic,
+            liveliness_lease: None,
         }
     }
 }
 
-impl QosProfile {
-    /// The same policies as a ros2-client profile: deadline, lifespan and liveliness lease
-    /// infinite, liveliness automatic; a reliable writer's `WhenFull` (not part of the bag's
-    /// record) is [`WhenFull::Fail`], as rodr's own writers use.
-    pub fn to_ros(&self) -> ros2_client::QosProfile {
-        let q = ros2_client::QosProfile::subscription_default();
-        let q = match self.history {
-            History::KeepLast(depth) => q.history(RosHistory::KeepLast {
-                depth: depth as usize,
-            }),
-            History::KeepAll => q.history(RosHistory::KeepAll),
-        };
-        let q = match self.reliability {
-            Reliability::Reliable => q.reliability_reliable(WhenFull::Fail),
-            Reliability::BestEffort => q.reliability_best_effort(),
-        };
-        match self.durability {
-            Durability::Volatile => q.durability(RosDurability::Volatile),
-            Durability::TransientLocal => q.durability(RosDurability::TransientLocal),
-        }
-    }
+/// rosbag2's infinite duration.
+const INFINITE: (u64, u32) = (9_223_372_036, 854_775_807);
+
+fn duration_yaml(key: &str, d: Option<Duration>) -> String {
+    let (sec, nsec) = d.map_or(INFINITE, |d| (d.as_secs(), d.subsec_nanos()));
+    format!("  {key}:\n    sec: {sec}\n    nsec: {nsec}\n")
 }
 
-/// The rosbag2 v9 `offered_qos_profiles` YAML for these profiles (one list entry per publisher),
-/// written by [`rodr_ros::qos::offered_qos_yaml_list`]; `[]` for none.
+/// The rosbag2 v9 (Jazzy) `offered_qos_profiles` YAML for these profiles: a list with one map per
+/// publisher, enum values as strings (`keep_last`, `reliable`, `volatile`, `automatic`),
+/// infinite durations as `sec: 9223372036, nsec: 854775807`; `[]` for none.
 pub fn offered_qos_yaml(profiles: &[QosProfile]) -> String {
     if profiles.is_empty() {
         return "[]".to_owned();
     }
-    let ros: Vec<ros2_client::QosProfile> = profiles.iter().map(QosProfile::to_ros).collect();
-    rodr_ros::qos::offered_qos_yaml_list(&ros)
+    let mut out = String::new();
+    for qos in profiles {
+        let (history, depth) = match qos.history {
+            History::KeepLast(depth) => ("keep_last", depth),
+            History::KeepAll => ("keep_all", 0),
+        };
+        let reliability = match qos.reliability {
+            Reliability::Reliable => "reliable",
+            Reliability::BestEffort => "best_effort",
+        };
+        let durability = match qos.durability {
+            Durability::Volatile => "volatile",
+            Durability::TransientLocal => "transient_local",
+        };
+        let liveliness = match qos.liveliness {
+            Liveliness::Automatic => "automatic",
+            Liveliness::ManualByTopic => "manual_by_topic",
+        };
+        out.push_str(&format!(
+            "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  \
+             durability: {durability}\n"
+        ));
+        out.push_str(&duration_yaml("deadline", qos.deadline));
+        out.push_str(&duration_yaml("lifespan", qos.lifespan));
+        out.push_str(&format!("  liveliness: {liveliness}\n"));
+        out.push_str(&duration_yaml(
+            "liveliness_lease_duration",
+            qos.liveliness_lease,
+        ));
+        out.push_str("  avoid_ros_namespace_conventions: false\n");
+    }
+    out
 }
 
 /// The YAML for one reliable, volatile, keep-last-`depth` publisher.
@@ -105,6 +142,8 @@ mod tests {
                 history: History::KeepAll,
                 reliability: Reliability::BestEffort,
                 durability: Durability::TransientLocal,
+                deadline: Some(Duration::new(1, 500)),
+                ..QosProfile::reliable_volatile(0)
             },
         ]);
         let v: serde_yaml::Value = serde_yaml::from_str(&y).unwrap();
@@ -124,6 +163,8 @@ mod tests {
         assert_eq!(list[1]["history"].as_str(), Some("keep_all"));
         assert_eq!(list[1]["reliability"].as_str(), Some("best_effort"));
         assert_eq!(list[1]["durability"].as_str(), Some("transient_local"));
+        assert_eq!(list[1]["deadline"]["sec"].as_u64(), Some(1));
+        assert_eq!(list[1]["deadline"]["nsec"].as_u64(), Some(500));
         assert_eq!(offered_qos_yaml(&[]), "[]");
     }
 

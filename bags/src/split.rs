@@ -543,7 +543,7 @@ mod tests {
     fn write_run(w: &mut SplitWriter, seconds: u64) {
         w.add_metadata("recording", metadata_map([("scenario", "paper-sim1")]))
             .unwrap();
-        let qos = rodr_ros::qos::offered_qos_yaml(&rodr_ros::qos::joint_states_qos());
+        let qos = crate::qos::default_offered_qos_yaml(10);
         let js = w
             .add_channel("/joint_states", JointState::ROS_TYPE, "", &qos)
             .unwrap();

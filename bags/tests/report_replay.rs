@@ -164,8 +164,8 @@ fn a_tampered_voltage_is_reported_at_its_sample() {
     assert_eq!(out.samples, 777);
 
     // The command line: exit 1 and the sample on stdout; exit 0 for the original.
-    let exe = env!("CARGO_BIN_EXE_rodr-bag");
-    let o = Command::new(exe)
+    let exe = test_support::bin("rodr-bag");
+    let o = Command::new(&exe)
         .args(["--quiet", "replay"])
         .arg(&bad)
         .output()
@@ -176,7 +176,7 @@ fn a_tampered_voltage_is_reported_at_its_sample() {
         text.starts_with("divergence at sample 777 (answer 777"),
         "{text}"
     );
-    let o = Command::new(exe)
+    let o = Command::new(&exe)
         .args(["--quiet", "replay"])
         .arg(&path)
         .output()

@@ -275,7 +275,7 @@ fn figures_are_pngs() {
 }
 
 fn rodr_bag() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rodr-bag"))
+    Command::new(test_support::bin("rodr-bag"))
 }
 
 #[test]

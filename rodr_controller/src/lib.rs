@@ -10,7 +10,7 @@
 //! - [`law`]: the seam every law sits behind ([`ControlLaw`]); [`builder`]: the law the
 //!   parameters name.
 //! - [`lockstep_rules`]: which joint states a lockstep controller answers, and how.
-//! - [`ros_params`] (feature `node`): the node's ROS parameters and their mapping onto
+//! - [`ros_params`] (feature `params`): the node's ROS parameters and their mapping onto
 //!   [`ControllerParams`], the one home the node and `rodr-bag` both read.
 //!
 //! With `--no-default-features` the library depends on nalgebra, serde and thiserror only: no
@@ -27,7 +27,7 @@ pub mod params;
 pub mod pd;
 pub mod riccati_gain;
 pub mod rodr;
-#[cfg(feature = "node")]
+#[cfg(feature = "params")]
 pub mod ros_params;
 pub mod rtomndr;
 pub mod sample_stream;

@@ -7,8 +7,8 @@ use crate::{
     ControlLaw, ControllerKind, ControllerParams, JointLimits, NominalLinks, PdGains,
     TrajectorySpec, UncertaintyFeedback,
 };
-use rodr_ros::param_map::{f64_array as array, f64_of, get};
-use rodr_ros::ParamValue;
+use rodr_params::map::{f64_array as array, f64_of, get};
+use rodr_params::ParamValue;
 use std::collections::BTreeMap;
 
 /// Parameters that are fixed once the node runs: σ, the gains and the model.
@@ -136,8 +136,8 @@ pub fn declared() -> Vec<(String, ParamValue)> {
         ("rtomndr.lag_s".into(), ParamValue::Double(p.rtomndr_lag_s)),
     ]
     .into_iter()
-    .chain(rodr_ros::realtime::declared())
-    .chain(rodr_ros::input_qos::declared())
+    .chain(rodr_params::realtime::declared())
+    .chain(rodr_params::input_qos::declared())
     .collect()
 }
 
@@ -246,12 +246,12 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         },
     };
     p.validate().map_err(|e| e.to_string())?;
-    for (name, _) in rodr_ros::realtime::declared() {
-        if let Some(Err(e)) = rodr_ros::realtime::check(&name, get(m, &name)?) {
+    for (name, _) in rodr_params::realtime::declared() {
+        if let Some(Err(e)) = rodr_params::realtime::check(&name, get(m, &name)?) {
             return Err(format!("`{name}`: {e}"));
         }
     }
-    rodr_ros::input_qos::reader_qos(m)?;
+    rodr_params::input_qos::from_params(m)?;
     Ok(p)
 }
 

@@ -22,57 +22,19 @@ use rustdds::{policy, DomainParticipant, QosPolicies};
 use crate::background::{sleep_unless, Background};
 use crate::{ParamValue, RosError, RosLogger};
 
-/// `reliable` | `best_effort`.
-pub const RELIABILITY: &str = "qos.reliability";
-/// Keep-last depth of the reader's history.
-pub const DEPTH: &str = "qos.depth";
-/// Largest `qos.depth`.
-pub const MAX_DEPTH: i64 = 10_000;
+pub use rodr_params::input_qos::{check, declared, DEPTH, MAX_DEPTH, RELIABILITY};
 
-/// The parameters with their defaults (today's reader: reliable, keep last 10).
-pub fn declared() -> Vec<(String, ParamValue)> {
-    vec![
-        (RELIABILITY.into(), ParamValue::String("reliable".into())),
-        (DEPTH.into(), ParamValue::Integer(10)),
-    ]
-}
-
-/// Checks one of the two parameters' values (`None`: not one of them).
-pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
-    let r = match (name, value) {
-        (RELIABILITY, ParamValue::String(s)) if s == "reliable" || s == "best_effort" => Ok(()),
-        (RELIABILITY, v) => Err(format!("{v:?}: \"reliable\" or \"best_effort\"")),
-        (DEPTH, ParamValue::Integer(d)) if (1..=MAX_DEPTH).contains(d) => Ok(()),
-        (DEPTH, v) => Err(format!("{v:?}: an integer 1-{MAX_DEPTH}")),
-        _ => return None,
-    };
-    Some(r)
-}
-
-/// The reader's QoS from the parameters (defaults where absent). Volatile in both cases; a
-/// reliable reader has the non-blocking writer setting of [`crate::qos`] (unused by a reader).
+/// The reader's QoS from the parameters (defaults where absent): [`rodr_params::input_qos`].
+/// Volatile in both cases; a reliable reader has the non-blocking writer setting of
+/// [`crate::qos`] (unused by a reader).
 pub fn reader_qos(m: &BTreeMap<String, ParamValue>) -> Result<QosProfile, String> {
-    let defaults = declared();
-    let get = |name: &str| -> Result<ParamValue, String> {
-        let v = m
-            .get(name)
-            .or_else(|| defaults.iter().find(|(n, _)| n == name).map(|(_, v)| v))
-            .cloned()
-            .ok_or_else(|| format!("`{name}` missing"))?;
-        match check(name, &v) {
-            Some(Err(e)) => Err(format!("`{name}` {e}")),
-            _ => Ok(v),
-        }
-    };
-    let depth = match get(DEPTH)? {
-        ParamValue::Integer(d) => d as usize,
-        _ => 10,
-    };
-    let reliable = matches!(get(RELIABILITY)?, ParamValue::String(s) if s == "reliable");
+    let wanted = rodr_params::input_qos::from_params(m)?;
     let base = QosProfile::subscription_default()
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth });
-    Ok(if reliable {
+        .history(History::KeepLast {
+            depth: wanted.depth,
+        });
+    Ok(if wanted.reliable {
         base.reliability_reliable(WhenFull::Fail)
     } else {
         base.reliability(Reliability::BestEffort)

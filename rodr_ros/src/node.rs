@@ -232,18 +232,18 @@ impl RosNode {
         let mut opts = NodeOptions::new()
             .enable_rosout(args.rosout_logs.unwrap_or(true))
             .parameter_validator(Box::new(move |name: &str, value: &ParameterValue| {
-                let v = ParamValue::try_from(value.clone())?;
+                let v = crate::ros_args::from_parameter_value(value.clone())?;
                 validator(name, &v)
             }))
             .parameter_set_action(Box::new(move |name: &str, value: &ParameterValue| {
-                if let Ok(v) = ParamValue::try_from(value.clone()) {
+                if let Ok(v) = crate::ros_args::from_parameter_value(value.clone()) {
                     // The receiver is gone only when the RosNode is being dropped.
                     let _ = tx.send((name.to_string(), v));
                 }
                 Ok(())
             }));
         for (n, v) in &resolved.values {
-            opts = opts.declare_parameter(n, v.clone().into());
+            opts = opts.declare_parameter(n, crate::ros_args::to_parameter_value(v.clone()));
         }
         let mut node = context
             .new_node(node_name, opts)

@@ -9,94 +9,24 @@
 //! default (8 per core).
 //!
 //! Each request that the system refuses becomes a warning saying what to grant; the node goes on
-//! with what it got.
+//! with what it got. The parameters themselves are [`rodr_params::realtime`].
 
-use crate::ParamValue;
-use std::collections::BTreeMap;
+pub use rodr_params::realtime::{check, declared, RealtimeSettings, DEFAULT_MALLOC_ARENAS};
 
-/// What a node asks for its real-time thread.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RealtimeSettings {
-    /// SCHED_FIFO priority 1-99; 0 = off.
-    pub priority: u8,
-    /// The CPU to pin the thread to; None = any.
-    pub cpu: Option<usize>,
-    /// mlockall(MCL_CURRENT | MCL_FUTURE).
-    pub lock_memory: bool,
-    /// Busy-wait this long before an expected event instead of sleeping through it (a sleep on
-    /// this machine wakes ~80 µs late), µs; 0 = off. Costs up to spin/σ of a core.
-    pub spin_us: u32,
-    /// glibc malloc arenas at most (`M_ARENA_MAX`); 0 = glibc's default.
-    pub malloc_arenas: u32,
-}
-
-/// The default of `realtime.malloc_arenas`.
-pub const DEFAULT_MALLOC_ARENAS: i64 = 1;
-
-/// The parameters with their defaults (scheduling off, one malloc arena).
-pub fn declared() -> Vec<(String, ParamValue)> {
-    vec![
-        ("realtime.priority".into(), ParamValue::Integer(0)),
-        ("realtime.cpu".into(), ParamValue::Integer(-1)),
-        ("realtime.lock_memory".into(), ParamValue::Bool(false)),
-        ("realtime.spin_us".into(), ParamValue::Integer(0)),
-        (
-            "realtime.malloc_arenas".into(),
-            ParamValue::Integer(DEFAULT_MALLOC_ARENAS),
-        ),
-    ]
-}
-
-/// Checks one of these parameters' values (`None`: not one of them).
-pub fn check(name: &str, value: &ParamValue) -> Option<Result<(), String>> {
-    let r = match (name, value) {
-        ("realtime.priority", ParamValue::Integer(p)) if (0..=99).contains(p) => Ok(()),
-        ("realtime.priority", v) => Err(format!(
-            "{v:?}: an integer 0 (off) or a SCHED_FIFO priority 1-99"
-        )),
-        ("realtime.cpu", ParamValue::Integer(c)) if *c >= -1 && *c < 1024 => Ok(()),
-        ("realtime.cpu", v) => Err(format!("{v:?}: a CPU index >= 0, or -1 for any")),
-        ("realtime.lock_memory", ParamValue::Bool(_)) => Ok(()),
-        ("realtime.lock_memory", v) => Err(format!("{v:?}: true or false")),
-        ("realtime.spin_us", ParamValue::Integer(us)) if (0..=100_000).contains(us) => Ok(()),
-        ("realtime.spin_us", v) => Err(format!("{v:?}: microseconds 0 (off) to 100000")),
-        ("realtime.malloc_arenas", ParamValue::Integer(n)) if (0..=1024).contains(n) => Ok(()),
-        ("realtime.malloc_arenas", v) => Err(format!(
-            "{v:?}: malloc arenas 1-1024, or 0 for glibc's default"
-        )),
-        _ => return None,
-    };
-    Some(r)
-}
-
-impl RealtimeSettings {
-    /// From a node's accepted parameters (missing ones are off).
-    pub fn from_params(params: &BTreeMap<String, ParamValue>) -> Self {
-        let int = |n: &str| params.get(n).and_then(ParamValue::as_i64);
-        RealtimeSettings {
-            priority: int("realtime.priority")
-                .and_then(|p| u8::try_from(p).ok())
-                .unwrap_or(0)
-                .min(99),
-            cpu: int("realtime.cpu").and_then(|c| usize::try_from(c).ok()),
-            lock_memory: params
-                .get("realtime.lock_memory")
-                .and_then(ParamValue::as_bool)
-                .unwrap_or(false),
-            spin_us: int("realtime.spin_us")
-                .and_then(|u| u32::try_from(u).ok())
-                .unwrap_or(0),
-            malloc_arenas: int("realtime.malloc_arenas")
-                .and_then(|n| u32::try_from(n).ok())
-                .unwrap_or(0),
-        }
-    }
-
+/// Applying [`RealtimeSettings`] to this process and its loop thread.
+pub trait ApplyRealtime {
     /// Before any DDS entity exists, on the main thread: locks memory and sets SCHED_FIFO, so
     /// every thread started later inherits the priority: RustDDS's event-loop threads carry
     /// each sample too, and a busy CPU starves them otherwise (measured: with a busy loop on one
     /// core, FIFO on the control threads alone 3.3e-2 m, on every thread 3.6e-4 m).
-    pub fn apply_to_process(&self) -> Vec<Result<String, String>> {
+    fn apply_to_process(&self) -> Vec<Result<String, String>>;
+    /// On the loop thread itself: 1 ns timer slack (the default 50 µs makes every sleep of a
+    /// periodic loop that much late) and the CPU pin.
+    fn apply_to_loop_thread(&self) -> Vec<Result<String, String>>;
+}
+
+impl ApplyRealtime for RealtimeSettings {
+    fn apply_to_process(&self) -> Vec<Result<String, String>> {
         let mut out = Vec::new();
         if self.malloc_arenas > 0 {
             out.push(limit_malloc_arenas(self.malloc_arenas));
@@ -110,9 +40,7 @@ impl RealtimeSettings {
         out
     }
 
-    /// On the loop thread itself: 1 ns timer slack (the default 50 µs makes every sleep of a
-    /// periodic loop that much late) and the CPU pin.
-    pub fn apply_to_loop_thread(&self) -> Vec<Result<String, String>> {
+    fn apply_to_loop_thread(&self) -> Vec<Result<String, String>> {
         let mut out = vec![nix::sys::prctl::set_timerslack(1)
             .map(|()| "timer slack 1 ns".to_string())
             .map_err(|e| format!("cannot set the timer slack ({e}): sleeps may wake ~50 µs late"))];
@@ -120,13 +48,6 @@ impl RealtimeSettings {
             out.push(pin_to(cpu));
         }
         out
-    }
-}
-
-impl RealtimeSettings {
-    /// The busy-wait margin.
-    pub fn spin(&self) -> std::time::Duration {
-        std::time::Duration::from_micros(u64::from(self.spin_us))
     }
 }
 
@@ -243,50 +164,6 @@ fn set_fifo(priority: u8) -> Result<String, String> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn parameters_are_checked() {
-        assert_eq!(
-            check("realtime.priority", &ParamValue::Integer(80)),
-            Some(Ok(()))
-        );
-        assert!(matches!(
-            check("realtime.priority", &ParamValue::Integer(100)),
-            Some(Err(_))
-        ));
-        assert!(matches!(
-            check("realtime.cpu", &ParamValue::Integer(-2)),
-            Some(Err(_))
-        ));
-        assert!(matches!(
-            check("realtime.lock_memory", &ParamValue::Integer(1)),
-            Some(Err(_))
-        ));
-        assert_eq!(check("sigma_s", &ParamValue::Double(0.001)), None);
-        for (n, ok) in [
-            (0, true),
-            (1, true),
-            (1024, true),
-            (-1, false),
-            (1025, false),
-        ] {
-            let r = check("realtime.malloc_arenas", &ParamValue::Integer(n));
-            assert_eq!(r.map(|r| r.is_ok()), Some(ok), "{n}");
-        }
-        assert!(matches!(
-            check("realtime.malloc_arenas", &ParamValue::Bool(true)),
-            Some(Err(_))
-        ));
-        // The defaults: scheduling off, one malloc arena.
-        let m: BTreeMap<String, ParamValue> = declared().into_iter().collect();
-        assert_eq!(
-            RealtimeSettings::from_params(&m),
-            RealtimeSettings {
-                malloc_arenas: 1,
-                ..RealtimeSettings::default()
-            }
-        );
-    }
 
     #[test]
     fn the_malloc_arenas_are_limited_before_the_rest() {

@@ -653,15 +653,15 @@ fn ros2_client_conversions() {
         P::DoubleArray(vec![2.0]),
         P::StringArray(vec!["a".into()]),
     ] {
-        let r: ParameterValue = v.clone().into();
-        assert_eq!(ParamValue::try_from(r), Ok(v));
+        let r: ParameterValue = to_parameter_value(v.clone());
+        assert_eq!(from_parameter_value(r), Ok(v));
     }
     assert_eq!(
-        ParameterValue::from(P::Double(0.5)),
+        to_parameter_value(P::Double(0.5)),
         ParameterValue::Double(0.5)
     );
-    assert!(ParamValue::try_from(ParameterValue::NotSet).is_err());
-    assert!(ParamValue::try_from(ParameterValue::ByteArray(vec![1])).is_err());
+    assert!(from_parameter_value(ParameterValue::NotSet).is_err());
+    assert!(from_parameter_value(ParameterValue::ByteArray(vec![1])).is_err());
 }
 
 #[test]

@@ -17,7 +17,7 @@ use std::time::Duration;
 use bags::writer::BagWriter;
 use bags::Bag;
 use msgs::{Header, JointState, Log, ParameterEvent, Time};
-use rodr_ros::qos::offered_qos_yaml;
+use rodr_bag::qos::offered_qos_yaml;
 use ros2_client::QosProfile;
 use support::*;
 
@@ -39,9 +39,12 @@ fn js(k: u64) -> JointState {
 fn write_bag(path: &Path, n: u64, js_qos: &QosProfile, extra: &[&str], extra_qos: &QosProfile) {
     let mut w = BagWriter::create(path).unwrap();
     let c_js = w
-        .add_channel_for::<JointState>("/joint_states", &offered_qos_yaml(js_qos))
+        .add_channel_for::<JointState>(
+            "/joint_states",
+            &offered_qos_yaml(std::slice::from_ref(js_qos)),
+        )
         .unwrap();
-    let yaml = offered_qos_yaml(extra_qos);
+    let yaml = offered_qos_yaml(std::slice::from_ref(extra_qos));
     let mut others = Vec::new();
     for t in extra {
         let c = match *t {
@@ -299,7 +302,7 @@ fn play_waits_only_on_topics_with_readers_and_refuses_an_offset_past_the_end() {
 }
 
 fn dds_rosout() -> QosProfile {
-    bags::dds::rosout_qos()
+    rodr_bag::dds::rosout_qos()
 }
 
 #[test]

@@ -12,6 +12,7 @@ mod realtime;
 use arm_plant_sim::ArmPlant;
 use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
 use rodr_ros::qos;
+use rodr_ros::realtime::ApplyRealtime;
 
 const NODE_NAME: &str = "arm_plant_sim";
 

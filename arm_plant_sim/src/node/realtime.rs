@@ -18,6 +18,7 @@ use msgs::{Float64MultiArray, Time};
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 use rodr_ros::readiness::{take_logged, ReaderWait};
+use rodr_ros::realtime::ApplyRealtime;
 use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RosLogger, RosNode};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

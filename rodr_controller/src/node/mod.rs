@@ -13,6 +13,7 @@ pub use params::{apply_change, changes_from_updates, Change};
 
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::{Command, ControllerParams};
+use rodr_ros::realtime::ApplyRealtime;
 use rodr_ros::{qos, ParamValue};
 use std::sync::Arc;
 

@@ -16,6 +16,7 @@ use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::sample_stream::{Arrival, SampleStream};
 use rodr_controller::{Controller, Sample};
 use rodr_ros::readiness::{take_logged, ReaderWait};
+use rodr_ros::realtime::ApplyRealtime;
 use rodr_ros::{qos, LogLevel, MicrosHistogram, RateLimitedLog, RealtimeSettings};
 use rodr_ros::{RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -30,8 +30,9 @@ use ros2_client::QosProfile;
 use serde::Serialize;
 
 use crate::dds;
-use crate::error::{BagError, Result};
-use crate::reader::Bag;
+use crate::error::{Result, RodrBagError};
+use bags::reader::Bag;
+use bags::BagError;
 
 /// The player's node name (its SROS2 enclave is `/rodr/rodr_bag_player`,
 /// launch_scripts/make_keystore.sh).
@@ -42,7 +43,7 @@ pub const LINGER_AFTER_LAST: Duration = Duration::from_millis(800);
 
 /// Topics `--wait-for-readers` does not wait on unless named with `--topics`: they usually have
 /// no reader.
-pub const UNREAD_TOPICS: [&str; 3] = ["/rosout", "/parameter_events", crate::topics::CLOCK];
+pub const UNREAD_TOPICS: [&str; 3] = ["/rosout", "/parameter_events", bags::topics::CLOCK];
 
 /// How to play.
 #[derive(Debug, Clone)]
@@ -147,26 +148,26 @@ fn waited_topics<'b>(played: &[&'b str], requested: &[String]) -> Vec<&'b str> {
 
 fn check(opts: &PlayOptions) -> Result<()> {
     if !(opts.rate.is_finite() && opts.rate > 0.0) {
-        return Err(BagError::Usage(format!(
+        return Err(RodrBagError::usage(format!(
             "--rate {} must be finite and > 0",
             opts.rate
         )));
     }
     if !(opts.start_offset_s.is_finite() && opts.start_offset_s >= 0.0) {
-        return Err(BagError::Usage(format!(
+        return Err(RodrBagError::usage(format!(
             "--start-offset {} must be finite and >= 0",
             opts.start_offset_s
         )));
     }
     if let Some(hz) = opts.clock_hz {
         if !(hz.is_finite() && hz > 0.0 && hz <= 10_000.0) {
-            return Err(BagError::Usage(format!(
+            return Err(RodrBagError::usage(format!(
                 "--clock {hz} must be a rate in Hz in (0, 10000]"
             )));
         }
     }
     if !(opts.delay_s.is_finite() && opts.delay_s >= 0.0) {
-        return Err(BagError::Usage(format!(
+        return Err(RodrBagError::usage(format!(
             "--delay {} must be finite and >= 0",
             opts.delay_s
         )));
@@ -212,7 +213,7 @@ pub fn play(
     check(opts)?;
     for t in &opts.topics {
         if bag.channel(t).is_none() {
-            return Err(BagError::NoSuchTopic(t.clone()));
+            return Err(BagError::NoSuchTopic(t.clone()).into());
         }
     }
     // Channels to play, by index in bag.channels().
@@ -221,7 +222,7 @@ pub fn play(
         if !opts.topics.is_empty() && !opts.topics.contains(&c.topic) {
             continue;
         }
-        if opts.clock_hz.is_some() && c.topic == crate::topics::CLOCK {
+        if opts.clock_hz.is_some() && c.topic == bags::topics::CLOCK {
             log("--clock: the bag's own /clock is not played");
             continue;
         }
@@ -247,7 +248,7 @@ pub fn play(
     if let (Some(first), Some(last)) = (first_ns, last_ns) {
         let span_s = last.saturating_sub(first) as f64 * 1e-9;
         if opts.start_offset_s > span_s {
-            return Err(BagError::Usage(format!(
+            return Err(RodrBagError::usage(format!(
                 "--start-offset {} s is past the end of the bag ({span_s:.3} s of messages to play)",
                 opts.start_offset_s
             )));
@@ -263,7 +264,7 @@ pub fn play(
     argv.extend(opts.ros_args.iter().cloned());
     let args = ros_args::parse(&argv, PLAYER_NODE).map_err(RosError::from)?;
     if let Some(extra) = args.rest.first() {
-        return Err(BagError::Usage(format!(
+        return Err(RodrBagError::usage(format!(
             "`{extra}` after --ros-args: rodr-bag play's own options go before --ros-args"
         )));
     }
@@ -288,7 +289,7 @@ pub fn play(
         );
     }
     let clock = match opts.clock_hz {
-        Some(_) => Some(node.publisher::<Clock>(crate::topics::CLOCK, &qos::clock_qos())?),
+        Some(_) => Some(node.publisher::<Clock>(bags::topics::CLOCK, &qos::clock_qos())?),
         None => None,
     };
 
@@ -309,7 +310,7 @@ pub fn play(
             }
             if Instant::now() >= until {
                 let names: Vec<&str> = short.iter().map(|o| o.topic.as_str()).collect();
-                return Err(BagError::NoReaders(format!(
+                return Err(RodrBagError::NoReaders(format!(
                     "--wait-for-readers {}: not matched within {} s on {}",
                     opts.wait_for_readers,
                     opts.wait_timeout_s,

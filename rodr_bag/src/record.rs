@@ -4,7 +4,7 @@
 //!   bytes go into the bag as received. `log_time` = the receive time RustDDS stamps on the
 //!   sample (kept non-decreasing per topic, so a topic's order in the bag is its delivery
 //!   order), `publish_time` = the writer's source timestamp (else the receive time).
-//! - Channels carry `offered_qos_profiles` ([`rodr_ros::qos::offered_qos_yaml`]) of the
+//! - Channels carry `offered_qos_profiles` ([`crate::qos::offered_qos_yaml`]) of the
 //!   profile the topic's publishers offer (DESIGN.md's topic table; ros2-client's profiles for
 //!   `/parameter_events` and `/rosout`; for topics found with `--all`, reliability and
 //!   durability of the discovered writers). The reader uses the same reliability and
@@ -47,7 +47,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use rodr_ros::security::{check_enclave, SecurityConfig};
-use rodr_ros::{qos, ros_args, NodeSpec, ParamValue, RawSubscription, RosNode};
+use rodr_ros::{qos, ros_args, NodeSpec, RawSubscription, RosNode};
 use ros2_client::rcl_interfaces::{
     GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
 };
@@ -59,10 +59,11 @@ use rustdds::discovery::DiscoveredWriterData;
 use serde::Serialize;
 
 use crate::dds::{self, KnownTopic};
-use crate::error::{BagError, Result};
-use crate::params::{self, ParamMap};
-use crate::split::{SplitPolicy, SplitWriter};
-use crate::writer::{ChannelId, Compression, WriterOptions};
+use crate::error::{Result, RodrBagError};
+use bags::params::{self, ParamMap};
+use bags::split::{SplitPolicy, SplitWriter};
+use bags::writer::{ChannelId, Compression, WriterOptions};
+use bags::BagError;
 
 /// History depth of the recorder's readers: how many samples of a topic may arrive while the
 /// recorder is not taking (about 1.3 s of a lockstep run at 3,000 samples/s, 4 s at 1 kHz) before
@@ -334,7 +335,7 @@ impl ParamFetch {
                     let mut params = ParamMap::new();
                     let mut skipped = Vec::new();
                     for (n, v) in names.iter().zip(resp.values) {
-                        match ParamValue::try_from(ParameterValue::from(v)) {
+                        match rodr_ros::ros_args::from_parameter_value(ParameterValue::from(v)) {
                             Ok(v) => {
                                 params.insert(n.clone(), v);
                             }
@@ -421,12 +422,12 @@ impl Recorder {
             .collect();
         let args = ros_args::parse(&argv, RECORDER_NODE).map_err(rodr_ros::RosError::from)?;
         if let Some(extra) = args.rest.first() {
-            return Err(BagError::Usage(format!(
+            return Err(RodrBagError::usage(format!(
                 "`{extra}` after --ros-args: rodr-bag record's own options go before --ros-args"
             )));
         }
         if !(1..=MAX_READER_DEPTH).contains(&opts.reader_depth) {
-            return Err(BagError::Usage(format!(
+            return Err(RodrBagError::usage(format!(
                 "--reader-depth {}: 1 to {MAX_READER_DEPTH}",
                 opts.reader_depth
             )));
@@ -447,7 +448,7 @@ impl Recorder {
         // Before any DDS: an existing output is refused at once.
         let writer =
             match opts.split {
-                Some(_) if opts.overwrite => return Err(BagError::Usage(
+                Some(_) if opts.overwrite => return Err(RodrBagError::usage(
                     "--overwrite replaces a single file: a split bag's directory must not exist \
                      or be empty"
                         .to_owned(),
@@ -516,9 +517,11 @@ impl Recorder {
     }
 
     fn bag(&mut self) -> Result<&mut SplitWriter> {
-        self.writer.as_mut().ok_or_else(|| BagError::Write {
-            path: self.path.clone(),
-            source: mcap::McapError::AttemptedWriteAfterFailure,
+        self.writer.as_mut().ok_or_else(|| {
+            RodrBagError::Bag(BagError::Write {
+                path: self.path.clone(),
+                source: mcap::McapError::AttemptedWriteAfterFailure,
+            })
         })
     }
 
@@ -536,7 +539,7 @@ impl Recorder {
     ) -> Result<()> {
         let reader_qos = dds::deep_reader(reader, self.reader_depth);
         let sub = self.node.raw_subscription(topic, ros_type, &reader_qos)?;
-        let yaml = qos::offered_qos_yaml(offered);
+        let yaml = crate::qos::offered_qos_yaml(std::slice::from_ref(offered));
         let channel = self.bag()?.add_channel(topic, ros_type, "", &yaml)?;
         self.subs.push(Recorded {
             topic: topic.to_owned(),
@@ -966,7 +969,7 @@ type Taken = (u64, usize, u64, Vec<u8>);
 /// Writes `batch` in receive-time order (stable: a topic keeps its delivery order); a message
 /// counts for its topic (`counts[i]`) only once written. Returns the failed writes.
 /// Writes one message: (channel, log time ns, publish time ns, CDR bytes).
-type WriteRaw<'a> = dyn FnMut(ChannelId, u64, u64, &[u8]) -> Result<()> + 'a;
+type WriteRaw<'a> = dyn FnMut(ChannelId, u64, u64, &[u8]) -> bags::Result<()> + 'a;
 
 fn write_batch(
     write_raw: &mut WriteRaw<'_>,
@@ -989,7 +992,7 @@ fn write_batch(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::writer::BagWriter;
+    use bags::writer::BagWriter;
     use std::io::{Seek, Write};
 
     const W: [u8; 16] = [7; 16];
@@ -1059,7 +1062,10 @@ mod tests {
         };
         let mut w = BagWriter::new(stream, "failing.mcap", opts).unwrap();
         let c = w
-            .add_channel_for::<msgs::Clock>("/clock", &qos::offered_qos_yaml(&qos::clock_qos()))
+            .add_channel_for::<msgs::Clock>(
+                "/clock",
+                &crate::qos::offered_qos_yaml(&[qos::clock_qos()]),
+            )
             .unwrap();
         let cdr = msgs::to_cdr(&msgs::Clock::default()).unwrap();
         let batch: Vec<Taken> = (0..100u64).map(|k| (k, 0, k, cdr.clone())).collect();
@@ -1083,7 +1089,10 @@ mod tests {
             t(&["joint_states", "/motor_voltages", "~/x", "joint_states"]).unwrap(),
             ["/joint_states", "/motor_voltages", "/rodr_bag_recorder/x"]
         );
-        assert!(matches!(t(&["bad name"]), Err(BagError::Usage(_))));
+        assert!(matches!(
+            t(&["bad name"]),
+            Err(RodrBagError::Bag(BagError::Usage(_)))
+        ));
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! `rodr-bag`: inspect, export and plot rodr bags (DESIGN.md, `bags`).
+//! `rodr-bag`: record, play, inspect, export, plot, report and replay rodr bags (DESIGN.md,
+//! `bags`): the offline subcommands are the `bags` library's, `record` and `play` this crate's.
 //!
 //! Offline subcommands: `info`, `export --csv`, `plot`, `report`, `replay`; over DDS:
 //! `record`, `play`. Exit status: 0 done, 1 an error (a replay mismatch, a report on a bag
@@ -10,14 +11,15 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use bags::info::BagInfo;
-use bags::play::PlayOptions;
-use bags::record::{RecordOptions, Recorder};
 use bags::replay::ReplayOptions;
 use bags::report::ReportOptions;
 use bags::run::RunTopics;
 use bags::{Bag, BagError, Compression};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rodr_bag::play::PlayOptions;
+use rodr_bag::record::{RecordOptions, Recorder};
+use rodr_bag::RodrBagError;
 use rodr_ros::RosError;
 
 #[derive(Parser, Debug)]
@@ -158,7 +160,7 @@ enum Command {
         /// is not taking before one is lost (4,096: 1.4 s at 3,000 samples/s), and most of its
         /// memory (RustDDS keeps that many taken samples per topic and the receive buffers they
         /// share: about 2 MB per 1,000 in lockstep).
-        #[arg(long, default_value_t = bags::record::READER_DEPTH, value_name = "N")]
+        #[arg(long, default_value_t = rodr_bag::record::READER_DEPTH, value_name = "N")]
         reader_depth: usize,
     },
     /// Play a bag over DDS with its recorded timing.
@@ -248,10 +250,10 @@ fn compare(
     output: Option<&std::path::Path>,
     json: bool,
     quiet: bool,
-) -> Result<(), BagError> {
+) -> Result<(), RodrBagError> {
     use bags::compare;
     if paths.is_empty() && offline.is_empty() {
-        return Err(BagError::Usage(
+        return Err(RodrBagError::usage(
             "compare: give at least one RUN (bag or summary file) or --offline SCENARIO".into(),
         ));
     }
@@ -293,7 +295,7 @@ fn compare(
 }
 
 /// Opens a bag tolerantly, warning on stderr about any damage.
-fn open(path: &PathBuf, quiet: bool) -> Result<Bag, BagError> {
+fn open(path: &PathBuf, quiet: bool) -> Result<Bag, RodrBagError> {
     let pb = progress_bar(quiet, 0, "reading", true);
     let bag = Bag::open_with(path, &mut |done, total| {
         pb.set_length(total);
@@ -312,11 +314,11 @@ fn open(path: &PathBuf, quiet: bool) -> Result<Bag, BagError> {
     Ok(bag)
 }
 
-fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
+fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
     let quiet = cli.quiet;
     if !ros_args.is_empty() && !matches!(cli.command, Command::Record { .. } | Command::Play { .. })
     {
-        return Err(BagError::Usage(
+        return Err(RodrBagError::usage(
             "--ros-args: only `rodr-bag record` and `rodr-bag play` take ROS arguments".to_owned(),
         ));
     }
@@ -442,7 +444,7 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
             let max = match max_duration {
                 Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
                 Some(s) => {
-                    return Err(BagError::Usage(format!(
+                    return Err(RodrBagError::usage(format!(
                         "--max-duration {s} must be finite and > 0"
                     )))
                 }
@@ -458,7 +460,7 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
             let summary = rec.run(&stop, max, &mut |line| eprintln!("{line}"))?;
             println!("{}", to_json(&summary)?);
             if let Some(why) = summary.nothing_recorded() {
-                return Err(BagError::NothingRecorded(why));
+                return Err(RodrBagError::NothingRecorded(why));
             }
         }
         Command::Play {
@@ -488,7 +490,7 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
                 ros_args: std::mem::take(&mut ros_args),
             };
             let pb = progress_bar(quiet, b.message_count(), "playing", false);
-            let summary = bags::play::play(
+            let summary = rodr_bag::play::play(
                 &b,
                 &opts,
                 &stop,
@@ -530,8 +532,8 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, BagError> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn to_json<T: serde::Serialize>(v: &T) -> Result<String, BagError> {
-    serde_json::to_string(v).map_err(|e| BagError::MissingData(format!("JSON: {e}")))
+fn to_json<T: serde::Serialize>(v: &T) -> Result<String, RodrBagError> {
+    serde_json::to_string(v).map_err(|e| BagError::MissingData(format!("JSON: {e}")).into())
 }
 
 /// Exit status of bad arguments (as clap's own usage errors).
@@ -552,10 +554,10 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("rodr-bag: error: {e}");
             match e {
-                BagError::Usage(_)
-                | BagError::Ros(RosError::Security(_) | RosError::Args(_) | RosError::Env { .. }) => {
-                    ExitCode::from(EXIT_USAGE)
-                }
+                RodrBagError::Bag(BagError::Usage(_))
+                | RodrBagError::Ros(
+                    RosError::Security(_) | RosError::Args(_) | RosError::Env { .. },
+                ) => ExitCode::from(EXIT_USAGE),
                 _ => ExitCode::FAILURE,
             }
         }

@@ -61,18 +61,18 @@ pub fn default_topics() -> Vec<KnownTopic> {
     parameter_events.reader_qos = parameter_events_qos().durability(Durability::Volatile);
     vec![
         KnownTopic::new(
-            crate::topics::JOINT_STATES,
+            bags::topics::JOINT_STATES,
             JointState::ROS_TYPE,
             qos::joint_states_qos(),
         ),
         KnownTopic::new(
-            crate::topics::MOTOR_VOLTAGES,
+            bags::topics::MOTOR_VOLTAGES,
             Float64MultiArray::ROS_TYPE,
             qos::motor_voltages_qos(),
         ),
-        KnownTopic::new(crate::topics::CLOCK, Clock::ROS_TYPE, qos::clock_qos()),
+        KnownTopic::new(bags::topics::CLOCK, Clock::ROS_TYPE, qos::clock_qos()),
         KnownTopic::new(
-            crate::topics::REFERENCE,
+            bags::topics::REFERENCE,
             JointState::ROS_TYPE,
             qos::reference_qos(),
         ),
@@ -211,11 +211,11 @@ mod tests {
 
     #[test]
     fn qos_from_bags() {
-        let q = qos_from_offered(Some(&rodr_ros::qos::offered_qos_yaml(&qos::clock_qos())));
+        let q = qos_from_offered(Some(&crate::qos::offered_qos_yaml(&[qos::clock_qos()])));
         assert!(is_reliable(&q));
         assert_eq!(q.history, History::KeepLast { depth: 1 });
         assert_eq!(q.durability, Durability::Volatile);
-        let q = qos_from_offered(Some(&rodr_ros::qos::offered_qos_yaml(&rosout_qos())));
+        let q = qos_from_offered(Some(&crate::qos::offered_qos_yaml(&[rosout_qos()])));
         assert_eq!(q.durability, Durability::TransientLocal);
         // rosbag2 v8 and older: integers.
         let old = "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 1\n";
