@@ -41,6 +41,7 @@ pub const FIXED_AFTER_START: &[&str] = &[
     "realtime.priority",
     "realtime.cpu",
     "realtime.lock_memory",
+    "realtime.spin_us",
     "realtime.malloc_arenas",
     "qos.reliability",
     "qos.depth",
