@@ -3,11 +3,9 @@
 
 use crate::kinematics::ElbowBranch;
 use crate::PlantParams;
-use rodr_params::ParamValue;
+use rodr_params::{ParamTable, ParamValue};
 use std::collections::BTreeMap;
-
-/// Parameters that may change while the node runs; every other one is fixed after start.
-pub const CHANGEABLE: &[&str] = &["command_timeout_s", "lockstep_timeout_s"];
+use std::sync::OnceLock;
 
 /// Node-level settings beside the physics.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,87 +35,61 @@ fn d2(v: [f64; 2]) -> ParamValue {
     ParamValue::DoubleArray(v.to_vec())
 }
 
+fn dbl(v: f64) -> ParamValue {
+    ParamValue::Double(v)
+}
+
+/// The node's parameter table: every parameter once, with its default (from the library's
+/// defaults), unit, whether it is fixed after start (all but the two timeouts: the simulated
+/// arm is built from them) and its meaning. In the order `ros2 param list` shows them.
+pub fn table() -> &'static ParamTable {
+    static TABLE: OnceLock<ParamTable> = OnceLock::new();
+    TABLE.get_or_init(build_table)
+}
+
+fn build_table() -> ParamTable {
+    let p = PlantParams::default();
+    ParamTable::new()
+        .fixed("sigma_s", dbl(p.sigma_s), "s", "the period σ: a joint state every σ")
+        .fixed("link.mass_kg", d2(p.link.mass_kg), "kg", "the link masses (Table 1)")
+        .fixed("link.length_m", d2(p.link.length_m), "m", "the link lengths (Table 1)")
+        .fixed("link.com_m", d2(p.link.com_m), "m", "the distances to the links' centres of mass (Table 1)")
+        .fixed("link.inertia_kgm2", d2(p.link.inertia_kgm2), "kg·m²", "the links' inertias about their centres of mass (Table 1)")
+        .fixed("gravity_mps2", dbl(p.gravity_mps2), "m/s²", "gravity, acting in the arm's plane")
+        .fixed("motor.back_emf", d2(p.motor.back_emf), "V·s/rad", "the motors' back-EMF constant K_b (Table 2)")
+        .fixed("motor.rotor_inertia", d2(p.motor.rotor_inertia), "kg·m²", "the rotor inertia J_m (Table 2)")
+        .fixed("motor.rotor_damping", d2(p.motor.rotor_damping), "N·m·s/rad", "the rotor damping B_m (Table 2)")
+        .fixed("motor.gear_ratio", d2(p.motor.gear_ratio), "", "the gear ratio r, motor to joint (Table 2)")
+        .fixed("motor.resistance_ohm", d2(p.motor.resistance_ohm), "Ω", "the armature resistance R (Table 2)")
+        .fixed("motor.inductance_h", d2(p.motor.inductance_h), "H", "the armature inductance L (Table 2)")
+        .fixed("motor.torque_constant", d2(p.motor.torque_constant), "N·m/A", "the torque constant K_m (Table 2)")
+        .fixed("voltage_limit_v", dbl(p.voltage_limit_v), "V", "the limiter at the motor terminals (Assumption 3)")
+        .fixed("disturbance.amplitude_v", dbl(p.disturbance.amplitude_v), "V", "the random disturbance at the motor terminals is uniform in ±this (eq. 6)")
+        .fixed("disturbance.hold_s", dbl(p.disturbance.hold_s), "s", "each disturbance value is held this long")
+        .fixed("disturbance.seed", ParamValue::Integer(p.disturbance.seed as i64), "", "the disturbance's seed (platform independent)")
+        .fixed("initial.end_point_m", ParamValue::DoubleArray(vec![1.0, 1.0]), "m", "the end point at t = 0, P(0)")
+        .fixed("initial.positions_rad", ParamValue::DoubleArray(vec![]), "rad", "the joint positions at t = 0 (take precedence over initial.end_point_m when set)")
+        .fixed("initial.velocities_radps", d2(p.initial.velocities_radps), "rad/s", "the joint velocities at t = 0")
+        .fixed("initial.elbow", ParamValue::String("q2_positive".into()), "", "q2_positive | q2_negative: the elbow branch of P(0)'s inverse kinematics")
+        .fixed("integrator.substeps", ParamValue::Integer(i64::from(p.integrator.substeps)), "", "the input's grid: a period is this many equal substeps (actuation instants fall on it)")
+        .fixed("integrator.steps_per_time_constant", dbl(p.integrator.steps_per_time_constant), "", "RK4 steps per armature time constant L/R")
+        .fixed("joint_names", ParamValue::StringArray(vec!["joint1".into(), "joint2".into()]), "", "the joint names the joint states carry")
+        .dynamic("command_timeout_s", dbl(0.1), "s", "real time: 0 V after this long without a command (the driver's watchdog)")
+        .dynamic("lockstep_timeout_s", dbl(1.0), "s", "lockstep: a joint state is sent again after this long without its answer")
+        .fixed("lockstep_grace_s", dbl(0.5), "s", "lockstep: wait this long after both endpoints matched before sample 0")
+        .fixed("wait_for_readers", ParamValue::Integer(1), "", "lockstep: /joint_states readers to wait for before sample 0 (2 with a recorder)")
+        .fixed("duration_s", dbl(0.0), "s", "end the run (status 0) after this simulated time; 0 = forever")
+        .fixed("command_log_path", ParamValue::String(String::new()), "", "if set, every applied command is written here as k,v1,v2 (lockstep) or t_s,v1,v2")
+        .fixed("actuation.mode", ParamValue::String("on_arrival".into()), "", "when a command acts: on_arrival | next_tick (at the next sample instant, a delay of σ) | fixed_delay (actuation.delay_s after the sample; late ones on arrival)")
+        .fixed("actuation.delay_s", dbl(0.0), "s", "fixed_delay's delay d, 0 ≤ d ≤ σ")
+        .fixed("actuation.extra_delay_s", ParamValue::DoubleArray(vec![0.0, 0.0]), "s", "real time: hold each arriving command a further delay drawn uniformly from [min, max] (an emulated network; seeded by disturbance.seed)")
+        .extend(rodr_params::realtime::table())
+        .extend(rodr_params::input_qos::table())
+}
+
 /// Declared parameters and defaults.
 pub fn declared() -> Vec<(String, ParamValue)> {
-    let p = PlantParams::default();
-    vec![
-        ("sigma_s".into(), ParamValue::Double(p.sigma_s)),
-        ("link.mass_kg".into(), d2(p.link.mass_kg)),
-        ("link.length_m".into(), d2(p.link.length_m)),
-        ("link.com_m".into(), d2(p.link.com_m)),
-        ("link.inertia_kgm2".into(), d2(p.link.inertia_kgm2)),
-        ("gravity_mps2".into(), ParamValue::Double(p.gravity_mps2)),
-        ("motor.back_emf".into(), d2(p.motor.back_emf)),
-        ("motor.rotor_inertia".into(), d2(p.motor.rotor_inertia)),
-        ("motor.rotor_damping".into(), d2(p.motor.rotor_damping)),
-        ("motor.gear_ratio".into(), d2(p.motor.gear_ratio)),
-        ("motor.resistance_ohm".into(), d2(p.motor.resistance_ohm)),
-        ("motor.inductance_h".into(), d2(p.motor.inductance_h)),
-        ("motor.torque_constant".into(), d2(p.motor.torque_constant)),
-        (
-            "voltage_limit_v".into(),
-            ParamValue::Double(p.voltage_limit_v),
-        ),
-        (
-            "disturbance.amplitude_v".into(),
-            ParamValue::Double(p.disturbance.amplitude_v),
-        ),
-        (
-            "disturbance.hold_s".into(),
-            ParamValue::Double(p.disturbance.hold_s),
-        ),
-        (
-            "disturbance.seed".into(),
-            ParamValue::Integer(p.disturbance.seed as i64),
-        ),
-        (
-            "initial.end_point_m".into(),
-            ParamValue::DoubleArray(vec![1.0, 1.0]),
-        ),
-        (
-            "initial.positions_rad".into(),
-            ParamValue::DoubleArray(vec![]),
-        ),
-        (
-            "initial.velocities_radps".into(),
-            d2(p.initial.velocities_radps),
-        ),
-        (
-            "initial.elbow".into(),
-            ParamValue::String("q2_positive".into()),
-        ),
-        (
-            "integrator.substeps".into(),
-            ParamValue::Integer(i64::from(p.integrator.substeps)),
-        ),
-        (
-            "integrator.steps_per_time_constant".into(),
-            ParamValue::Double(p.integrator.steps_per_time_constant),
-        ),
-        (
-            "joint_names".into(),
-            ParamValue::StringArray(vec!["joint1".into(), "joint2".into()]),
-        ),
-        ("command_timeout_s".into(), ParamValue::Double(0.1)),
-        ("lockstep_timeout_s".into(), ParamValue::Double(1.0)),
-        ("lockstep_grace_s".into(), ParamValue::Double(0.5)),
-        ("wait_for_readers".into(), ParamValue::Integer(1)),
-        ("duration_s".into(), ParamValue::Double(0.0)),
-        ("command_log_path".into(), ParamValue::String(String::new())),
-        (
-            "actuation.mode".into(),
-            ParamValue::String("on_arrival".into()),
-        ),
-        ("actuation.delay_s".into(), ParamValue::Double(0.0)),
-        (
-            "actuation.extra_delay_s".into(),
-            ParamValue::DoubleArray(vec![0.0, 0.0]),
-        ),
-    ]
-    .into_iter()
-    .chain(rodr_params::realtime::declared())
-    .chain(rodr_params::input_qos::declared())
-    .collect()
+    table().declared()
 }
 
 /// The actuation contract and the emulated extra delay.
@@ -298,7 +270,7 @@ pub fn check_change(
     name: &str,
     value: &ParamValue,
 ) -> Result<BTreeMap<String, ParamValue>, String> {
-    if !CHANGEABLE.contains(&name) {
+    if table().is_fixed(name) {
         return Err(format!(
             "`{name}` is fixed after start (the simulated arm is built from it); restart the node to change it"
         ));

@@ -8,51 +8,31 @@ use crate::{
     TrajectorySpec, UncertaintyFeedback,
 };
 use rodr_params::map::{f64_array as array, f64_of, get};
-use rodr_params::ParamValue;
+use rodr_params::{ParamTable, ParamValue};
 use std::collections::BTreeMap;
-
-/// Parameters that are fixed once the node runs: σ, the gains and the model.
-pub const FIXED_AFTER_START: &[&str] = &[
-    "sigma_s",
-    "lq.q_diag",
-    "lq.r_diag",
-    "joint_names",
-    "nominal.resistance_ohm",
-    "nominal.torque_constant",
-    "nominal.back_emf",
-    "nominal.rotor_inertia",
-    "nominal.rotor_damping",
-    "nominal.gear_ratio",
-    "uncertainty_feedback",
-    "actuation_delay_s",
-    "stop_zero_hold_s",
-    "lq.design",
-    "joint_limits.lower_rad",
-    "joint_limits.upper_rad",
-    "controller",
-    "pd.kp",
-    "pd.kd",
-    "rtomndr.link_mass_kg",
-    "rtomndr.link_length_m",
-    "rtomndr.link_com_m",
-    "rtomndr.link_inertia_kgm2",
-    "rtomndr.lag_s",
-    "use_sim_time",
-    "realtime.priority",
-    "realtime.cpu",
-    "realtime.lock_memory",
-    "realtime.spin_us",
-    "realtime.malloc_arenas",
-    "qos.reliability",
-    "qos.depth",
-];
+use std::sync::OnceLock;
 
 fn d2(v: [f64; 2]) -> ParamValue {
     ParamValue::DoubleArray(v.to_vec())
 }
 
-/// Declared parameters with their defaults, in the order `ros2 param list` shows them.
-pub fn declared() -> Vec<(String, ParamValue)> {
+fn dbl(v: f64) -> ParamValue {
+    ParamValue::Double(v)
+}
+
+fn text(v: &str) -> ParamValue {
+    ParamValue::String(v.to_owned())
+}
+
+/// The node's parameter table: every parameter once, with its default (from the library's
+/// defaults), unit, whether it is fixed after start (σ, the gains and the model define the
+/// running controller) and its meaning. In the order `ros2 param list` shows them.
+pub fn table() -> &'static ParamTable {
+    static TABLE: OnceLock<ParamTable> = OnceLock::new();
+    TABLE.get_or_init(build_table)
+}
+
+fn build_table() -> ParamTable {
     let p = ControllerParams::default();
     let n = NominalMotorParams::default();
     let TrajectorySpec::Harmonic {
@@ -64,82 +44,48 @@ pub fn declared() -> Vec<(String, ParamValue)> {
     else {
         unreachable!("the default trajectory is harmonic")
     };
-    vec![
-        ("sigma_s".into(), ParamValue::Double(p.sigma_s)),
-        (
-            "lq.q_diag".into(),
-            ParamValue::DoubleArray(p.lq.q_diag.to_vec()),
-        ),
-        ("lq.r_diag".into(), d2(p.lq.r_diag)),
-        (
-            "voltage_limit_v".into(),
-            ParamValue::Double(p.voltage_limit_v),
-        ),
-        (
-            "joint_names".into(),
-            ParamValue::StringArray(p.joint_names.clone()),
-        ),
-        ("nominal.resistance_ohm".into(), d2(n.resistance_ohm)),
-        ("nominal.torque_constant".into(), d2(n.torque_constant)),
-        ("nominal.back_emf".into(), d2(n.back_emf)),
-        ("nominal.rotor_inertia".into(), d2(n.rotor_inertia)),
-        ("nominal.rotor_damping".into(), d2(n.rotor_damping)),
-        ("nominal.gear_ratio".into(), d2(n.gear_ratio)),
-        (
-            "trajectory.kind".into(),
-            ParamValue::String("harmonic".into()),
-        ),
-        ("trajectory.offset_rad".into(), d2(offset_rad)),
-        ("trajectory.amplitude_rad".into(), d2(amplitude_rad)),
-        ("trajectory.frequency_hz".into(), d2(frequency_hz)),
-        ("trajectory.phase_rad".into(), d2(phase_rad)),
-        (
-            "trajectory.waypoints_rad".into(),
-            ParamValue::DoubleArray(vec![]),
-        ),
-        ("trajectory.period_s".into(), ParamValue::Double(20.0)),
-        ("trajectory.blend_s".into(), ParamValue::Double(p.blend_s)),
-        (
-            "state_timeout_s".into(),
-            ParamValue::Double(p.state_timeout_s),
-        ),
-        (
-            "stop_zero_hold_s".into(),
-            ParamValue::Double(p.stop_zero_hold_s),
-        ),
-        (
-            "uncertainty_feedback".into(),
-            ParamValue::String("applied".into()),
-        ),
-        (
-            "actuation_delay_s".into(),
-            ParamValue::Double(p.actuation_delay_s),
-        ),
-        ("lq.design".into(), ParamValue::String("paper".into())),
-        (
-            "joint_limits.lower_rad".into(),
-            d2(p.joint_limits.lower_rad),
-        ),
-        (
-            "joint_limits.upper_rad".into(),
-            d2(p.joint_limits.upper_rad),
-        ),
-        ("controller".into(), ParamValue::String("rodr".into())),
-        ("pd.kp".into(), d2(p.pd.kp_v_per_rad)),
-        ("pd.kd".into(), d2(p.pd.kd_v_s_per_rad)),
-        ("rtomndr.link_mass_kg".into(), d2(p.rtomndr_links.mass_kg)),
-        ("rtomndr.link_length_m".into(), d2(p.rtomndr_links.length_m)),
-        ("rtomndr.link_com_m".into(), d2(p.rtomndr_links.com_m)),
-        (
-            "rtomndr.link_inertia_kgm2".into(),
-            d2(p.rtomndr_links.inertia_kgm2),
-        ),
-        ("rtomndr.lag_s".into(), ParamValue::Double(p.rtomndr_lag_s)),
-    ]
-    .into_iter()
-    .chain(rodr_params::realtime::declared())
-    .chain(rodr_params::input_qos::declared())
-    .collect()
+    ParamTable::new()
+        .fixed("sigma_s", dbl(p.sigma_s), "s", "the sampling period σ: the driver publishes every σ")
+        .fixed("lq.q_diag", ParamValue::DoubleArray(p.lq.q_diag.to_vec()), "", "Q of the LQ cost (eq. 30), its diagonal")
+        .fixed("lq.r_diag", d2(p.lq.r_diag), "", "R of the LQ cost (eq. 30), its diagonal")
+        .dynamic("voltage_limit_v", dbl(p.voltage_limit_v), "V", "the command is clipped to ±this (keep it below the driver's); may be lowered while running, not raised")
+        .fixed("joint_names", ParamValue::StringArray(p.joint_names.clone()), "", "the joints in motor order: /joint_states are matched by name, voltages sent in this order")
+        .fixed("nominal.resistance_ohm", d2(n.resistance_ohm), "Ω", "nominal armature resistance R (eq. 9): the law's model is the motors only")
+        .fixed("nominal.torque_constant", d2(n.torque_constant), "N·m/A", "nominal torque constant K_m (eq. 9)")
+        .fixed("nominal.back_emf", d2(n.back_emf), "V·s/rad", "nominal back-EMF constant K_b (eq. 9)")
+        .fixed("nominal.rotor_inertia", d2(n.rotor_inertia), "kg·m²", "nominal rotor inertia J_m (eq. 9)")
+        .fixed("nominal.rotor_damping", d2(n.rotor_damping), "N·m·s/rad", "nominal rotor damping B_m (eq. 9)")
+        .fixed("nominal.gear_ratio", d2(n.gear_ratio), "", "nominal gear ratio r (eq. 9), motor to joint")
+        .dynamic("trajectory.kind", text("harmonic"), "", "harmonic | waypoints; a change blends in over trajectory.blend_s")
+        .dynamic("trajectory.offset_rad", d2(offset_rad), "rad", "harmonic: q = offset + amplitude·cos(2π f t + phase)")
+        .dynamic("trajectory.amplitude_rad", d2(amplitude_rad), "rad", "harmonic: the amplitude")
+        .dynamic("trajectory.frequency_hz", d2(frequency_hz), "Hz", "harmonic: the frequency (below 1/(2σ))")
+        .dynamic("trajectory.phase_rad", d2(phase_rad), "rad", "harmonic: the phase")
+        .dynamic("trajectory.waypoints_rad", ParamValue::DoubleArray(vec![]), "rad", "waypoints: pairs [q1, q2, ...], at least 3 points, a periodic C2 curve")
+        .dynamic("trajectory.period_s", dbl(20.0), "s", "waypoints: the period of the curve")
+        .dynamic("trajectory.blend_s", dbl(p.blend_s), "s", "a change of trajectory blends over this time")
+        .dynamic("state_timeout_s", dbl(p.state_timeout_s), "s", "real time: 0 V while the newest joint state is older than this")
+        .fixed("stop_zero_hold_s", dbl(p.stop_zero_hold_s), "s", "at stop, 0 V every σ for this long before the writer goes (reliable repair of a lost 0 V)")
+        .fixed("uncertainty_feedback", text("applied"), "", "which U_{k-1} the time-delay estimate (eq. 24) uses: applied (after the clip) | unclipped")
+        .fixed("actuation_delay_s", dbl(p.actuation_delay_s), "s", "the known sample-to-actuation delay d (0 ≤ d ≤ σ) the time-delay estimate accounts for: the driver's fixed delay, or σ for a next_tick driver")
+        .fixed("lq.design", text("paper"), "", "paper | delay_augmented (the LQ gain on the model augmented with the previous command, for d near σ)")
+        .fixed("joint_limits.lower_rad", d2(p.joint_limits.lower_rad), "rad", "a trajectory must stay above this (also at run time)")
+        .fixed("joint_limits.upper_rad", d2(p.joint_limits.upper_rad), "rad", "a trajectory must stay below this (also at run time)")
+        .fixed("controller", text("rodr"), "", "the law: rodr (the paper's) | rtomndr (section 6's comparison, docs/RTOMNDR.md) | pd (a model-free baseline)")
+        .fixed("pd.kp", d2(p.pd.kp_v_per_rad), "V/rad", "pd: V = kp·e + kd·ė per joint")
+        .fixed("pd.kd", d2(p.pd.kd_v_s_per_rad), "V·s/rad", "pd: the derivative gain")
+        .fixed("rtomndr.link_mass_kg", d2(p.rtomndr_links.mass_kg), "kg", "rtomndr: the link masses of D̂(q), eq. (56)")
+        .fixed("rtomndr.link_length_m", d2(p.rtomndr_links.length_m), "m", "rtomndr: the link lengths")
+        .fixed("rtomndr.link_com_m", d2(p.rtomndr_links.com_m), "m", "rtomndr: the distances to the links' centres of mass")
+        .fixed("rtomndr.link_inertia_kgm2", d2(p.rtomndr_links.inertia_kgm2), "kg·m²", "rtomndr: the links' inertias")
+        .fixed("rtomndr.lag_s", dbl(p.rtomndr_lag_s), "s", "rtomndr: the command's lag the deadbeat knows (≤ σ)")
+        .extend(rodr_params::realtime::table())
+        .extend(rodr_params::input_qos::table())
+}
+
+/// Declared parameters with their defaults, in the order `ros2 param list` shows them.
+pub fn declared() -> Vec<(String, ParamValue)> {
+    table().declared()
 }
 
 /// `name` as a double[2], or `default` when absent (bags recorded before the parameter existed).
@@ -263,7 +209,7 @@ pub fn check_change(
     name: &str,
     value: &ParamValue,
 ) -> Result<BTreeMap<String, ParamValue>, String> {
-    if FIXED_AFTER_START.contains(&name) {
+    if table().is_fixed(name) {
         return Err(format!(
             "`{name}` is fixed after start (σ, the gains and the nominal model define the running \
              controller); restart the node to change it"

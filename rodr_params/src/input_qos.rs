@@ -4,7 +4,7 @@
 //! and the watch that warns about publishers the reader cannot match, are
 //! `rodr_ros::input_qos`'s.
 
-use crate::{ParamMap, ParamValue};
+use crate::{ParamMap, ParamTable, ParamValue};
 
 /// `reliable` | `best_effort`.
 pub const RELIABILITY: &str = "qos.reliability";
@@ -13,12 +13,27 @@ pub const DEPTH: &str = "qos.depth";
 /// Largest `qos.depth`.
 pub const MAX_DEPTH: i64 = 10_000;
 
-/// The parameters with their defaults (today's reader: reliable, keep last 10).
+/// The parameters (today's reader: reliable, keep last 10), fixed after start.
+pub fn table() -> ParamTable {
+    ParamTable::new()
+        .fixed(
+            RELIABILITY,
+            ParamValue::String("reliable".into()),
+            "",
+            "the input reader's reliability: reliable | best_effort (for a SensorDataQoS \
+             publisher, which a reliable reader never matches)",
+        )
+        .fixed(
+            DEPTH,
+            ParamValue::Integer(10),
+            "",
+            "the input reader's keep-last depth (1-10000)",
+        )
+}
+
+/// The parameters with their defaults.
 pub fn declared() -> Vec<(String, ParamValue)> {
-    vec![
-        (RELIABILITY.into(), ParamValue::String("reliable".into())),
-        (DEPTH.into(), ParamValue::Integer(10)),
-    ]
+    table().declared()
 }
 
 /// Checks one of the two parameters' values (`None`: not one of them).

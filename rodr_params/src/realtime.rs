@@ -5,7 +5,7 @@
 //! `realtime.malloc_arenas` (glibc's `M_ARENA_MAX`, default 1). Applying them to the process is
 //! `rodr_ros::realtime`'s.
 
-use crate::ParamValue;
+use crate::{ParamTable, ParamValue};
 use std::collections::BTreeMap;
 
 /// What a node asks for its real-time thread.
@@ -27,18 +27,46 @@ pub struct RealtimeSettings {
 /// The default of `realtime.malloc_arenas`.
 pub const DEFAULT_MALLOC_ARENAS: i64 = 1;
 
-/// The parameters with their defaults (scheduling off, one malloc arena).
-pub fn declared() -> Vec<(String, ParamValue)> {
-    vec![
-        ("realtime.priority".into(), ParamValue::Integer(0)),
-        ("realtime.cpu".into(), ParamValue::Integer(-1)),
-        ("realtime.lock_memory".into(), ParamValue::Bool(false)),
-        ("realtime.spin_us".into(), ParamValue::Integer(0)),
-        (
-            "realtime.malloc_arenas".into(),
+/// The parameters (scheduling off, one malloc arena), all fixed after start.
+pub fn table() -> ParamTable {
+    ParamTable::new()
+        .fixed(
+            "realtime.priority",
+            ParamValue::Integer(0),
+            "",
+            "SCHED_FIFO priority 1-99 for every thread of the node (0 = the normal scheduler)",
+        )
+        .fixed(
+            "realtime.cpu",
+            ParamValue::Integer(-1),
+            "",
+            "pin the loop thread to this CPU (-1 = any)",
+        )
+        .fixed(
+            "realtime.lock_memory",
+            ParamValue::Bool(false),
+            "",
+            "mlockall: no page faults later",
+        )
+        .fixed(
+            "realtime.spin_us",
+            ParamValue::Integer(0),
+            "µs",
+            "busy-wait this long before an expected event instead of sleeping through it \
+             (0 = off); costs up to spin/σ of a core",
+        )
+        .fixed(
+            "realtime.malloc_arenas",
             ParamValue::Integer(DEFAULT_MALLOC_ARENAS),
-        ),
-    ]
+            "",
+            "glibc malloc arenas at most (M_ARENA_MAX; 0 = glibc's default): one makes a node \
+             3-4 MB smaller",
+        )
+}
+
+/// The parameters with their defaults.
+pub fn declared() -> Vec<(String, ParamValue)> {
+    table().declared()
 }
 
 /// Checks one of these parameters' values (`None`: not one of them).

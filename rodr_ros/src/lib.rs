@@ -79,6 +79,7 @@ pub mod ros_args;
 pub mod security;
 pub mod shutdown;
 pub mod stats;
+pub mod summary;
 
 pub use context::{
     context_secured, context_with, is_secured, ros_context, ros_context_for, DdsConfig,
@@ -87,11 +88,11 @@ pub use context::{
 pub use error::RosError;
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
-pub use param_map::{node_main, AcceptedParams, NodeStart, ParamMap};
+pub use param_map::{node_main, AcceptedParams, NodeStart, ParamMap, RunningNode};
 pub use raw::{RawMessage, RawPublisher, RawSubscription};
 pub use realtime::RealtimeSettings;
 pub use renewable::RenewablePublisher;
 pub use ros2_client::ros2::LogLevel;
 pub use ros_args::{ParamOrigin, ParamValue, RosArgs, RosArgsError};
 pub use shutdown::install_shutdown_flag;
-pub use stats::MicrosHistogram;
+pub use stats::{HistogramSummary, MicrosHistogram};

@@ -113,6 +113,47 @@ impl NodeStart {
     }
 }
 
+/// A node that runs: its handle, the stop flag (SIGINT/SIGTERM), its input reader's QoS and the
+/// watch that warns about publishers that reader cannot match.
+#[derive(Debug)]
+pub struct RunningNode {
+    pub node: crate::RosNode,
+    pub stop: Arc<AtomicBool>,
+    pub input_qos: ros2_client::QosProfile,
+    pub qos_watch: crate::input_qos::QosWatch,
+}
+
+impl NodeStart {
+    /// The start sequence every node shares: the input reader's QoS from the parameters
+    /// (`qos.*`), real-time scheduling applied to the process before any DDS thread exists (so
+    /// that they inherit it), the node created ([`NodeStart::create`]), what the scheduling did
+    /// logged, and a watch on `input_topic`'s publishers.
+    pub fn launch(
+        self,
+        realtime: &crate::RealtimeSettings,
+        input_topic: &str,
+    ) -> Result<RunningNode, (i32, String)> {
+        let input_qos = crate::input_qos::reader_qos(&self.params).map_err(|e| (2, e))?;
+        let scheduling = crate::realtime::ApplyRealtime::apply_to_process(realtime);
+        let (node, stop) = self.create()?;
+        for r in scheduling {
+            match r {
+                Ok(done) => node.logger().info(&format!("real time: {done}")),
+                Err(warning) => node.logger().warn(&warning),
+            }
+        }
+        let qos_watch = node
+            .watch_offered_qos(input_topic, &input_qos)
+            .map_err(|e| (1, e.to_string()))?;
+        Ok(RunningNode {
+            node,
+            stop,
+            input_qos,
+            qos_watch,
+        })
+    }
+}
+
 /// A node binary's main: `--help` prints `help`; otherwise `run(argv)`, whose error is printed
 /// in ROS's log format and becomes the exit status.
 pub fn node_main(

@@ -53,20 +53,28 @@ impl MicrosHistogram {
         self.max_seen_us
     }
 
-    /// `{"p50_us": .., "p99_us": .., "max_us": .., "n": ..}`.
-    pub fn json(&self) -> String {
-        let q = |x: f64| {
-            self.quantile_us(x)
-                .map_or("null".to_string(), |v| v.to_string())
-        };
-        format!(
-            "{{\"p50_us\": {}, \"p99_us\": {}, \"max_us\": {}, \"n\": {}}}",
-            q(0.5),
-            q(0.99),
-            self.max_seen_us,
-            self.count
-        )
+    /// Its figures for a summary line: `{"p50_us": .., "p99_us": .., "max_us": .., "n": ..}`.
+    pub fn summary(&self) -> HistogramSummary {
+        HistogramSummary {
+            p50_us: self.quantile_us(0.5),
+            p99_us: self.quantile_us(0.99),
+            max_us: self.max_seen_us,
+            n: self.count,
+        }
     }
+}
+
+/// A histogram's figures in a node's summary line (`None`: nothing recorded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct HistogramSummary {
+    /// Median, µs.
+    pub p50_us: Option<u64>,
+    /// 99th percentile, µs.
+    pub p99_us: Option<u64>,
+    /// Largest value recorded, µs.
+    pub max_us: u64,
+    /// Values recorded.
+    pub n: u64,
 }
 
 #[cfg(test)]

@@ -34,6 +34,23 @@ const REFERENCE_TOPIC: &str = "/rodr_controller/reference";
 /// The stop flag is looked at this often while waiting for an answer.
 const STOP_POLL: Duration = Duration::from_millis(50);
 
+/// The run's exit summary (one JSON line).
+#[derive(serde::Serialize)]
+struct LockstepSummary {
+    node: &'static str,
+    mode: &'static str,
+    samples: u64,
+    simulated_s: f64,
+    wall_time_s: f64,
+    samples_per_s: u64,
+    round_trip: rodr_ros::HistogramSummary,
+    resends: u64,
+    dropped_duplicates: u64,
+    refused_commands: u64,
+    publish_failures: u64,
+    writer_renewals: u64,
+}
+
 pub fn run(
     node: &mut RosNode,
     io: Io,
@@ -243,13 +260,20 @@ pub fn run(
     }
     result?;
     let wall = started.elapsed().as_secs_f64();
-    let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"lockstep\", \"samples\": {done}, \"simulated_s\": {}, \"wall_time_s\": {wall:.3}, \"samples_per_s\": {:.0}, \"round_trip\": {}, \"resends\": {resends}, \"dropped_duplicates\": {dropped_duplicates}, \"refused_commands\": {refused}, \"publish_failures\": {publish_failures}, \"writer_renewals\": {}}}",
-        done as f64 * sigma_s,
-        done as f64 / wall.max(1e-9),
-        round_trip.json(),
-        states.renewals() + clock.renewals()
-    );
+    let summary = rodr_ros::summary::json_line(&LockstepSummary {
+        node: "arm_plant_sim",
+        mode: "lockstep",
+        samples: done,
+        simulated_s: done as f64 * sigma_s,
+        wall_time_s: rodr_ros::summary::rounded(wall, 3),
+        samples_per_s: (done as f64 / wall.max(1e-9)).round() as u64,
+        round_trip: round_trip.summary(),
+        resends,
+        dropped_duplicates,
+        refused_commands: refused,
+        publish_failures,
+        writer_renewals: states.renewals() + clock.renewals(),
+    });
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");
     // Keep the participant up a moment so reliable retransmissions of the last samples reach

@@ -12,11 +12,11 @@ mod realtime;
 use arm_plant_sim::ArmPlant;
 use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
 use rodr_ros::qos;
-use rodr_ros::realtime::ApplyRealtime;
 
 const NODE_NAME: &str = "arm_plant_sim";
 
-pub const HELP: &str = "\
+/// `--help` up to the PARAMETERS section, which the parameter table writes.
+const HELP_HEAD: &str = "\
 arm_plant_sim: the electrically driven two-link elbow arm of the RODR paper (PM DC motors with
 inductance, voltage limiter, random disturbance at the motor terminals, RK4), as a ROS 2 node that
 stands where a hardware driver would.
@@ -39,32 +39,21 @@ TIME
                        command as actuation.mode says, holds it while no new one comes, 0 V after
                        command_timeout_s without a command
 
-ACTUATION (both modes; lockstep simulates the delay exactly as the offline runner does)
-  actuation.mode        on_arrival (default) | next_tick (at the next sample instant, a delay of σ)
-                        | fixed_delay (actuation.delay_s after the sample; late ones on arrival)
-  actuation.delay_s     0       fixed_delay's delay d, 0 ≤ d ≤ σ
-  actuation.extra_delay_s [0, 0]  real time: hold each arriving command a further delay drawn
-                        uniformly from [min, max] s (an emulated network; seeded by disturbance.seed)
-  realtime.priority 0 (SCHED_FIFO 1-99, every thread) · realtime.cpu -1 · realtime.lock_memory false
-  realtime.spin_us 0 (busy-wait this long before each period's end) · realtime.malloc_arenas 1 (0 = glibc's default)
+ACTUATION (both modes; lockstep simulates the delay exactly as the offline runner does):
+  the parameters actuation.* below; the driver contract in the README
 
-PARAMETERS (all fixed after start except command_timeout_s and lockstep_timeout_s)
-  sigma_s 0.001 · link.mass_kg [15, 6] · link.length_m [1, 1] · link.com_m [0.5, 0.5]
-  link.inertia_kgm2 [5, 2] · gravity_mps2 9.81 · motor.back_emf [0.26, 0.26]
-  motor.rotor_inertia [2e-4, 2e-4] · motor.rotor_damping [8.17e-4, 1.38e-3]
-  motor.gear_ratio [1/107.82, 1/53.7063] · motor.resistance_ohm [1.6, 1.6]
-  motor.inductance_h [1e-3, 1e-3] · motor.torque_constant [0.26, 0.26] · voltage_limit_v 40
-  disturbance.amplitude_v 4 · disturbance.hold_s 2 · disturbance.seed 0
-  initial.end_point_m [1, 1] · initial.positions_rad [] (takes precedence when set)
-  initial.velocities_radps [0, 0] · initial.elbow q2_positive|q2_negative · integrator.substeps 10 (the input's grid)
-  integrator.steps_per_time_constant 3 (RK4 steps per armature L/R)
-  joint_names [joint1, joint2] · command_timeout_s 0.1 · lockstep_timeout_s 1.0
-  lockstep_grace_s 0.5 · wait_for_readers 1 (lockstep: /joint_states readers before sample 0)
-  duration_s 0 (forever) · command_log_path \"\" · use_sim_time false
+";
 
+/// The end of `--help`, after the generated PARAMETERS section.
+const HELP_TAIL: &str = "
 ENVIRONMENT
   ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.
 ";
+
+/// `--help`: the fixed text with the PARAMETERS section of the node's parameter table.
+pub fn help() -> String {
+    format!("{HELP_HEAD}{}{HELP_TAIL}", params::table().help())
+}
 
 /// The node's endpoints.
 pub struct Io {
@@ -102,7 +91,7 @@ pub fn command_voltages(msg: &Float64MultiArray) -> Result<[f64; 2], String> {
 }
 
 pub fn main(argv: &[String]) -> i32 {
-    rodr_ros::node_main(NODE_NAME, HELP, argv, run)
+    rodr_ros::node_main(NODE_NAME, &help(), argv, run)
 }
 
 fn run(argv: &[String]) -> Result<(), (i32, String)> {
@@ -112,20 +101,12 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let (plant_params, settings) =
         params::plant_params(start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
     let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
-    let commands_qos = rodr_ros::input_qos::reader_qos(start_map).map_err(|e| (2, e))?;
-
-    // Real-time scheduling before any DDS thread exists, so that they inherit it.
-    let scheduling = settings.realtime.apply_to_process();
-    let (mut node, stop) = start.create()?;
-    for r in scheduling {
-        match r {
-            Ok(done) => node.logger().info(&format!("real time: {done}")),
-            Err(warning) => node.logger().warn(&warning),
-        }
-    }
-    let _qos_watch = node
-        .watch_offered_qos("/motor_voltages", &commands_qos)
-        .map_err(|e| (1, e.to_string()))?;
+    let rodr_ros::RunningNode {
+        mut node,
+        stop,
+        input_qos: commands_qos,
+        qos_watch: _qos_watch,
+    } = start.launch(&settings.realtime, "/motor_voltages")?;
     let io = Io {
         states: node
             .publisher::<JointState>("/joint_states", &qos::joint_states_qos())

@@ -223,11 +223,26 @@ struct SimStats {
     publish_failures: u64,
 }
 
-fn last_command_json(shared: &Shared) -> String {
-    match shared.last_command_v.lock().ok().and_then(|last| *last) {
-        Some([a, b]) => format!("[{a:?}, {b:?}]"),
-        None => "null".into(),
-    }
+/// The run's exit summary (one JSON line).
+#[derive(serde::Serialize)]
+struct RealtimeSummary {
+    node: &'static str,
+    mode: &'static str,
+    actuation: &'static str,
+    samples: u64,
+    wall_time_s: f64,
+    commands_received: u64,
+    refused_commands: u64,
+    watchdog_substeps: u64,
+    held_periods: u64,
+    late_commands: u64,
+    actuation_delay: rodr_ros::HistogramSummary,
+    late_periods: u64,
+    publish_lateness: rodr_ros::HistogramSummary,
+    publish_failures: u64,
+    writer_renewals: u64,
+    /// The last command applied, V (`null` before the first).
+    last_command_v: Option<[f64; 2]>,
 }
 
 fn sim_loop(
@@ -337,22 +352,24 @@ fn sim_loop(
     if let Some(w) = act.log.as_mut() {
         let _ = w.flush();
     }
-    let summary = format!(
-        "{{\"node\": \"arm_plant_sim\", \"mode\": \"realtime\", \"actuation\": \"{}\", \"samples\": {k}, \"wall_time_s\": {:.3}, \"commands_received\": {}, \"refused_commands\": {}, \"watchdog_substeps\": {}, \"held_periods\": {}, \"late_commands\": {}, \"actuation_delay\": {}, \"late_periods\": {}, \"publish_lateness\": {}, \"publish_failures\": {}, \"writer_renewals\": {}, \"last_command_v\": {}}}",
-        act.schedule.mode().name(),
-        start.elapsed().as_secs_f64(),
-        shared.received.load(Ordering::Relaxed),
-        shared.refused.load(Ordering::Relaxed),
-        stats.watchdog_substeps,
-        stats.held_periods,
-        act.late,
-        act.delay.json(),
-        stats.late_periods,
-        stats.publish_lateness.json(),
-        stats.publish_failures,
-        states.renewals(),
-        last_command_json(shared)
-    );
+    let summary = rodr_ros::summary::json_line(&RealtimeSummary {
+        node: "arm_plant_sim",
+        mode: "realtime",
+        actuation: act.schedule.mode().name(),
+        samples: k,
+        wall_time_s: rodr_ros::summary::rounded(start.elapsed().as_secs_f64(), 3),
+        commands_received: shared.received.load(Ordering::Relaxed),
+        refused_commands: shared.refused.load(Ordering::Relaxed),
+        watchdog_substeps: stats.watchdog_substeps,
+        held_periods: stats.held_periods,
+        late_commands: act.late,
+        actuation_delay: act.delay.summary(),
+        late_periods: stats.late_periods,
+        publish_lateness: stats.publish_lateness.summary(),
+        publish_failures: stats.publish_failures,
+        writer_renewals: states.renewals(),
+        last_command_v: shared.last_command_v.lock().ok().and_then(|last| *last),
+    });
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");
     Ok(())

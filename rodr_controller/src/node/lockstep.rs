@@ -31,6 +31,19 @@ struct Counters {
 /// it matched for 50 s).
 const STUCK_AFTER: u32 = 2;
 
+/// The loop's exit summary (one JSON line).
+#[derive(serde::Serialize)]
+struct LockstepSummary {
+    node: &'static str,
+    mode: &'static str,
+    answered: u64,
+    resent: u64,
+    merged: u64,
+    refused: u64,
+    publish_failures: u64,
+    writer_renewals: u64,
+}
+
 /// The messages of the sample answered last.
 type Answer = (MotorVoltages2, JointState2);
 
@@ -225,15 +238,16 @@ impl LockstepLoop {
         }
         std::thread::sleep(Duration::from_secs_f64(self.ctl.params().stop_zero_hold_s));
         let c = &self.counters;
-        let summary = format!(
-            "{{\"node\": \"rodr_controller\", \"mode\": \"lockstep\", \"answered\": {}, \"resent\": {}, \"merged\": {}, \"refused\": {}, \"publish_failures\": {}, \"writer_renewals\": {}}}",
-            c.answered,
-            c.resent,
-            c.merged,
-            c.refused,
-            c.publish_failures,
-            self.voltages.renewals() + self.references.renewals()
-        );
+        let summary = rodr_ros::summary::json_line(&LockstepSummary {
+            node: "rodr_controller",
+            mode: "lockstep",
+            answered: c.answered,
+            resent: c.resent,
+            merged: c.merged,
+            refused: c.refused,
+            publish_failures: c.publish_failures,
+            writer_renewals: self.voltages.renewals() + self.references.renewals(),
+        });
         self.logger.info(&format!("loop statistics: {summary}"));
         println!("{summary}");
     }

@@ -13,13 +13,13 @@ pub use params::{apply_change, changes_from_updates, Change};
 
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::{Command, ControllerParams};
-use rodr_ros::realtime::ApplyRealtime;
 use rodr_ros::{qos, ParamValue};
 use std::sync::Arc;
 
 const NODE_NAME: &str = "rodr_controller";
 
-pub const HELP: &str = "\
+/// `--help` up to the PARAMETERS section, which the parameter table writes.
+const HELP_HEAD: &str = "\
 rodr_controller: the Robust Optimal Discrete Repetitive (RODR) controller node for a two-joint
 electrically driven arm (voltage control: the command is motor voltages). The law is chosen by
 the parameter `controller`: rodr (the paper's, default), rtomndr (section 6's comparison law,
@@ -43,50 +43,18 @@ TIME
                        at t = stamp − the first stamp (repeats not stepped, gaps bridged); 0 V every
                        σ while the newest state is older than state_timeout_s
 
-PARAMETERS (ros2 param list/get/set; fixed after start: sigma_s, lq.*, nominal.*, joint_names,
-            uncertainty_feedback, actuation_delay_s, stop_zero_hold_s, controller, pd.*,
-            rtomndr.*, realtime.*, qos.*, use_sim_time)
-  sigma_s                   double    0.001   sampling period σ, s
-  lq.q_diag, lq.r_diag      double[]  [1e8]*4, [1, 1]   Q and R of the LQ cost (eq. 30)
-  voltage_limit_v           double    40      the command is clipped to ±this
-  joint_names               string[]  [joint1, joint2]
-  nominal.resistance_ohm, nominal.torque_constant, nominal.back_emf, nominal.rotor_inertia,
-  nominal.rotor_damping, nominal.gear_ratio   double[2]   nominal motor model (eq. 9), 0.95 × real
-  trajectory.kind           string    harmonic  harmonic | waypoints (changes blend in smoothly)
-  trajectory.offset_rad, trajectory.amplitude_rad, trajectory.frequency_hz, trajectory.phase_rad
-                            double[2] harmonic: q = offset + amplitude·cos(2π f t + phase)
-  trajectory.waypoints_rad  double[]  pairs [q1, q2, ...], at least 3 points, periodic C2 curve
-  trajectory.period_s       double    20      period of the waypoint curve, s
-  trajectory.blend_s        double    2       a change of trajectory blends over this time, s
-  state_timeout_s           double    0.05    real time: older joint states command 0 V
-  stop_zero_hold_s          double    0.3     at stop, 0 V every σ for this long before the
-                                              writer goes (reliable repair of a lost 0 V)
-  uncertainty_feedback      string    applied   which U_{k-1} the time-delay estimate uses
-  actuation_delay_s         double    0       known sample-to-actuation delay d (0 ≤ d ≤ σ) that the
-                                              time-delay estimate accounts for (real time): the
-                                              driver's fixed delay, or σ for a next_tick driver
-  lq.design                 string    paper   paper | delay_augmented (the LQ gain on the model
-                                              augmented with the previous command, for d near σ)
-  joint_limits.lower_rad, joint_limits.upper_rad
-                            double[2] [-π, -π], [π, π]   a trajectory must stay inside (also
-                                              at run time); frequencies ≥ 1/(2σ) are refused
-  controller                string    rodr    rodr | rtomndr | pd
-  pd.kp, pd.kd              double[2] [500, 500], [10, 10]   pd: V = kp·e + kd·ė per joint
-  rtomndr.link_mass_kg, rtomndr.link_length_m, rtomndr.link_com_m, rtomndr.link_inertia_kgm2
-                            double[2] 0.95 × Table 1   rtomndr: the link data of D̂(q), eq. (56)
-  rtomndr.lag_s             double    0.00045 rtomndr: the command's lag the deadbeat knows (≤ σ)
-  realtime.priority         int       0       SCHED_FIFO 1-99 for every thread (0 = off)
-  realtime.cpu              int       -1      pin the control thread to this CPU (-1 = any)
-  realtime.lock_memory      bool      false   mlockall
-  realtime.spin_us          int       0       busy-wait this long before a sample is due
-  realtime.malloc_arenas    int       1       glibc malloc arenas at most (0 = glibc's default)
-  qos.reliability           string    reliable  /joint_states reader: reliable | best_effort
-  qos.depth                 int       10      /joint_states reader: keep-last depth (1-10000)
-  use_sim_time              bool      false
+";
 
+/// The end of `--help`, after the generated PARAMETERS section.
+const HELP_TAIL: &str = "
 ENVIRONMENT
   ROS_DOMAIN_ID; ROS_LOCALHOST_ONLY=1 or ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST keep DDS on loopback.
 ";
+
+/// `--help`: the fixed text with the PARAMETERS section of the node's parameter table.
+pub fn help() -> String {
+    format!("{HELP_HEAD}{}{HELP_TAIL}", params::table().help())
+}
 
 pub use rodr_controller::lockstep_rules::{JointMap, MeasuredState};
 
@@ -147,7 +115,7 @@ pub struct Io {
 
 /// The node's entry point; `argv` without the program name. Returns the exit status.
 pub fn main(argv: &[String]) -> i32 {
-    rodr_ros::node_main(NODE_NAME, HELP, argv, run)
+    rodr_ros::node_main(NODE_NAME, &help(), argv, run)
 }
 
 fn run(argv: &[String]) -> Result<(), (i32, String)> {
@@ -161,20 +129,12 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         .and_then(ParamValue::as_bool)
         .unwrap_or(false);
     let sched = rodr_ros::RealtimeSettings::from_params(start_map);
-    let states_qos = rodr_ros::input_qos::reader_qos(start_map).map_err(|e| (2, e))?;
-
-    // Real-time scheduling before any DDS thread exists, so that they inherit it.
-    let scheduling = sched.apply_to_process();
-    let (mut node, stop) = start.create()?;
-    for r in scheduling {
-        match r {
-            Ok(done) => node.logger().info(&format!("real time: {done}")),
-            Err(warning) => node.logger().warn(&warning),
-        }
-    }
-    let _qos_watch = node
-        .watch_offered_qos("/joint_states", &states_qos)
-        .map_err(|e| (1, e.to_string()))?;
+    let rodr_ros::RunningNode {
+        mut node,
+        stop,
+        input_qos: states_qos,
+        qos_watch: _qos_watch,
+    } = start.launch(&sched, "/joint_states")?;
     let io = Io {
         states: node
             .subscription::<JointState>("/joint_states", &states_qos)

@@ -109,6 +109,24 @@ fn zero_voltage() -> MotorVoltages2 {
     MotorVoltages2([0.0, 0.0])
 }
 
+/// The loop's exit summary (one JSON line).
+#[derive(serde::Serialize)]
+struct RealtimeSummary {
+    node: &'static str,
+    mode: &'static str,
+    received: u64,
+    commanded: u64,
+    refused_states: u64,
+    repeated_states: u64,
+    gaps: u64,
+    missed_samples: u64,
+    stale_commands: u64,
+    publish_failures: u64,
+    writer_renewals: u64,
+    state_age: rodr_ros::HistogramSummary,
+    response: rodr_ros::HistogramSummary,
+}
+
 /// The loop's counters and histograms, printed as one JSON line at exit.
 #[derive(Debug)]
 struct Stats {
@@ -143,19 +161,21 @@ impl Stats {
     }
 
     fn json(&self, renewals: u64) -> String {
-        format!(
-            "{{\"node\": \"rodr_controller\", \"mode\": \"realtime\", \"received\": {}, \"commanded\": {}, \"refused_states\": {}, \"repeated_states\": {}, \"gaps\": {}, \"missed_samples\": {}, \"stale_commands\": {}, \"publish_failures\": {}, \"writer_renewals\": {renewals}, \"state_age\": {}, \"response\": {}}}",
-            self.received,
-            self.commanded,
-            self.refused,
-            self.repeated,
-            self.gaps,
-            self.missed_samples,
-            self.stale_commands,
-            self.publish_failures,
-            self.state_age.json(),
-            self.response.json()
-        )
+        rodr_ros::summary::json_line(&RealtimeSummary {
+            node: "rodr_controller",
+            mode: "realtime",
+            received: self.received,
+            commanded: self.commanded,
+            refused_states: self.refused,
+            repeated_states: self.repeated,
+            gaps: self.gaps,
+            missed_samples: self.missed_samples,
+            stale_commands: self.stale_commands,
+            publish_failures: self.publish_failures,
+            writer_renewals: renewals,
+            state_age: self.state_age.summary(),
+            response: self.response.summary(),
+        })
     }
 }
 
