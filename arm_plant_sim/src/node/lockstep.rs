@@ -16,11 +16,12 @@ use super::answers::{AnswerTracker, Verdict};
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
 use arm_plant_sim::ArmPlant;
+use futures::stream::FusedStream;
 use futures::{FutureExt, StreamExt};
-use msgs::{Clock, Time};
+use msgs::{Clock, Float64MultiArray, Time};
 use nalgebra::Vector2;
 use rodr_ros::MicrosHistogram;
-use rodr_ros::{LogLevel, RateLimitedLog, RosNode};
+use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -51,236 +52,402 @@ struct LockstepSummary {
     writer_renewals: u64,
 }
 
+/// The plant's counters for the summary.
+#[derive(Debug, Default)]
+struct Counts {
+    resends: u64,
+    dropped_duplicates: u64,
+    refused: u64,
+    publish_failures: u64,
+}
+
+/// A message as the subscriptions stream it.
+type Received<M> = ros2_client::ReadResult<(M, ros2_client::MessageInfo)>;
+
 pub fn run(
     node: &mut RosNode,
     io: Io,
-    mut plant: ArmPlant,
+    plant: ArmPlant,
     settings: &NodeSettings,
     stop: &AtomicBool,
 ) -> Result<(), String> {
-    let states = rodr_ros::RenewablePublisher::new(io.states, STUCK_AFTER);
-    let clock = rodr_ros::RenewablePublisher::new(io.clock, STUCK_AFTER);
-    let commands = io.commands;
     // The controller's references tell its repeated answers from new ones (module doc).
     let references = node
         .subscription::<msgs::JointState>(REFERENCE_TOPIC, &rodr_ros::qos::reference_qos())
         .map_err(|e| format!("cannot subscribe to {REFERENCE_TOPIC}: {e}"))?;
-    let logger = node.logger().clone();
-    let mut limiter = RateLimitedLog::new(Duration::from_secs(2));
-    let mut log = match settings.command_log_path.as_str() {
+    let log = match settings.command_log_path.as_str() {
         "" => None,
         path => Some(std::io::BufWriter::new(
             std::fs::File::create(path)
                 .map_err(|e| format!("cannot create command_log_path {path}: {e}"))?,
         )),
     };
-    // Wait for the controller.
-    let waiting_since = Instant::now();
-    let mut last_note = Instant::now();
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            return Ok(());
-        }
-        let readers = states.with(|p| p.get_subscription_count(node.node()));
-        let writers = commands.get_publisher_count(node.node());
-        if readers >= settings.wait_for_readers as usize && writers >= 1 {
-            break;
-        }
-        if last_note.elapsed() > Duration::from_secs(5) {
-            logger.info(&format!(
-                "waiting for the controller: /joint_states has {readers} of {} reader(s), /motor_voltages {writers} writer(s) ({:.0} s)",
-                settings.wait_for_readers,
-                waiting_since.elapsed().as_secs_f64()
-            ));
-            last_note = Instant::now();
-        }
-        std::thread::sleep(Duration::from_millis(10));
+    let commands = io.commands;
+    let mut lp = PlantLockstep::new(node, io.states, io.clock, plant, settings, stop, log);
+    if !lp.wait_for_controller(&commands) {
+        return Ok(());
     }
-    std::thread::sleep(Duration::from_secs_f64(settings.lockstep_grace_s));
-    let mut discarded = 0u64;
-    while let Ok(Some(_)) = commands.take() {
-        discarded += 1;
-    }
-    logger.info(&format!(
-        "controller matched after {:.2} s; starting at sample 0{}",
-        waiting_since.elapsed().as_secs_f64(),
-        if discarded > 0 {
-            format!(" ({discarded} early commands discarded)")
-        } else {
-            String::new()
-        }
-    ));
-
-    let sigma_s = plant.params().sigma_s;
-    let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
-    let samples: u64 = if settings.duration_s > 0.0 {
-        (settings.duration_s / sigma_s).round() as u64
-    } else {
-        u64::MAX
-    };
-    let mut lockstep_timeout = Duration::from_secs_f64(settings.lockstep_timeout_s);
-    let mut round_trip = MicrosHistogram::new(100_000);
-    let (mut resends, mut dropped_duplicates, mut refused, mut publish_failures) =
-        (0u64, 0u64, 0u64, 0u64);
-    let mut tracker = AnswerTracker::default();
-    let started = Instant::now();
-    let mut last_params = Instant::now();
-    let mut done = 0u64;
-    let delay_substeps = arm_plant_sim::actuation::delay_substeps(
-        settings.actuation.lockstep_delay_s(sigma_s),
-        sigma_s,
-        plant.params().integrator.substeps,
-    );
-    let mut previous_v = Vector2::zeros();
     let mut stream = std::pin::pin!(commands.async_stream());
     let mut reference_stream = std::pin::pin!(references.async_stream());
-    let result: Result<(), String> = smol::block_on(async {
-        let mut timer = smol::Timer::after(lockstep_timeout);
-        for k in 0..samples {
-            if stop.load(Ordering::Relaxed) {
-                break;
-            }
-            let stamp = Time::from_nanos(k as i64 * sigma_ns);
-            let state = joint_state(&plant, stamp, &settings.joint_names);
-            // The joint state first (the controller waits for it), then /clock for the same t_k.
-            let mut publish_state = |state: &msgs::JointState| {
-                if states.publish(state.clone()).is_err() {
-                    publish_failures += 1;
-                }
-                if clock.publish(Clock { clock: stamp }).is_err() {
-                    publish_failures += 1;
-                }
-            };
-            publish_state(&state);
-            let sent = Instant::now();
-            let mut resends_k = 0u64;
-            let mut waiting_since = Instant::now();
-            let data = loop {
-                timer.set_after(STOP_POLL.min(lockstep_timeout));
-                let mut timeout = FutureExt::fuse(&mut timer);
-                futures::select! {
-                    r = stream.select_next_some() => match r {
-                        Ok((msg, _)) => {
-                            let has_references = tracker.pending() > 0
-                                && references.get_publisher_count(node.node()) > 0;
-                            let verdict = match tracker.judge(&msg.data, stamp.as_nanos(), has_references) {
-                                Verdict::Undecided => {
-                                    let mut give_up = smol::Timer::after(lockstep_timeout);
-                                    loop {
-                                        futures::select! {
-                                            r = reference_stream.select_next_some() => {
-                                                if let Ok((m, _)) = r {
-                                                    tracker.reference(m.header.stamp.as_nanos());
-                                                }
-                                                match tracker.judge(&msg.data, stamp.as_nanos(), true) {
-                                                    Verdict::Undecided => continue,
-                                                    v => break v,
-                                                }
-                                            }
-                                            _ = FutureExt::fuse(&mut give_up) => break tracker.give_up(),
-                                        }
-                                    }
-                                }
-                                v => v,
-                            };
-                            if verdict == Verdict::Duplicate {
-                                dropped_duplicates += 1;
-                                continue;
-                            }
-                            break Some(msg);
-                        }
-                        Err(e) => limiter.log(&logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
-                    },
-                    r = reference_stream.select_next_some() => {
-                        if let Ok((m, _)) = r {
-                            tracker.reference(m.header.stamp.as_nanos());
-                        }
-                    },
-                    _ = timeout => {
-                        if stop.load(Ordering::Relaxed) {
-                            break None;
-                        }
-                        if waiting_since.elapsed() < lockstep_timeout {
-                            continue;
-                        }
-                        waiting_since = Instant::now();
-                        rodr_ros::renewable::renew_if_stuck(node, &states, "/joint_states", &rodr_ros::qos::joint_states_qos());
-                        rodr_ros::renewable::renew_if_stuck(node, &clock, "/clock", &rodr_ros::qos::clock_qos());
-                        resends += 1;
-                        resends_k += 1;
-                        limiter.log(&logger, LogLevel::Warn, "resend", &format!("no command for sample {k} within {} s: publishing it again", lockstep_timeout.as_secs_f64()));
-                        publish_state(&state);
-                    }
-                }
-            };
-            let Some(msg) = data else { break };
-            round_trip.record(sent.elapsed().as_micros() as u64);
-            let v = match command_voltages(&msg) {
-                Ok(v) => v,
-                Err(reason) => {
-                    refused += 1;
-                    limiter.log(
-                        &logger,
-                        LogLevel::Warn,
-                        "bad-command",
-                        &format!("unusable command for sample {k}: {reason}; applying 0 V"),
-                    );
-                    [0.0, 0.0]
-                }
-            };
-            if let Some(w) = log.as_mut() {
-                writeln!(w, "{k},{},{}", v[0], v[1])
-                    .map_err(|e| format!("writing the command log failed: {e}"))?;
-            }
-            tracker.answered(stamp.as_nanos(), resends_k, &msg.data);
-            // The actuation contract: V_{k-1} over the first d of the period, V_k after it.
-            let v = Vector2::new(v[0], v[1]);
-            plant
-                .advance_delayed(&previous_v, &v, delay_substeps)
-                .map_err(|e| e.to_string())?;
-            previous_v = v;
-            done = k + 1;
-            if last_params.elapsed() > Duration::from_millis(50) {
-                last_params = Instant::now();
-                for (name, value) in node.poll_param_updates() {
-                    if name == "lockstep_timeout_s" {
-                        if let Some(s) = value.as_f64() {
-                            lockstep_timeout = Duration::from_secs_f64(s);
-                        }
-                    }
-                    logger.info(&format!("{name} = {value:?}"));
-                }
-            }
-        }
-        Ok(())
-    });
-    if let Some(mut w) = log {
+    let started = Instant::now();
+    let result = smol::block_on(lp.run_samples(&references, &mut stream, &mut reference_stream));
+    if let Some(mut w) = lp.log.take() {
         w.flush()
             .map_err(|e| format!("writing the command log failed: {e}"))?;
     }
-    result?;
-    let wall = started.elapsed().as_secs_f64();
-    let summary = rodr_ros::summary::json_line(&LockstepSummary {
-        node: "arm_plant_sim",
-        mode: "lockstep",
-        samples: done,
-        simulated_s: done as f64 * sigma_s,
-        wall_time_s: rodr_ros::summary::rounded(wall, 3),
-        samples_per_s: (done as f64 / wall.max(1e-9)).round() as u64,
-        round_trip: round_trip.summary(),
-        resends,
-        dropped_duplicates,
-        refused_commands: refused,
-        publish_failures,
-        writer_renewals: states.renewals() + clock.renewals(),
-    });
-    logger.info(&format!("run finished: {summary}"));
-    println!("{summary}");
-    // Keep the participant up a moment so reliable retransmissions of the last samples reach
-    // every reader (a recorder included) before the writer disappears.
-    let linger = Instant::now();
-    while linger.elapsed() < Duration::from_millis(800) && !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let done = result?;
+    lp.finish(done, started);
     Ok(())
+}
+
+/// The lockstep run's state: the plant, the answer tracker, the counters.
+struct PlantLockstep<'a> {
+    node: &'a mut RosNode,
+    states: RenewablePublisher<msgs::JointState>,
+    clock: RenewablePublisher<Clock>,
+    plant: ArmPlant,
+    settings: &'a NodeSettings,
+    stop: &'a AtomicBool,
+    log: Option<std::io::BufWriter<std::fs::File>>,
+    logger: RosLogger,
+    limiter: RateLimitedLog,
+    tracker: AnswerTracker,
+    counts: Counts,
+    round_trip: MicrosHistogram,
+    lockstep_timeout: Duration,
+    last_params: Instant,
+    /// V_{k-1}, which acts over the first d of period k.
+    previous_v: Vector2<f64>,
+    delay_substeps: u32,
+}
+
+impl<'a> PlantLockstep<'a> {
+    fn new(
+        node: &'a mut RosNode,
+        states: ros2_client::Publisher<msgs::JointState>,
+        clock: ros2_client::Publisher<Clock>,
+        plant: ArmPlant,
+        settings: &'a NodeSettings,
+        stop: &'a AtomicBool,
+        log: Option<std::io::BufWriter<std::fs::File>>,
+    ) -> Self {
+        let sigma_s = plant.params().sigma_s;
+        let delay_substeps = arm_plant_sim::actuation::delay_substeps(
+            settings.actuation.lockstep_delay_s(sigma_s),
+            sigma_s,
+            plant.params().integrator.substeps,
+        );
+        PlantLockstep {
+            logger: node.logger().clone(),
+            node,
+            states: RenewablePublisher::new(states, STUCK_AFTER),
+            clock: RenewablePublisher::new(clock, STUCK_AFTER),
+            plant,
+            settings,
+            stop,
+            log,
+            limiter: RateLimitedLog::new(Duration::from_secs(2)),
+            tracker: AnswerTracker::default(),
+            counts: Counts::default(),
+            round_trip: MicrosHistogram::new(100_000),
+            lockstep_timeout: Duration::from_secs_f64(settings.lockstep_timeout_s),
+            last_params: Instant::now(),
+            previous_v: Vector2::zeros(),
+            delay_substeps,
+        }
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    /// Waits until the joint-state writer and the command reader are both matched, plus
+    /// `lockstep_grace_s`, then discards any command received before sample 0. False if asked
+    /// to stop meanwhile.
+    fn wait_for_controller(
+        &mut self,
+        commands: &ros2_client::Subscription<Float64MultiArray>,
+    ) -> bool {
+        let waiting_since = Instant::now();
+        let mut last_note = Instant::now();
+        loop {
+            if self.stopped() {
+                return false;
+            }
+            let readers = self
+                .states
+                .with(|p| p.get_subscription_count(self.node.node()));
+            let writers = commands.get_publisher_count(self.node.node());
+            if readers >= self.settings.wait_for_readers as usize && writers >= 1 {
+                break;
+            }
+            if last_note.elapsed() > Duration::from_secs(5) {
+                self.logger.info(&format!(
+                    "waiting for the controller: /joint_states has {readers} of {} reader(s), /motor_voltages {writers} writer(s) ({:.0} s)",
+                    self.settings.wait_for_readers,
+                    waiting_since.elapsed().as_secs_f64()
+                ));
+                last_note = Instant::now();
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_secs_f64(self.settings.lockstep_grace_s));
+        let mut discarded = 0u64;
+        while let Ok(Some(_)) = commands.take() {
+            discarded += 1;
+        }
+        self.logger.info(&format!(
+            "controller matched after {:.2} s; starting at sample 0{}",
+            waiting_since.elapsed().as_secs_f64(),
+            if discarded > 0 {
+                format!(" ({discarded} early commands discarded)")
+            } else {
+                String::new()
+            }
+        ));
+        true
+    }
+
+    /// Samples 0, 1, ... until `duration_s`, a stop or an error; returns how many were done.
+    async fn run_samples(
+        &mut self,
+        references: &ros2_client::Subscription<msgs::JointState>,
+        commands: &mut (impl FusedStream<Item = Received<Float64MultiArray>> + Unpin),
+        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
+    ) -> Result<u64, String> {
+        let sigma_s = self.plant.params().sigma_s;
+        let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
+        let samples: u64 = if self.settings.duration_s > 0.0 {
+            (self.settings.duration_s / sigma_s).round() as u64
+        } else {
+            u64::MAX
+        };
+        let mut timer = smol::Timer::after(self.lockstep_timeout);
+        let mut done = 0u64;
+        for k in 0..samples {
+            if self.stopped() {
+                break;
+            }
+            let stamp = Time::from_nanos(k as i64 * sigma_ns);
+            let state = joint_state(&self.plant, stamp, &self.settings.joint_names);
+            self.publish_state(&state, stamp);
+            let sent = Instant::now();
+            let answer = self
+                .await_answer(
+                    k,
+                    &state,
+                    stamp,
+                    &mut timer,
+                    references,
+                    commands,
+                    reference_stream,
+                )
+                .await;
+            let Some((msg, resends_k)) = answer else {
+                break;
+            };
+            self.round_trip.record(sent.elapsed().as_micros() as u64);
+            self.apply(k, stamp, resends_k, &msg)?;
+            done = k + 1;
+            self.poll_params();
+        }
+        Ok(done)
+    }
+
+    /// The joint state first (the controller waits for it), then /clock for the same t_k.
+    fn publish_state(&mut self, state: &msgs::JointState, stamp: Time) {
+        if self.states.publish(state.clone()).is_err() {
+            self.counts.publish_failures += 1;
+        }
+        if self.clock.publish(Clock { clock: stamp }).is_err() {
+            self.counts.publish_failures += 1;
+        }
+    }
+
+    /// The command answering sample k, and how often its state was sent again; `None` when
+    /// asked to stop. Repeats of the answer to k − 1 are dropped; the state goes again after
+    /// `lockstep_timeout_s` without an answer.
+    #[allow(clippy::too_many_arguments)]
+    async fn await_answer(
+        &mut self,
+        k: u64,
+        state: &msgs::JointState,
+        stamp: Time,
+        timer: &mut smol::Timer,
+        references: &ros2_client::Subscription<msgs::JointState>,
+        commands: &mut (impl FusedStream<Item = Received<Float64MultiArray>> + Unpin),
+        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
+    ) -> Option<(Float64MultiArray, u64)> {
+        let mut resends_k = 0u64;
+        let mut waiting_since = Instant::now();
+        loop {
+            timer.set_after(STOP_POLL.min(self.lockstep_timeout));
+            let mut timeout = FutureExt::fuse(&mut *timer);
+            futures::select! {
+                r = commands.select_next_some() => match r {
+                    Ok((msg, _)) => {
+                        let has_references = self.tracker.pending() > 0
+                            && references.get_publisher_count(self.node.node()) > 0;
+                        let first = self.tracker.judge(&msg.data, stamp.as_nanos(), has_references);
+                        let verdict = match first {
+                            Verdict::Undecided => self.decide(&msg, stamp, reference_stream).await,
+                            v => v,
+                        };
+                        if verdict == Verdict::Duplicate {
+                            self.counts.dropped_duplicates += 1;
+                            continue;
+                        }
+                        return Some((msg, resends_k));
+                    }
+                    Err(e) => self.limiter.log(&self.logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
+                },
+                r = reference_stream.select_next_some() => {
+                    if let Ok((m, _)) = r {
+                        self.tracker.reference(m.header.stamp.as_nanos());
+                    }
+                },
+                _ = timeout => {
+                    if self.stopped() {
+                        return None;
+                    }
+                    if waiting_since.elapsed() < self.lockstep_timeout {
+                        continue;
+                    }
+                    waiting_since = Instant::now();
+                    resends_k += 1;
+                    self.resend(k, state, stamp);
+                }
+            }
+        }
+    }
+
+    /// A command the tracker cannot place yet: the controller's references decide whether it
+    /// repeats the last answer (given up after `lockstep_timeout_s`).
+    async fn decide(
+        &mut self,
+        msg: &Float64MultiArray,
+        stamp: Time,
+        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
+    ) -> Verdict {
+        let mut give_up = smol::Timer::after(self.lockstep_timeout);
+        loop {
+            futures::select! {
+                r = reference_stream.select_next_some() => {
+                    if let Ok((m, _)) = r {
+                        self.tracker.reference(m.header.stamp.as_nanos());
+                    }
+                    match self.tracker.judge(&msg.data, stamp.as_nanos(), true) {
+                        Verdict::Undecided => continue,
+                        v => return v,
+                    }
+                }
+                _ = FutureExt::fuse(&mut give_up) => return self.tracker.give_up(),
+            }
+        }
+    }
+
+    /// No command for sample k within the timeout: writers renewed if stuck, the state again.
+    fn resend(&mut self, k: u64, state: &msgs::JointState, stamp: Time) {
+        rodr_ros::renewable::renew_if_stuck(
+            self.node,
+            &self.states,
+            "/joint_states",
+            &rodr_ros::qos::joint_states_qos(),
+        );
+        rodr_ros::renewable::renew_if_stuck(
+            self.node,
+            &self.clock,
+            "/clock",
+            &rodr_ros::qos::clock_qos(),
+        );
+        self.counts.resends += 1;
+        let timeout_s = self.lockstep_timeout.as_secs_f64();
+        self.limiter.log(
+            &self.logger,
+            LogLevel::Warn,
+            "resend",
+            &format!("no command for sample {k} within {timeout_s} s: publishing it again"),
+        );
+        self.publish_state(state, stamp);
+    }
+
+    /// Applies the answer to sample k over its period, as the actuation contract says: V_{k-1}
+    /// over the first d of the period, V_k after it. An unusable command is 0 V.
+    fn apply(
+        &mut self,
+        k: u64,
+        stamp: Time,
+        resends_k: u64,
+        msg: &Float64MultiArray,
+    ) -> Result<(), String> {
+        let v = match command_voltages(msg) {
+            Ok(v) => v,
+            Err(reason) => {
+                self.counts.refused += 1;
+                self.limiter.log(
+                    &self.logger,
+                    LogLevel::Warn,
+                    "bad-command",
+                    &format!("unusable command for sample {k}: {reason}; applying 0 V"),
+                );
+                [0.0, 0.0]
+            }
+        };
+        if let Some(w) = self.log.as_mut() {
+            writeln!(w, "{k},{},{}", v[0], v[1])
+                .map_err(|e| format!("writing the command log failed: {e}"))?;
+        }
+        self.tracker
+            .answered(stamp.as_nanos(), resends_k, &msg.data);
+        let v = Vector2::new(v[0], v[1]);
+        self.plant
+            .advance_delayed(&self.previous_v, &v, self.delay_substeps)
+            .map_err(|e| e.to_string())?;
+        self.previous_v = v;
+        Ok(())
+    }
+
+    /// Every 50 ms: parameter changes (`lockstep_timeout_s` takes effect).
+    fn poll_params(&mut self) {
+        if self.last_params.elapsed() <= Duration::from_millis(50) {
+            return;
+        }
+        self.last_params = Instant::now();
+        for (name, value) in self.node.poll_param_updates() {
+            if name == "lockstep_timeout_s" {
+                if let Some(s) = value.as_f64() {
+                    self.lockstep_timeout = Duration::from_secs_f64(s);
+                }
+            }
+            self.logger.info(&format!("{name} = {value:?}"));
+        }
+    }
+
+    /// Prints the summary, then keeps the participant up a moment so reliable retransmissions
+    /// of the last samples reach every reader (a recorder included) before the writer goes.
+    fn finish(self, done: u64, started: Instant) {
+        let wall = started.elapsed().as_secs_f64();
+        let sigma_s = self.plant.params().sigma_s;
+        let c = &self.counts;
+        let summary = rodr_ros::summary::json_line(&LockstepSummary {
+            node: "arm_plant_sim",
+            mode: "lockstep",
+            samples: done,
+            simulated_s: done as f64 * sigma_s,
+            wall_time_s: rodr_ros::summary::rounded(wall, 3),
+            samples_per_s: (done as f64 / wall.max(1e-9)).round() as u64,
+            round_trip: self.round_trip.summary(),
+            resends: c.resends,
+            dropped_duplicates: c.dropped_duplicates,
+            refused_commands: c.refused,
+            publish_failures: c.publish_failures,
+            writer_renewals: self.states.renewals() + self.clock.renewals(),
+        });
+        self.logger.info(&format!("run finished: {summary}"));
+        println!("{summary}");
+        let linger = Instant::now();
+        while linger.elapsed() < Duration::from_millis(800) && !self.stopped() {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
 }
