@@ -6,7 +6,7 @@
 //! that lost data, a recording with no message), 2 bad arguments.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -15,7 +15,7 @@ use bags::replay::ReplayOptions;
 use bags::report::ReportOptions;
 use bags::run::RunTopics;
 use bags::{Bag, BagError, Compression};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rodr_bag::play::PlayOptions;
 use rodr_bag::record::{RecordOptions, Recorder};
@@ -120,86 +120,13 @@ enum Command {
     /// /joint_states readers), so no sample is missed. At the end one JSON line with the counts
     /// per topic goes to stdout. ROS arguments go last: `--ros-args --enclave /rodr/rodr_bag`
     /// (SROS2 with ROS_SECURITY_ENABLE=true; a bad enclave exits 2 before DDS or the bag exist).
-    Record {
-        /// The bag file to write (with --max-bag-size or --max-bag-duration: the bag directory).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Topics to record instead of the defaults; relative names are resolved as ROS 2 does
-        /// (`joint_states` is /joint_states). A recording with no message at all exits 1.
-        #[arg(long, num_args = 1..)]
-        topics: Vec<String>,
-        /// Also record every other topic that appears and whose type rodr's msgs knows.
-        #[arg(long)]
-        all: bool,
-        /// Nodes whose parameters to store (default: /rodr_controller /arm_plant_sim).
-        #[arg(long, num_args = 1.., value_name = "NODE")]
-        parameters_of: Vec<String>,
-        /// Scenario name stored in the `recording` metadata (report shows it).
-        #[arg(long)]
-        scenario: Option<String>,
-        /// Chunk compression.
-        #[arg(long, default_value = "zstd", value_parser = ["zstd", "lz4", "none"])]
-        compression: String,
-        /// Stop after this many seconds.
-        #[arg(long, value_name = "S")]
-        max_duration: Option<f64>,
-        /// Replace the output file if it exists (else an existing file is refused).
-        #[arg(long)]
-        overwrite: bool,
-        /// Split the recording: write a rosbag2 directory (-o DIR: DIR_0.mcap, DIR_1.mcap, ...
-        /// and metadata.yaml, read as one bag by every rodr-bag command, ros2 bag and rosbags)
-        /// and start the next file once one holds this many bytes (at least 65536). Keeps the
-        /// recorder's memory flat over long runs.
-        #[arg(long, value_name = "BYTES")]
-        max_bag_size: Option<u64>,
-        /// Split the recording (as --max-bag-size) once a file's messages span this many
-        /// seconds (at least 1).
-        #[arg(long, value_name = "S")]
-        max_bag_duration: Option<f64>,
-        /// History depth of each topic's reader: how many samples may arrive while the recorder
-        /// is not taking before one is lost (4,096: 1.4 s at 3,000 samples/s), and most of its
-        /// memory (RustDDS keeps that many taken samples per topic and the receive buffers they
-        /// share: about 2 MB per 1,000 in lockstep).
-        #[arg(long, default_value_t = rodr_bag::record::READER_DEPTH, value_name = "N")]
-        reader_depth: usize,
-    },
+    Record(RecordArgs),
     /// Play a bag over DDS with its recorded timing.
     ///
     /// ROS arguments go last: `--ros-args --enclave /rodr/rodr_bag_player` (SROS2 with
     /// ROS_SECURITY_ENABLE=true; a bad enclave exits 2 before DDS exists; the enclave must grant
     /// publishing the played topics).
-    Play {
-        /// A .mcap file or a rosbag2 directory.
-        bag: PathBuf,
-        /// Playback rate (2 = twice as fast).
-        #[arg(long, default_value_t = 1.0)]
-        rate: f64,
-        /// Start again at the end, until interrupted.
-        #[arg(long = "loop")]
-        repeat: bool,
-        /// Topics to play (default: all).
-        #[arg(long, num_args = 1..)]
-        topics: Vec<String>,
-        /// Skip the first S seconds of the bag (an offset past its end is refused).
-        #[arg(long, default_value_t = 0.0, value_name = "S")]
-        start_offset: f64,
-        /// Publish /clock from the bag time at HZ (default 40 when given without a value).
-        #[arg(long, num_args = 0..=1, default_missing_value = "40", value_name = "HZ")]
-        clock: Option<f64>,
-        /// Remap a topic: -r old:=new (repeatable).
-        #[arg(short = 'r', long = "remap", value_name = "OLD:=NEW")]
-        remap: Vec<String>,
-        /// Before the first message, wait until each played topic has N matched readers (the
-        /// --topics given; without --topics every topic but /rosout, /parameter_events, /clock).
-        #[arg(long, default_value_t = 0, value_name = "N")]
-        wait_for_readers: usize,
-        /// How long to wait for them.
-        #[arg(long, default_value_t = 30.0, value_name = "S")]
-        wait_timeout: f64,
-        /// Sleep this long before the first message.
-        #[arg(long, default_value_t = 0.0, value_name = "S")]
-        delay: f64,
-    },
+    Play(PlayArgs),
     /// Feed a lockstep recording's joint states to a fresh controller and compare its commands
     /// with the recorded ones bit for bit (exit 1 on a mismatch).
     Replay {
@@ -212,6 +139,87 @@ enum Command {
         #[arg(long, default_value = bags::params::CONTROLLER_NODE)]
         controller_node: String,
     },
+}
+
+/// `rodr-bag record`'s options.
+#[derive(Args, Debug)]
+struct RecordArgs {
+    /// The bag file to write (with --max-bag-size or --max-bag-duration: the bag directory).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Topics to record instead of the defaults; relative names are resolved as ROS 2 does
+    /// (`joint_states` is /joint_states). A recording with no message at all exits 1.
+    #[arg(long, num_args = 1..)]
+    topics: Vec<String>,
+    /// Also record every other topic that appears and whose type rodr's msgs knows.
+    #[arg(long)]
+    all: bool,
+    /// Nodes whose parameters to store (default: /rodr_controller /arm_plant_sim).
+    #[arg(long, num_args = 1.., value_name = "NODE")]
+    parameters_of: Vec<String>,
+    /// Scenario name stored in the `recording` metadata (report shows it).
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Chunk compression.
+    #[arg(long, default_value = "zstd", value_parser = ["zstd", "lz4", "none"])]
+    compression: String,
+    /// Stop after this many seconds.
+    #[arg(long, value_name = "S")]
+    max_duration: Option<f64>,
+    /// Replace the output file if it exists (else an existing file is refused).
+    #[arg(long)]
+    overwrite: bool,
+    /// Split the recording: write a rosbag2 directory (-o DIR: DIR_0.mcap, DIR_1.mcap, ...
+    /// and metadata.yaml, read as one bag by every rodr-bag command, ros2 bag and rosbags)
+    /// and start the next file once one holds this many bytes (at least 65536). Keeps the
+    /// recorder's memory flat over long runs.
+    #[arg(long, value_name = "BYTES")]
+    max_bag_size: Option<u64>,
+    /// Split the recording (as --max-bag-size) once a file's messages span this many
+    /// seconds (at least 1).
+    #[arg(long, value_name = "S")]
+    max_bag_duration: Option<f64>,
+    /// History depth of each topic's reader: how many samples may arrive while the recorder
+    /// is not taking before one is lost (4,096: 1.4 s at 3,000 samples/s), and most of its
+    /// memory (RustDDS keeps that many taken samples per topic and the receive buffers they
+    /// share: about 2 MB per 1,000 in lockstep).
+    #[arg(long, default_value_t = rodr_bag::record::READER_DEPTH, value_name = "N")]
+    reader_depth: usize,
+}
+
+/// `rodr-bag play`'s options.
+#[derive(Args, Debug)]
+struct PlayArgs {
+    /// A .mcap file or a rosbag2 directory.
+    bag: PathBuf,
+    /// Playback rate (2 = twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Start again at the end, until interrupted.
+    #[arg(long = "loop")]
+    repeat: bool,
+    /// Topics to play (default: all).
+    #[arg(long, num_args = 1..)]
+    topics: Vec<String>,
+    /// Skip the first S seconds of the bag (an offset past its end is refused).
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    start_offset: f64,
+    /// Publish /clock from the bag time at HZ (default 40 when given without a value).
+    #[arg(long, num_args = 0..=1, default_missing_value = "40", value_name = "HZ")]
+    clock: Option<f64>,
+    /// Remap a topic: -r old:=new (repeatable).
+    #[arg(short = 'r', long = "remap", value_name = "OLD:=NEW")]
+    remap: Vec<String>,
+    /// Before the first message, wait until each played topic has N matched readers (the
+    /// --topics given; without --topics every topic but /rosout, /parameter_events, /clock).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    wait_for_readers: usize,
+    /// How long to wait for them.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    wait_timeout: f64,
+    /// Sleep this long before the first message.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    delay: f64,
 }
 
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
@@ -314,38 +322,16 @@ fn open(path: &PathBuf, quiet: bool) -> Result<Bag, RodrBagError> {
     Ok(bag)
 }
 
-fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
+fn run(cli: Cli, ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
     let quiet = cli.quiet;
-    if !ros_args.is_empty() && !matches!(cli.command, Command::Record { .. } | Command::Play { .. })
-    {
+    if !ros_args.is_empty() && !matches!(cli.command, Command::Record(_) | Command::Play(_)) {
         return Err(RodrBagError::usage(
             "--ros-args: only `rodr-bag record` and `rodr-bag play` take ROS arguments".to_owned(),
         ));
     }
     match cli.command {
-        Command::Info { bag, json } => {
-            let b = open(&bag, quiet)?;
-            let info = BagInfo::of(&b);
-            if json {
-                let s = serde_json::to_string(&info)
-                    .map_err(|e| BagError::MissingData(format!("JSON: {e}")))?;
-                println!("{s}");
-            } else {
-                print!("{}", info.to_text());
-            }
-        }
-        Command::Export { bag, csv } => {
-            let b = open(&bag, quiet)?;
-            let pb = progress_bar(quiet, b.message_count(), "exporting", false);
-            let files = bags::export::export_csv(&b, &csv, &mut |done, total| {
-                pb.set_length(total);
-                pb.set_position(done);
-            })?;
-            pb.finish_and_clear();
-            for f in files {
-                println!("{}", f.display());
-            }
-        }
+        Command::Info { bag, json } => info(&bag, json, quiet),
+        Command::Export { bag, csv } => export(&bag, &csv, quiet),
         Command::Plot {
             bag,
             output,
@@ -354,19 +340,12 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
             reference,
             motor_voltages,
         } => {
-            let b = open(&bag, quiet)?;
             let topics = RunTopics {
                 joint_states,
                 motor_voltages,
                 reference,
             };
-            let out = bags::plot::plot_bag(&b, &output, &topics, link_lengths)?;
-            for (name, why) in &out.skipped {
-                eprintln!("warning: {name} not drawn: {why}");
-            }
-            for f in out.written {
-                println!("{}", f.display());
-            }
+            plot(&bag, &output, &topics, link_lengths, quiet)
         }
         Command::Compare {
             runs,
@@ -374,7 +353,10 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
             duration,
             output,
             json,
-        } => compare(&runs, &offline, duration, output.as_deref(), json, quiet)?,
+        } => {
+            compare(&runs, &offline, duration, output.as_deref(), json, quiet)?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Report {
             bag,
             json,
@@ -382,154 +364,194 @@ fn run(cli: Cli, mut ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
             controller_node,
             plant_node,
         } => {
-            let b = open(&bag, quiet)?;
             let opts = ReportOptions {
                 controller_node,
                 plant_node,
                 scenario,
                 ..ReportOptions::default()
             };
-            let pb = progress_bar(quiet, b.message_count(), "reading", false);
-            let r = bags::report::report(&b, &opts, &mut |done, total| {
-                pb.set_length(total);
-                pb.set_position(done);
-            })?;
-            pb.finish_and_clear();
-            for w in &r.warnings {
-                eprintln!("warning: {w}");
-            }
-            eprintln!("tracking measured {}", r.pairing.describe());
-            if json {
-                println!("{}", to_json(&r.summary)?);
-            } else {
-                println!("{}", r.summary);
-            }
-            if !r.data_loss.is_empty() {
-                for l in &r.data_loss {
-                    eprintln!("rodr-bag: error: data lost: {l}");
-                }
-                eprintln!("rodr-bag: the figures above may not be the run's");
-                return Ok(ExitCode::FAILURE);
-            }
+            report(&bag, &opts, json, quiet)
         }
-        Command::Record {
-            output,
-            topics,
-            all,
-            parameters_of,
-            scenario,
-            compression,
-            max_duration,
-            overwrite,
-            max_bag_size,
-            max_bag_duration,
-            reader_depth,
-        } => {
-            let mut opts = RecordOptions::new(output);
-            opts.split = bags::split::SplitPolicy::new(max_bag_size, max_bag_duration)?;
-            opts.reader_depth = reader_depth;
-            opts.ros_args = std::mem::take(&mut ros_args);
-            opts.overwrite = overwrite;
-            opts.topics = topics;
-            opts.all = all;
-            if !parameters_of.is_empty() {
-                opts.parameter_nodes = parameters_of;
-            }
-            opts.scenario = scenario;
-            opts.compression = match compression.as_str() {
-                "lz4" => Compression::Lz4,
-                "none" => Compression::None,
-                _ => Compression::Zstd,
-            };
-            let max = match max_duration {
-                Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
-                Some(s) => {
-                    return Err(RodrBagError::usage(format!(
-                        "--max-duration {s} must be finite and > 0"
-                    )))
-                }
-                None => None,
-            };
-            let stop = rodr_ros::install_shutdown_flag()?;
-            let rec = Recorder::start(&opts)?;
-            eprintln!(
-                "recording {} to {} (stop with Ctrl-C)",
-                rec.topics().join(", "),
-                rec.path().display()
-            );
-            let summary = rec.run(&stop, max, &mut |line| eprintln!("{line}"))?;
-            println!("{}", to_json(&summary)?);
-            if let Some(why) = summary.nothing_recorded() {
-                return Err(RodrBagError::NothingRecorded(why));
-            }
-        }
-        Command::Play {
-            bag,
-            rate,
-            repeat,
-            topics,
-            start_offset,
-            clock,
-            remap,
-            wait_for_readers,
-            wait_timeout,
-            delay,
-        } => {
-            let stop = rodr_ros::install_shutdown_flag()?;
-            let b = open(&bag, quiet)?;
-            let opts = PlayOptions {
-                rate,
-                repeat,
-                topics,
-                start_offset_s: start_offset,
-                clock_hz: clock,
-                remaps: remap,
-                wait_for_readers,
-                wait_timeout_s: wait_timeout,
-                delay_s: delay,
-                ros_args: std::mem::take(&mut ros_args),
-            };
-            let pb = progress_bar(quiet, b.message_count(), "playing", false);
-            let summary = rodr_bag::play::play(
-                &b,
-                &opts,
-                &stop,
-                &mut |done, total| {
-                    pb.set_length(total);
-                    pb.set_position(done);
-                },
-                &mut |line| pb.suspend(|| eprintln!("{line}")),
-            )?;
-            pb.finish_and_clear();
-            println!("{}", to_json(&summary)?);
-        }
+        Command::Record(args) => record(args, ros_args),
+        Command::Play(args) => play(args, ros_args, quiet),
         Command::Replay {
             bag,
             json,
             controller_node,
         } => {
-            let b = open(&bag, quiet)?;
             let opts = ReplayOptions {
                 controller_node,
                 ..ReplayOptions::default()
             };
-            let pb = progress_bar(quiet, b.message_count(), "replaying", false);
-            let out = bags::replay::replay(&b, &opts, &mut |done, total| {
-                pb.set_length(total);
-                pb.set_position(done);
-            })?;
-            pb.finish_and_clear();
-            if json {
-                println!("{}", to_json(&out)?);
-            } else {
-                println!("{out}");
-            }
-            if !out.exact() {
-                return Ok(ExitCode::FAILURE);
-            }
+            replay(&bag, &opts, json, quiet)
         }
     }
+}
+
+/// The progress callback that drives `pb`.
+fn show_on(pb: &ProgressBar) -> impl FnMut(u64, u64) + '_ {
+    |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    }
+}
+
+fn info(bag: &PathBuf, json: bool, quiet: bool) -> Result<ExitCode, RodrBagError> {
+    let b = open(bag, quiet)?;
+    let info = BagInfo::of(&b);
+    if json {
+        println!("{}", to_json(&info)?);
+    } else {
+        print!("{}", info.to_text());
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+fn export(bag: &PathBuf, csv: &Path, quiet: bool) -> Result<ExitCode, RodrBagError> {
+    let b = open(bag, quiet)?;
+    let pb = progress_bar(quiet, b.message_count(), "exporting", false);
+    let files = bags::export::export_csv(&b, csv, &mut show_on(&pb))?;
+    pb.finish_and_clear();
+    for f in files {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn plot(
+    bag: &PathBuf,
+    output: &Path,
+    topics: &RunTopics,
+    link_lengths: Option<[f64; 2]>,
+    quiet: bool,
+) -> Result<ExitCode, RodrBagError> {
+    let b = open(bag, quiet)?;
+    let out = bags::plot::plot_bag(&b, output, topics, link_lengths)?;
+    for (name, why) in &out.skipped {
+        eprintln!("warning: {name} not drawn: {why}");
+    }
+    for f in out.written {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Exit 1 when the bag lost data (the figures may not be the run's).
+fn report(
+    bag: &PathBuf,
+    opts: &ReportOptions,
+    json: bool,
+    quiet: bool,
+) -> Result<ExitCode, RodrBagError> {
+    let b = open(bag, quiet)?;
+    let pb = progress_bar(quiet, b.message_count(), "reading", false);
+    let r = bags::report::report(&b, opts, &mut show_on(&pb))?;
+    pb.finish_and_clear();
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!("tracking measured {}", r.pairing.describe());
+    if json {
+        println!("{}", to_json(&r.summary)?);
+    } else {
+        println!("{}", r.summary);
+    }
+    if r.data_loss.is_empty() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    for l in &r.data_loss {
+        eprintln!("rodr-bag: error: data lost: {l}");
+    }
+    eprintln!("rodr-bag: the figures above may not be the run's");
+    Ok(ExitCode::FAILURE)
+}
+
+fn record(a: RecordArgs, ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
+    let mut opts = RecordOptions::new(a.output);
+    opts.split = bags::split::SplitPolicy::new(a.max_bag_size, a.max_bag_duration)?;
+    opts.reader_depth = a.reader_depth;
+    opts.ros_args = ros_args;
+    opts.overwrite = a.overwrite;
+    opts.topics = a.topics;
+    opts.all = a.all;
+    if !a.parameters_of.is_empty() {
+        opts.parameter_nodes = a.parameters_of;
+    }
+    opts.scenario = a.scenario;
+    opts.compression = match a.compression.as_str() {
+        "lz4" => Compression::Lz4,
+        "none" => Compression::None,
+        _ => Compression::Zstd,
+    };
+    let max = match a.max_duration {
+        Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
+        Some(s) => {
+            return Err(RodrBagError::usage(format!(
+                "--max-duration {s} must be finite and > 0"
+            )))
+        }
+        None => None,
+    };
+    let stop = rodr_ros::install_shutdown_flag()?;
+    let rec = Recorder::start(&opts)?;
+    eprintln!(
+        "recording {} to {} (stop with Ctrl-C)",
+        rec.topics().join(", "),
+        rec.path().display()
+    );
+    let summary = rec.run(&stop, max, &mut |line| eprintln!("{line}"))?;
+    println!("{}", to_json(&summary)?);
+    if let Some(why) = summary.nothing_recorded() {
+        return Err(RodrBagError::NothingRecorded(why));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn play(a: PlayArgs, ros_args: Vec<String>, quiet: bool) -> Result<ExitCode, RodrBagError> {
+    let stop = rodr_ros::install_shutdown_flag()?;
+    let b = open(&a.bag, quiet)?;
+    let opts = PlayOptions {
+        rate: a.rate,
+        repeat: a.repeat,
+        topics: a.topics,
+        start_offset_s: a.start_offset,
+        clock_hz: a.clock,
+        remaps: a.remap,
+        wait_for_readers: a.wait_for_readers,
+        wait_timeout_s: a.wait_timeout,
+        delay_s: a.delay,
+        ros_args,
+    };
+    let pb = progress_bar(quiet, b.message_count(), "playing", false);
+    let summary = rodr_bag::play::play(&b, &opts, &stop, &mut show_on(&pb), &mut |line| {
+        pb.suspend(|| eprintln!("{line}"))
+    })?;
+    pb.finish_and_clear();
+    println!("{}", to_json(&summary)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Exit 1 unless the replay matched the recording bit for bit.
+fn replay(
+    bag: &PathBuf,
+    opts: &ReplayOptions,
+    json: bool,
+    quiet: bool,
+) -> Result<ExitCode, RodrBagError> {
+    let b = open(bag, quiet)?;
+    let pb = progress_bar(quiet, b.message_count(), "replaying", false);
+    let out = bags::replay::replay(&b, opts, &mut show_on(&pb))?;
+    pb.finish_and_clear();
+    if json {
+        println!("{}", to_json(&out)?);
+    } else {
+        println!("{out}");
+    }
+    Ok(if out.exact() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> Result<String, RodrBagError> {

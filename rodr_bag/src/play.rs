@@ -211,12 +211,60 @@ pub fn play(
     log: &mut dyn FnMut(&str),
 ) -> Result<PlaySummary> {
     check(opts)?;
+    let selected = select_channels(bag, opts, log)?;
+    let (first_ns, last_ns) = time_range(bag, &selected, opts)?;
+    let waited = waited_topics(&selected_topics(bag, &selected), &opts.topics);
+    let (ctx, mut node) = player_node(opts)?;
+    let outs = open_writers(bag, &selected, &waited, &ctx, &mut node)?;
+    let clock = match opts.clock_hz {
+        Some(_) => Some(node.publisher::<Clock>(bags::topics::CLOCK, &qos::clock_qos())?),
+        None => None,
+    };
+    wait_for_readers(&outs, opts, stop)?;
+    if opts.delay_s > 0.0 {
+        sleep_until(Instant::now() + Duration::from_secs_f64(opts.delay_s), stop);
+    }
+    let Some(first_ns) = first_ns else {
+        log("nothing to play");
+        return Ok(PlaySummary {
+            published: BTreeMap::new(),
+            failed: 0,
+            clock_published: 0,
+            passes: 0,
+            wall_s: 0.0,
+            bag_span_s: 0.0,
+            max_late_s: 0.0,
+            acknowledged: true,
+        });
+    };
+    let t0_ns = first_ns.saturating_add((opts.start_offset_s * 1e9).round() as u64);
+    let mut playback = Playback {
+        opts,
+        stop,
+        outs,
+        clock,
+        t0_ns,
+        failed: 0,
+        clock_published: 0,
+        passes: 0,
+        max_late: Duration::ZERO,
+        started: Instant::now(),
+        last_sent: Instant::now(),
+    };
+    playback.last_sent = playback.started;
+    playback.run(bag, &selected, progress, log)?;
+    let bag_span_s = last_ns.map_or(0.0, |l| l.saturating_sub(t0_ns) as f64 * 1e-9);
+    Ok(playback.finish(node, bag_span_s))
+}
+
+/// The channels to play (indices in `bag.channels()`): the asked-for topics, or all, but the
+/// bag's own /clock with `--clock` and channels that are not CDR.
+fn select_channels(bag: &Bag, opts: &PlayOptions, log: &mut dyn FnMut(&str)) -> Result<Vec<usize>> {
     for t in &opts.topics {
         if bag.channel(t).is_none() {
             return Err(BagError::NoSuchTopic(t.clone()).into());
         }
     }
-    // Channels to play, by index in bag.channels().
     let mut selected: Vec<usize> = Vec::new();
     for (i, c) in bag.channels().iter().enumerate() {
         if !opts.topics.is_empty() && !opts.topics.contains(&c.topic) {
@@ -235,16 +283,19 @@ pub fn play(
         }
         selected.push(i);
     }
-    let topics = selected_topics(bag, &selected);
+    Ok(selected)
+}
 
-    let first_ns = selected
-        .iter()
-        .filter_map(|&i| bag.channels()[i].first_log_time_ns)
-        .min();
-    let last_ns = selected
-        .iter()
-        .filter_map(|&i| bag.channels()[i].last_log_time_ns)
-        .max();
+/// The first and last log times of the selected channels; refuses a `--start-offset` past the
+/// end.
+fn time_range(
+    bag: &Bag,
+    selected: &[usize],
+    opts: &PlayOptions,
+) -> Result<(Option<u64>, Option<u64>)> {
+    let channels = || selected.iter().map(|&i| &bag.channels()[i]);
+    let first_ns = channels().filter_map(|c| c.first_log_time_ns).min();
+    let last_ns = channels().filter_map(|c| c.last_log_time_ns).max();
     if let (Some(first), Some(last)) = (first_ns, last_ns) {
         let span_s = last.saturating_sub(first) as f64 * 1e-9;
         if opts.start_offset_s > span_s {
@@ -254,8 +305,12 @@ pub fn play(
             )));
         }
     }
-    let waited = waited_topics(&selected_topics(bag, &selected), &opts.topics);
+    Ok((first_ns, last_ns))
+}
 
+/// The player's DDS context and node, from its `--ros-args` (remaps, SROS2 enclave: the context
+/// checks the enclave before DDS starts).
+fn player_node(opts: &PlayOptions) -> Result<(ros2_client::Context, RosNode)> {
     let mut argv: Vec<String> = vec!["--ros-args".into(), "--disable-rosout-logs".into()];
     for r in &opts.remaps {
         argv.push("-r".into());
@@ -268,16 +323,25 @@ pub fn play(
             "`{extra}` after --ros-args: rodr-bag play's own options go before --ros-args"
         )));
     }
-    // SROS2 from ROS_SECURITY_* and --enclave; context_secured checks the enclave before DDS.
     let ctx = rodr_ros::ros_context_for(PLAYER_NODE, args.enclave.as_deref())?;
-    let mut node = RosNode::new(&ctx, NodeSpec::new(PLAYER_NODE), &args)?;
-    // One writer per channel index.
+    let node = RosNode::new(&ctx, NodeSpec::new(PLAYER_NODE), &args)?;
+    Ok((ctx, node))
+}
+
+/// One raw writer per selected channel, with the QoS its publishers offered.
+fn open_writers(
+    bag: &Bag,
+    selected: &[usize],
+    waited: &[&str],
+    ctx: &ros2_client::Context,
+    node: &mut RosNode,
+) -> Result<BTreeMap<usize, Out>> {
     let mut outs: BTreeMap<usize, Out> = BTreeMap::new();
-    for &i in &selected {
+    for &i in selected {
         let c = &bag.channels()[i];
         let q: QosProfile = dds::qos_from_offered(c.offered_qos_profiles());
         let topic = node.topic(&c.topic, &c.ros_type, &q)?;
-        let writer = RawPublisher::new(&ctx, &topic, &q)?;
+        let writer = RawPublisher::new(ctx, &topic, &q)?;
         outs.insert(
             i,
             Out {
@@ -288,166 +352,210 @@ pub fn play(
             },
         );
     }
-    let clock = match opts.clock_hz {
-        Some(_) => Some(node.publisher::<Clock>(bags::topics::CLOCK, &qos::clock_qos())?),
-        None => None,
-    };
+    Ok(outs)
+}
 
-    if opts.wait_for_readers > 0 && !outs.is_empty() {
-        let until = Instant::now() + Duration::from_secs_f64(opts.wait_timeout_s.max(0.0));
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                break;
-            }
-            let short: Vec<&Out> = outs
-                .values()
-                .filter(|o| o.waited && o.writer.matched_readers() < opts.wait_for_readers)
-                .collect();
-            if short.is_empty() {
-                // The readers may not have matched the writers yet (each side matches on its own).
-                std::thread::sleep(Duration::from_millis(300));
-                break;
-            }
-            if Instant::now() >= until {
-                let names: Vec<&str> = short.iter().map(|o| o.topic.as_str()).collect();
-                return Err(RodrBagError::NoReaders(format!(
-                    "--wait-for-readers {}: not matched within {} s on {}",
-                    opts.wait_for_readers,
-                    opts.wait_timeout_s,
-                    names.join(", ")
-                )));
-            }
-            std::thread::sleep(Duration::from_millis(10));
+/// `--wait-for-readers N`: until every waited-on writer has N matched readers, or the timeout.
+fn wait_for_readers(
+    outs: &BTreeMap<usize, Out>,
+    opts: &PlayOptions,
+    stop: &AtomicBool,
+) -> Result<()> {
+    if opts.wait_for_readers == 0 || outs.is_empty() {
+        return Ok(());
+    }
+    let until = Instant::now() + Duration::from_secs_f64(opts.wait_timeout_s.max(0.0));
+    while !stop.load(Ordering::Relaxed) {
+        let short: Vec<&Out> = outs
+            .values()
+            .filter(|o| o.waited && o.writer.matched_readers() < opts.wait_for_readers)
+            .collect();
+        if short.is_empty() {
+            // The readers may not have matched the writers yet (each side matches on its own).
+            std::thread::sleep(Duration::from_millis(300));
+            break;
         }
+        if Instant::now() >= until {
+            let names: Vec<&str> = short.iter().map(|o| o.topic.as_str()).collect();
+            return Err(RodrBagError::NoReaders(format!(
+                "--wait-for-readers {}: not matched within {} s on {}",
+                opts.wait_for_readers,
+                opts.wait_timeout_s,
+                names.join(", ")
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(10));
     }
-    if opts.delay_s > 0.0 {
-        sleep_until(Instant::now() + Duration::from_secs_f64(opts.delay_s), stop);
+    Ok(())
+}
+
+/// Playing: the writers, the optional /clock, and the counts.
+struct Playback<'a> {
+    opts: &'a PlayOptions,
+    stop: &'a AtomicBool,
+    outs: BTreeMap<usize, Out>,
+    clock: Option<ros2_client::Publisher<Clock>>,
+    /// The bag time played at the start of each pass, ns.
+    t0_ns: u64,
+    failed: u64,
+    clock_published: u64,
+    passes: u64,
+    max_late: Duration,
+    started: Instant,
+    last_sent: Instant,
+}
+
+impl Playback<'_> {
+    /// The passes over the bag (one, or until stopped with `--repeat`).
+    fn run(
+        &mut self,
+        bag: &Bag,
+        selected: &[usize],
+        progress: &mut dyn FnMut(u64, u64),
+        log: &mut dyn FnMut(&str),
+    ) -> Result<()> {
+        let topics = selected_topics(bag, selected);
+        let total: u64 = selected
+            .iter()
+            .map(|&i| bag.channels()[i].message_count)
+            .sum();
+        loop {
+            self.passes += 1;
+            if !self.pass(bag, &topics, total, progress, log)? {
+                break;
+            }
+            progress(total, total);
+            if !self.opts.repeat || self.stop.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+        Ok(())
     }
 
-    let Some(first_ns) = first_ns else {
-        log("nothing to play");
-        return Ok(PlaySummary {
-            published: BTreeMap::new(),
-            failed: 0,
-            clock_published: 0,
-            passes: 0,
-            wall_s: 0.0,
-            bag_span_s: 0.0,
-            max_late_s: 0.0,
-            acknowledged: true,
-        });
-    };
-    let offset_ns = (opts.start_offset_s * 1e9).round() as u64;
-    let t0_ns = first_ns.saturating_add(offset_ns);
-    let total: u64 = selected
-        .iter()
-        .map(|&i| bag.channels()[i].message_count)
-        .sum();
-    let mut failed = 0u64;
-    let mut clock_published = 0u64;
-    let mut passes = 0u64;
-    let mut max_late = Duration::ZERO;
-    let started = Instant::now();
-    let mut last_sent = started;
-    let clock_period = opts.clock_hz.map(|hz| Duration::from_secs_f64(1.0 / hz));
-    'passes: loop {
-        passes += 1;
+    /// One pass: every message at its recorded time (scaled by `--rate`) from `t0_ns` on, with
+    /// /clock ticks between. False when stopped.
+    fn pass(
+        &mut self,
+        bag: &Bag,
+        topics: &[&str],
+        total: u64,
+        progress: &mut dyn FnMut(u64, u64),
+        log: &mut dyn FnMut(&str),
+    ) -> Result<bool> {
         let pass_start = Instant::now();
         let mut ticks = 0u64;
         let mut done = 0u64;
-        let mut publish_clock_until =
-            |until: Instant, clock_published: &mut u64, failed: &mut u64| -> bool {
-                let (Some(p), Some(c)) = (clock_period, clock.as_ref()) else {
-                    return true;
-                };
-                loop {
-                    let due = pass_start + p * u32::try_from(ticks).unwrap_or(u32::MAX);
-                    if due > until {
-                        return true;
-                    }
-                    if !sleep_until(due, stop) {
-                        return false;
-                    }
-                    // Integer nanoseconds: epoch times do not fit an f64's 53 bits.
-                    let played = ((due - pass_start).as_nanos() as f64 * opts.rate).round() as u64;
-                    let bag_ns = t0_ns.saturating_add(played);
-                    let stamp = Time::from_nanos(i64::try_from(bag_ns).unwrap_or(i64::MAX));
-                    match rodr_ros::write_result(c.publish(Clock { clock: stamp })) {
-                        Ok(()) => *clock_published += 1,
-                        Err(_) => *failed += 1,
-                    }
-                    ticks += 1;
-                }
-            };
-        for m in bag.messages_on(&topics)? {
+        for m in bag.messages_on(topics)? {
             let m = m?;
             done += 1;
             if done.is_multiple_of(256) {
                 progress(done, total);
             }
-            let Some(out) = outs.get_mut(&m.channel) else {
-                continue;
-            };
-            if m.log_time_ns < t0_ns {
+            if !self.outs.contains_key(&m.channel) || m.log_time_ns < self.t0_ns {
                 continue;
             }
             let due = pass_start
-                + Duration::from_secs_f64((m.log_time_ns - t0_ns) as f64 * 1e-9 / opts.rate);
-            if !publish_clock_until(due, &mut clock_published, &mut failed) {
-                break 'passes;
+                + Duration::from_secs_f64(
+                    (m.log_time_ns - self.t0_ns) as f64 * 1e-9 / self.opts.rate,
+                );
+            if !self.publish_clock_until(pass_start, &mut ticks, due)
+                || !sleep_until(due, self.stop)
+            {
+                return Ok(false);
             }
-            if !sleep_until(due, stop) {
-                break 'passes;
+            self.max_late = self.max_late.max(Instant::now() - due);
+            self.send(m.channel, &m.data, log);
+            self.last_sent = Instant::now();
+        }
+        Ok(true)
+    }
+
+    /// `--clock`: the /clock ticks due up to `until` (bag time, integer nanoseconds: epoch times
+    /// do not fit an f64's 53 bits). False when stopped.
+    fn publish_clock_until(
+        &mut self,
+        pass_start: Instant,
+        ticks: &mut u64,
+        until: Instant,
+    ) -> bool {
+        let (Some(hz), Some(c)) = (self.opts.clock_hz, self.clock.as_ref()) else {
+            return true;
+        };
+        let period = Duration::from_secs_f64(1.0 / hz);
+        loop {
+            let due = pass_start + period * u32::try_from(*ticks).unwrap_or(u32::MAX);
+            if due > until {
+                return true;
             }
-            let now = Instant::now();
-            max_late = max_late.max(now - due);
-            let sent = RawMessage::from_cdr_bytes(&m.data)
-                .map_err(|e| e.to_string())
-                .and_then(|raw| publish_retrying(&out.writer, &raw).map_err(|e| e.to_string()));
-            match sent {
-                Ok(()) => out.count += 1,
-                Err(e) => {
-                    failed += 1;
-                    if failed <= 5 {
-                        log(&format!("{}: not sent: {e}", out.topic));
-                    }
+            if !sleep_until(due, self.stop) {
+                return false;
+            }
+            let played = ((due - pass_start).as_nanos() as f64 * self.opts.rate).round() as u64;
+            let bag_ns = self.t0_ns.saturating_add(played);
+            let stamp = Time::from_nanos(i64::try_from(bag_ns).unwrap_or(i64::MAX));
+            match rodr_ros::write_result(c.publish(Clock { clock: stamp })) {
+                Ok(()) => self.clock_published += 1,
+                Err(_) => self.failed += 1,
+            }
+            *ticks += 1;
+        }
+    }
+
+    /// Sends one recorded message on its channel's writer; the first failures are logged.
+    fn send(&mut self, channel: usize, data: &[u8], log: &mut dyn FnMut(&str)) {
+        let Some(out) = self.outs.get_mut(&channel) else {
+            return;
+        };
+        let sent = RawMessage::from_cdr_bytes(data)
+            .map_err(|e| e.to_string())
+            .and_then(|raw| publish_retrying(&out.writer, &raw).map_err(|e| e.to_string()));
+        match sent {
+            Ok(()) => out.count += 1,
+            Err(e) => {
+                self.failed += 1;
+                if self.failed <= 5 {
+                    log(&format!("{}: not sent: {e}", out.topic));
                 }
             }
-            last_sent = Instant::now();
-        }
-        progress(total, total);
-        if !opts.repeat || stop.load(Ordering::Relaxed) {
-            break;
         }
     }
-    let wall_s = last_sent.saturating_duration_since(started).as_secs_f64();
-    let acknowledged = outs
-        .values()
-        .filter(|o| o.count > 0)
-        .all(|o| o.writer.wait_for_acknowledgments(Duration::from_secs(3)));
-    if outs.values().any(|o| o.count > 0) {
-        // A writer that leaves at once can still lose its last sample at a reader that has
-        // acknowledged it (seen here with RustDDS); stay a moment, as the plant does.
-        std::thread::sleep(LINGER_AFTER_LAST);
+
+    /// Waits for the readers' acknowledgements (and a moment more), then closes the writers and
+    /// the node.
+    fn finish(self, node: RosNode, bag_span_s: f64) -> PlaySummary {
+        let wall_s = self
+            .last_sent
+            .saturating_duration_since(self.started)
+            .as_secs_f64();
+        let acknowledged = self
+            .outs
+            .values()
+            .filter(|o| o.count > 0)
+            .all(|o| o.writer.wait_for_acknowledgments(Duration::from_secs(3)));
+        if self.outs.values().any(|o| o.count > 0) {
+            // A writer that leaves at once can still lose its last sample at a reader that has
+            // acknowledged it (seen here with RustDDS); stay a moment, as the plant does.
+            std::thread::sleep(LINGER_AFTER_LAST);
+        }
+        let mut published = BTreeMap::new();
+        for o in self.outs.values() {
+            *published.entry(o.topic.clone()).or_insert(0) += o.count;
+        }
+        let summary = PlaySummary {
+            published,
+            failed: self.failed,
+            clock_published: self.clock_published,
+            passes: self.passes,
+            wall_s,
+            bag_span_s,
+            max_late_s: self.max_late.as_secs_f64(),
+            acknowledged,
+        };
+        drop(self.outs);
+        drop(self.clock);
+        node.shutdown();
+        summary
     }
-    let mut published = BTreeMap::new();
-    for o in outs.values() {
-        *published.entry(o.topic.clone()).or_insert(0) += o.count;
-    }
-    let bag_span_s = last_ns.map_or(0.0, |l| l.saturating_sub(t0_ns) as f64 * 1e-9);
-    drop(outs);
-    drop(clock);
-    node.shutdown();
-    Ok(PlaySummary {
-        published,
-        failed,
-        clock_published,
-        passes,
-        wall_s,
-        bag_span_s,
-        max_late_s: max_late.as_secs_f64(),
-        acknowledged,
-    })
 }
 
 #[cfg(test)]
