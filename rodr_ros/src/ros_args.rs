@@ -396,9 +396,30 @@ pub fn parse_ns(
         default_namespace: namespace.to_string(),
         ..RosArgs::default()
     };
-    let mut param_rules: Vec<(String, String)> = Vec::new(); // (flag, arg)
-    let mut remap_rules: Vec<(String, String)> = Vec::new();
+    let (param_rules, remap_rules) = scan_sections(args, &mut out)?;
+    // Remaps first: the node name and namespace decide which params-file sections apply.
+    apply_remaps(&mut out, &remap_rules, node_name)?;
+    let fqn = out.fully_qualified_name();
+    for path in out.params_files.clone() {
+        for (name, value) in load_params_file(&path, &fqn)? {
+            out.params.insert(name.clone(), value);
+            out.param_origins
+                .insert(name, ParamOrigin::File(path.clone()));
+        }
+    }
+    apply_param_rules(&mut out, &param_rules)?;
+    Ok(out)
+}
 
+/// (flag, argument) of a `-p` or `-r` rule.
+type Rules = Vec<(String, String)>;
+
+/// Walks the `--ros-args` sections: the flags that set something directly go into `out`, the
+/// `-p` and `-r` rules are returned for later (they need the node's final name); arguments
+/// outside the sections go to `out.rest`.
+fn scan_sections(args: &[String], out: &mut RosArgs) -> Result<(Rules, Rules), RosArgsError> {
+    let mut param_rules: Rules = Vec::new();
+    let mut remap_rules: Rules = Vec::new();
     let mut in_ros = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -421,23 +442,7 @@ pub fn parse_ns(
             "-p" | "--param" => param_rules.push((a.clone(), value()?)),
             "-r" | "--remap" => remap_rules.push((a.clone(), value()?)),
             "--params-file" => out.params_files.push(PathBuf::from(value()?)),
-            "--log-level" => {
-                let v = value()?;
-                match v.split_once(":=") {
-                    Some((logger, level)) if !logger.is_empty() => {
-                        let level = log_level(a, &v, level)?;
-                        out.logger_levels.push((logger.to_string(), level));
-                    }
-                    Some(_) => {
-                        return Err(RosArgsError::MalformedRule {
-                            flag: a.clone(),
-                            arg: v,
-                            reason: "empty logger name before ':='".to_string(),
-                        })
-                    }
-                    None => out.log_level = Some(log_level(a, &v, &v)?),
-                }
-            }
+            "--log-level" => set_log_level(out, a, value()?)?,
             "-e" | "--enclave" => out.enclave = Some(value()?),
             "--enable-rosout-logs" => out.rosout_logs = Some(true),
             "--disable-rosout-logs" => out.rosout_logs = Some(false),
@@ -450,12 +455,39 @@ pub fn parse_ns(
             _ => return Err(RosArgsError::UnknownFlag(a.clone())),
         }
     }
+    Ok((param_rules, remap_rules))
+}
 
-    // Remaps first: the node name and namespace decide which params-file sections apply.
+/// `--log-level LEVEL` or `--log-level logger:=LEVEL`.
+fn set_log_level(out: &mut RosArgs, flag: &str, v: String) -> Result<(), RosArgsError> {
+    match v.split_once(":=") {
+        Some((logger, level)) if !logger.is_empty() => {
+            let level = log_level(flag, &v, level)?;
+            out.logger_levels.push((logger.to_string(), level));
+        }
+        Some(_) => {
+            return Err(RosArgsError::MalformedRule {
+                flag: flag.to_string(),
+                arg: v,
+                reason: "empty logger name before ':='".to_string(),
+            })
+        }
+        None => out.log_level = Some(log_level(flag, &v, &v)?),
+    }
+    Ok(())
+}
+
+/// The `-r` rules: the node's name (`__node`), its namespace (`__ns`) and topic remaps, each
+/// rule for this node or for every node; the first matching rule wins.
+fn apply_remaps(
+    out: &mut RosArgs,
+    remap_rules: &Rules,
+    node_name: &str,
+) -> Result<(), RosArgsError> {
     let mut topic_rules = Vec::new();
     // (target node, namespace): matched once the node's name is known.
     let mut ns_rules: Vec<(Option<String>, String)> = Vec::new();
-    for (flag, arg) in &remap_rules {
+    for (flag, arg) in remap_rules {
         let rule = split_rule(flag, arg)?;
         let bad = |reason: String| RosArgsError::MalformedRule {
             flag: flag.clone(),
@@ -485,20 +517,7 @@ pub fn parse_ns(
                 ns_rules.push((rule.node, rule.rhs));
             }
             lhs => {
-                if lhs.starts_with("rosservice://") {
-                    return Err(bad("service remapping is not supported".to_string()));
-                }
-                let from = lhs.strip_prefix("rostopic://").unwrap_or(lhs).to_string();
-                if from.contains('*') || rule.rhs.contains('*') {
-                    return Err(bad("wildcards in remap rules are not supported".to_string()));
-                }
-                if !is_valid_topic_name(&from) || !is_valid_topic_name(&rule.rhs) {
-                    return Err(bad(
-                        "topic names are tokens of letters, digits and '_' separated by '/', \
-                         optionally starting with '/' or '~/'"
-                            .to_string(),
-                    ));
-                }
+                let from = topic_rule(lhs, &rule.rhs).map_err(bad)?;
                 topic_rules.push((rule.node, from, rule.rhs));
             }
         }
@@ -513,17 +532,32 @@ pub fn parse_ns(
         .filter(|(n, _, _)| n.as_deref().is_none_or(|n| n == me))
         .map(|(_, f, t)| (f, t))
         .collect();
+    Ok(())
+}
 
-    let fqn = out.fully_qualified_name();
-    for path in out.params_files.clone() {
-        for (name, value) in load_params_file(&path, &fqn)? {
-            out.params.insert(name.clone(), value);
-            out.param_origins
-                .insert(name, ParamOrigin::File(path.clone()));
-        }
+/// The topic a topic remap `lhs:=rhs` renames, or why the rule is refused.
+fn topic_rule(lhs: &str, rhs: &str) -> Result<String, String> {
+    if lhs.starts_with("rosservice://") {
+        return Err("service remapping is not supported".to_string());
     }
+    let from = lhs.strip_prefix("rostopic://").unwrap_or(lhs).to_string();
+    if from.contains('*') || rhs.contains('*') {
+        return Err("wildcards in remap rules are not supported".to_string());
+    }
+    if !is_valid_topic_name(&from) || !is_valid_topic_name(rhs) {
+        return Err(
+            "topic names are tokens of letters, digits and '_' separated by '/', \
+             optionally starting with '/' or '~/'"
+                .to_string(),
+        );
+    }
+    Ok(from)
+}
 
-    for (flag, arg) in &param_rules {
+/// The `-p` rules for this node (or every node), over the params files' values.
+fn apply_param_rules(out: &mut RosArgs, param_rules: &Rules) -> Result<(), RosArgsError> {
+    let me = out.effective_node_name().to_string();
+    for (flag, arg) in param_rules {
         let rule = split_rule(flag, arg)?;
         if !is_valid_param_name(&rule.lhs) {
             return Err(RosArgsError::MalformedRule {
@@ -547,7 +581,7 @@ pub fn parse_ns(
             out.param_origins.insert(rule.lhs, ParamOrigin::CommandLine);
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Parses the process's own arguments (`std::env::args()` without the program name).

@@ -238,96 +238,139 @@ pub fn check_enclave_at(
     domain_id: u16,
     now: DateTime<Utc>,
 ) -> Result<EnclaveSummary, SecurityError> {
-    let path = |f: &str| dir.join(f);
-    let bad = |f: &str, reason: String| SecurityError::File {
-        path: path(f),
-        reason,
-    };
-    // Every file readable first: the most common fault is one missing.
-    let mut contents = Vec::with_capacity(ENCLAVE_FILES.len());
-    for f in ENCLAVE_FILES {
-        let bytes = std::fs::read(path(f)).map_err(|e| bad(f, format!("cannot read: {e}")))?;
-        if bytes.is_empty() {
-            return Err(bad(f, "empty file".into()));
-        }
-        contents.push(bytes);
-    }
-    let [id_ca_pem, cert_pem, key_pem, perm_ca_pem, governance, permissions] =
-        <[Vec<u8>; 6]>::try_from(contents).map_err(|_| bad("", "internal".into()))?;
-    let now_asn1 = openssl::asn1::Asn1Time::from_unix(now.timestamp())
-        .map_err(|e| bad("", format!("time: {e}")))?;
+    let check = EnclaveCheck::new(dir, now)?;
+    let [id_ca_pem, cert_pem, key_pem, perm_ca_pem, governance, permissions] = check.read_all()?;
+    let id_ca = check.certificate("identity_ca.cert.pem", &id_ca_pem)?;
+    let perm_ca = check.certificate("permissions_ca.cert.pem", &perm_ca_pem)?;
+    let cert = check.certificate("cert.pem", &cert_pem)?;
+    let subject = check.identity(&id_ca, &cert, &key_pem)?;
+    let gov = check.signed("governance.p7s", &governance, &perm_ca)?;
+    check.domain_covered(&gov, domain_id)?;
+    let perm = check.signed("permissions.p7s", &permissions, &perm_ca)?;
+    let grant = check.grant_for(&perm, &cert, &subject)?;
+    let grant_name = check.grant_valid_now(grant, &subject)?;
+    Ok(EnclaveSummary {
+        subject,
+        not_after: cert.not_after().to_string(),
+        grant: grant_name,
+    })
+}
 
-    let certificate = |f: &str, pem: &[u8]| -> Result<X509, SecurityError> {
+/// The checks of one enclave folder at one instant; each failure names its file.
+struct EnclaveCheck<'a> {
+    dir: &'a Path,
+    now: DateTime<Utc>,
+    now_asn1: openssl::asn1::Asn1Time,
+}
+
+impl<'a> EnclaveCheck<'a> {
+    fn new(dir: &'a Path, now: DateTime<Utc>) -> Result<Self, SecurityError> {
+        let now_asn1 = openssl::asn1::Asn1Time::from_unix(now.timestamp()).map_err(|e| {
+            SecurityError::File {
+                path: dir.to_owned(),
+                reason: format!("time: {e}"),
+            }
+        })?;
+        Ok(EnclaveCheck { dir, now, now_asn1 })
+    }
+
+    fn bad(&self, f: &str, reason: String) -> SecurityError {
+        SecurityError::File {
+            path: self.dir.join(f),
+            reason,
+        }
+    }
+
+    /// Every file readable and not empty first: the most common fault is one missing.
+    fn read_all(&self) -> Result<[Vec<u8>; 6], SecurityError> {
+        let mut contents = Vec::with_capacity(ENCLAVE_FILES.len());
+        for f in ENCLAVE_FILES {
+            let bytes = std::fs::read(self.dir.join(f))
+                .map_err(|e| self.bad(f, format!("cannot read: {e}")))?;
+            if bytes.is_empty() {
+                return Err(self.bad(f, "empty file".into()));
+            }
+            contents.push(bytes);
+        }
+        <[Vec<u8>; 6]>::try_from(contents).map_err(|_| self.bad("", "internal".into()))
+    }
+
+    /// A PEM certificate valid now.
+    fn certificate(&self, f: &str, pem: &[u8]) -> Result<X509, SecurityError> {
         let c = X509::from_pem(pem).map_err(|e| {
-            bad(
+            self.bad(
                 f,
                 format!("not a PEM X.509 certificate ({})", first_error(&e)),
             )
         })?;
-        if c.not_before() > now_asn1 {
-            return Err(bad(
+        if c.not_before() > self.now_asn1 {
+            return Err(self.bad(
                 f,
                 format!("certificate not valid before {}", c.not_before()),
             ));
         }
-        if c.not_after() < now_asn1 {
-            return Err(bad(f, format!("certificate expired on {}", c.not_after())));
+        if c.not_after() < self.now_asn1 {
+            return Err(self.bad(f, format!("certificate expired on {}", c.not_after())));
         }
         Ok(c)
-    };
-    let id_ca = certificate("identity_ca.cert.pem", &id_ca_pem)?;
-    let perm_ca = certificate("permissions_ca.cert.pem", &perm_ca_pem)?;
-    let cert = certificate("cert.pem", &cert_pem)?;
-    let subject = name_text(cert.subject_name());
-    let id_ca_key = id_ca
-        .public_key()
-        .map_err(|e| bad("identity_ca.cert.pem", format!("no public key ({e})")))?;
-    if !cert.verify(&id_ca_key).unwrap_or(false) {
-        return Err(bad(
-            "cert.pem",
-            format!(
-                "identity {subject} is not signed by the identity CA {} of identity_ca.cert.pem \
-                 (issued by {})",
-                name_text(id_ca.subject_name()),
-                name_text(cert.issuer_name())
-            ),
-        ));
-    }
-    let key = PKey::private_key_from_pem_passphrase(&key_pem, b"").map_err(|e| {
-        bad(
-            "key.pem",
-            format!(
-                "not a PEM private key without a password ({})",
-                first_error(&e)
-            ),
-        )
-    })?;
-    let cert_key = cert
-        .public_key()
-        .map_err(|e| bad("cert.pem", format!("no public key ({e})")))?;
-    if !key.public_eq(&cert_key) {
-        return Err(bad(
-            "key.pem",
-            format!("the private key does not belong to cert.pem ({subject})"),
-        ));
     }
 
-    let signed = |f: &str, smime: &[u8]| -> Result<Element, SecurityError> {
-        let (p7, detached) = Pkcs7::from_smime(smime).map_err(|e| {
-            bad(
-                f,
-                format!("not an S/MIME signed document ({})", first_error(&e)),
+    /// The identity is signed by the identity CA and the private key is its own; its subject.
+    fn identity(&self, id_ca: &X509, cert: &X509, key_pem: &[u8]) -> Result<String, SecurityError> {
+        let subject = name_text(cert.subject_name());
+        let id_ca_key = id_ca
+            .public_key()
+            .map_err(|e| self.bad("identity_ca.cert.pem", format!("no public key ({e})")))?;
+        if !cert.verify(&id_ca_key).unwrap_or(false) {
+            return Err(self.bad(
+                "cert.pem",
+                format!(
+                    "identity {subject} is not signed by the identity CA {} of identity_ca.cert.pem \
+                     (issued by {})",
+                    name_text(id_ca.subject_name()),
+                    name_text(cert.issuer_name())
+                ),
+            ));
+        }
+        let key = PKey::private_key_from_pem_passphrase(key_pem, b"").map_err(|e| {
+            self.bad(
+                "key.pem",
+                format!(
+                    "not a PEM private key without a password ({})",
+                    first_error(&e)
+                ),
             )
         })?;
-        let mut store = X509StoreBuilder::new().map_err(|e| bad(f, e.to_string()))?;
+        let cert_key = cert
+            .public_key()
+            .map_err(|e| self.bad("cert.pem", format!("no public key ({e})")))?;
+        if !key.public_eq(&cert_key) {
+            return Err(self.bad(
+                "key.pem",
+                format!("the private key does not belong to cert.pem ({subject})"),
+            ));
+        }
+        Ok(subject)
+    }
+
+    /// An S/MIME document signed by the permissions CA (verified at `now`), its XML.
+    fn signed(&self, f: &str, smime: &[u8], perm_ca: &X509) -> Result<Element, SecurityError> {
+        let bad = |reason: String| self.bad(f, reason);
+        let (p7, detached) = Pkcs7::from_smime(smime).map_err(|e| {
+            bad(format!(
+                "not an S/MIME signed document ({})",
+                first_error(&e)
+            ))
+        })?;
+        let mut store = X509StoreBuilder::new().map_err(|e| bad(e.to_string()))?;
         store
             .add_cert(perm_ca.clone())
-            .map_err(|e| bad(f, e.to_string()))?;
-        let mut param = X509VerifyParam::new().map_err(|e| bad(f, e.to_string()))?;
-        param.set_time(now.timestamp());
-        store.set_param(&param).map_err(|e| bad(f, e.to_string()))?;
+            .map_err(|e| bad(e.to_string()))?;
+        let mut param = X509VerifyParam::new().map_err(|e| bad(e.to_string()))?;
+        param.set_time(self.now.timestamp());
+        store.set_param(&param).map_err(|e| bad(e.to_string()))?;
         let store = store.build();
-        let no_certs = Stack::new().map_err(|e| bad(f, e.to_string()))?;
+        let no_certs = Stack::new().map_err(|e| bad(e.to_string()))?;
         let mut content = Vec::new();
         p7.verify(
             &no_certs,
@@ -337,38 +380,47 @@ pub fn check_enclave_at(
             Pkcs7Flags::empty(),
         )
         .map_err(|e| {
-            bad(
-                f,
-                format!(
-                    "signature does not verify against the permissions CA {} of \
-                     permissions_ca.cert.pem ({})",
-                    name_text(perm_ca.subject_name()),
-                    first_error(&e)
-                ),
-            )
+            bad(format!(
+                "signature does not verify against the permissions CA {} of \
+                 permissions_ca.cert.pem ({})",
+                name_text(perm_ca.subject_name()),
+                first_error(&e)
+            ))
         })?;
-        parse_xml(strip_mime_header(&content)).map_err(|e| bad(f, format!("signed XML: {e}")))
-    };
-
-    let gov = signed("governance.p7s", &governance)?;
-    let covered = gov.descendants("domain_rule").iter().any(|r| {
-        r.child("domains")
-            .is_some_and(|d| domains_contain(d, domain_id))
-    });
-    if !covered {
-        return Err(bad(
-            "governance.p7s",
-            format!("no domain_rule covers domain {domain_id} (ROS_DOMAIN_ID)"),
-        ));
+        parse_xml(strip_mime_header(&content)).map_err(|e| bad(format!("signed XML: {e}")))
     }
 
-    let perm = signed("permissions.p7s", &permissions)?;
-    let grants = perm.descendants("grant");
-    let cert_dn = dn_of_cert(cert.subject_name());
-    let Some(grant) = grants.iter().find(|g| {
-        g.child("subject_name")
-            .is_some_and(|s| parse_dn(&s.text) == cert_dn)
-    }) else {
+    /// The governance has a domain rule for `domain_id`.
+    fn domain_covered(&self, gov: &Element, domain_id: u16) -> Result<(), SecurityError> {
+        let covered = gov.descendants("domain_rule").iter().any(|r| {
+            r.child("domains")
+                .is_some_and(|d| domains_contain(d, domain_id))
+        });
+        if covered {
+            Ok(())
+        } else {
+            Err(self.bad(
+                "governance.p7s",
+                format!("no domain_rule covers domain {domain_id} (ROS_DOMAIN_ID)"),
+            ))
+        }
+    }
+
+    /// The permissions' grant for the identity's subject.
+    fn grant_for<'p>(
+        &self,
+        perm: &'p Element,
+        cert: &X509,
+        subject: &str,
+    ) -> Result<&'p Element, SecurityError> {
+        let grants = perm.descendants("grant");
+        let cert_dn = dn_of_cert(cert.subject_name());
+        if let Some(grant) = grants.iter().find(|g| {
+            g.child("subject_name")
+                .is_some_and(|s| parse_dn(&s.text) == cert_dn)
+        }) {
+            return Ok(grant);
+        }
         let names: Vec<String> = grants
             .iter()
             .map(|g| {
@@ -376,7 +428,7 @@ pub fn check_enclave_at(
                     .map_or("?".to_string(), |s| s.text.trim().to_string())
             })
             .collect();
-        return Err(bad(
+        Err(self.bad(
             "permissions.p7s",
             format!(
                 "no grant for the identity's subject {subject} of cert.pem (grants for: {})",
@@ -386,41 +438,42 @@ pub fn check_enclave_at(
                     names.join("; ")
                 }
             ),
-        ));
-    };
-    let grant_name = grant.attr("name").unwrap_or_default().to_string();
-    let time = |what: &str| -> Result<DateTime<Utc>, SecurityError> {
-        let text = grant
-            .child("validity")
-            .and_then(|v| v.child(what))
-            .map(|e| e.text.trim().to_string())
-            .ok_or_else(|| {
-                bad(
-                    "permissions.p7s",
-                    format!("grant {grant_name:?} has no validity/{what}"),
-                )
-            })?;
-        parse_xsd_datetime(&text).ok_or_else(|| {
-            bad(
-                "permissions.p7s",
-                format!("grant {grant_name:?}: validity/{what} {text:?} is not a date-time"),
-            )
-        })
-    };
-    let (from, until) = (time("not_before")?, time("not_after")?);
-    if now < from || now > until {
-        return Err(bad(
-            "permissions.p7s",
-            format!(
-                "grant {grant_name:?} for {subject} is valid from {from} to {until}, not now ({now})"
-            ),
-        ));
+        ))
     }
-    Ok(EnclaveSummary {
-        subject,
-        not_after: cert.not_after().to_string(),
-        grant: grant_name,
-    })
+
+    /// The grant's validity holds now; its name.
+    fn grant_valid_now(&self, grant: &Element, subject: &str) -> Result<String, SecurityError> {
+        let grant_name = grant.attr("name").unwrap_or_default().to_string();
+        let time = |what: &str| -> Result<DateTime<Utc>, SecurityError> {
+            let text = grant
+                .child("validity")
+                .and_then(|v| v.child(what))
+                .map(|e| e.text.trim().to_string())
+                .ok_or_else(|| {
+                    self.bad(
+                        "permissions.p7s",
+                        format!("grant {grant_name:?} has no validity/{what}"),
+                    )
+                })?;
+            parse_xsd_datetime(&text).ok_or_else(|| {
+                self.bad(
+                    "permissions.p7s",
+                    format!("grant {grant_name:?}: validity/{what} {text:?} is not a date-time"),
+                )
+            })
+        };
+        let (from, until) = (time("not_before")?, time("not_after")?);
+        let now = self.now;
+        if now < from || now > until {
+            return Err(self.bad(
+                "permissions.p7s",
+                format!(
+                    "grant {grant_name:?} for {subject} is valid from {from} to {until}, not now ({now})"
+                ),
+            ));
+        }
+        Ok(grant_name)
+    }
 }
 
 /// The first line of an openssl error stack, short enough for a message.
