@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use msgs::RosMessage;
 
 use crate::error::{BagError, Result};
-use crate::reader::{AnyMessage, Bag};
+use crate::reader::{AnyMessage, Bag, BagMessage};
 
 /// Exact decimal seconds of a nanosecond count.
 pub fn ns_to_s_string(ns: i128) -> String {
@@ -57,6 +57,7 @@ struct Widths {
     data: usize,
 }
 
+#[derive(Clone, Copy)]
 enum Kind {
     JointState,
     Array { voltages: bool },
@@ -99,119 +100,22 @@ pub fn export_csv(
         .map(|c| kind_of(&c.ros_type, &c.topic))
         .collect();
     let total = bag.message_count();
-
-    // Pass 1: the widest array of each topic.
-    let mut widths = vec![Widths::default(); channels.len()];
-    let array_topics: Vec<&str> = channels
-        .iter()
-        .zip(&kinds)
-        .filter(|(_, k)| matches!(k, Kind::JointState | Kind::Array { .. }))
-        .map(|(c, _)| c.topic.as_str())
-        .collect();
-    if !array_topics.is_empty() {
-        for m in bag.messages_on(&array_topics)? {
-            let m = m?;
-            let w = &mut widths[m.channel];
-            match m.decode_any()? {
-                AnyMessage::JointState(js) => {
-                    w.name = w.name.max(js.name.len());
-                    w.position = w.position.max(js.position.len());
-                    w.velocity = w.velocity.max(js.velocity.len());
-                    w.effort = w.effort.max(js.effort.len());
-                }
-                AnyMessage::Float64MultiArray(a) => w.data = w.data.max(a.data.len()),
-                _ => {}
-            }
-        }
-    }
-
-    // File names, unique per channel.
-    let mut names: HashMap<String, usize> = HashMap::new();
-    let mut paths = Vec::with_capacity(channels.len());
-    for (i, c) in channels.iter().enumerate() {
-        let mut n = csv_name(&c.topic);
-        let seen = names.entry(n.clone()).or_insert(0);
-        *seen += 1;
-        if *seen > 1 {
-            n = format!("{}_{i}.csv", n.trim_end_matches(".csv"));
-        }
-        paths.push(dir.join(n));
-    }
+    let widths = array_widths(bag, &kinds)?;
+    let paths = file_names(bag, dir);
     let mut writers: Vec<BufWriter<File>> = Vec::with_capacity(channels.len());
     for (i, p) in paths.iter().enumerate() {
         let f = File::create(p).map_err(|e| BagError::io(p, e))?;
         let mut w = BufWriter::new(f);
-        let wd = widths[i];
-        let mut h = vec!["t".to_owned()];
-        match kinds[i] {
-            Kind::JointState => {
-                for (label, n) in [
-                    ("name", wd.name),
-                    ("position", wd.position),
-                    ("velocity", wd.velocity),
-                    ("effort", wd.effort),
-                ] {
-                    h.extend((1..=n).map(|k| format!("{label}_{k}")));
-                }
-            }
-            Kind::Array { voltages } => {
-                h.extend((1..=wd.data).map(|k| {
-                    if voltages {
-                        format!("v{k}")
-                    } else {
-                        format!("data_{k}")
-                    }
-                }));
-            }
-            Kind::Clock => h.extend(["sec".to_owned(), "nanosec".to_owned()]),
-            Kind::Other => h.push("bytes".to_owned()),
-        }
-        h.push("log_time_ns".to_owned());
-        writeln!(w, "{}", h.join(",")).map_err(|e| BagError::io(p, e))?;
+        writeln!(w, "{}", header(kinds[i], widths[i]).join(",")).map_err(|e| BagError::io(p, e))?;
         writers.push(w);
     }
-
     // Pass 2: the rows.
     let mut last_stamp: Option<i64> = None;
     let mut done = 0u64;
     for m in bag.messages() {
         let m = m?;
         let i = m.channel;
-        let wd = widths[i];
-        let mut row: Vec<String> = Vec::new();
-        match kinds[i] {
-            Kind::JointState => {
-                let js: msgs::JointState = m.decode()?;
-                let stamp = js.header.stamp.as_nanos();
-                last_stamp = Some(stamp);
-                row.push(ns_to_s_string(stamp.into()));
-                for k in 0..wd.name {
-                    row.push(js.name.get(k).map(|s| cell(s)).unwrap_or_default());
-                }
-                push_values(&mut row, &js.position, wd.position);
-                push_values(&mut row, &js.velocity, wd.velocity);
-                push_values(&mut row, &js.effort, wd.effort);
-            }
-            Kind::Array { .. } => {
-                let a: msgs::Float64MultiArray = m.decode()?;
-                let t = last_stamp.map_or(i128::from(m.log_time_ns), i128::from);
-                row.push(ns_to_s_string(t));
-                push_values(&mut row, &a.data, wd.data);
-            }
-            Kind::Clock => {
-                let c: msgs::Clock = m.decode()?;
-                let stamp = c.clock.as_nanos();
-                last_stamp = Some(stamp);
-                row.push(ns_to_s_string(stamp.into()));
-                row.push(c.clock.sec.to_string());
-                row.push(c.clock.nanosec.to_string());
-            }
-            Kind::Other => {
-                row.push(ns_to_s_string(m.log_time_ns.into()));
-                row.push(m.data.len().to_string());
-            }
-        }
-        row.push(m.log_time_ns.to_string());
+        let row = row(&m, kinds[i], widths[i], &mut last_stamp)?;
         writeln!(writers[i], "{}", row.join(",")).map_err(|e| BagError::io(&paths[i], e))?;
         done += 1;
         if done.is_multiple_of(4096) {
@@ -223,6 +127,127 @@ pub fn export_csv(
     }
     progress(done, total);
     Ok(paths)
+}
+
+/// Pass 1: the widest array of each channel (joint states, float arrays).
+fn array_widths(bag: &Bag, kinds: &[Kind]) -> Result<Vec<Widths>> {
+    let channels = bag.channels();
+    let mut widths = vec![Widths::default(); channels.len()];
+    let array_topics: Vec<&str> = channels
+        .iter()
+        .zip(kinds)
+        .filter(|(_, k)| matches!(k, Kind::JointState | Kind::Array { .. }))
+        .map(|(c, _)| c.topic.as_str())
+        .collect();
+    if array_topics.is_empty() {
+        return Ok(widths);
+    }
+    for m in bag.messages_on(&array_topics)? {
+        let m = m?;
+        let w = &mut widths[m.channel];
+        match m.decode_any()? {
+            AnyMessage::JointState(js) => {
+                w.name = w.name.max(js.name.len());
+                w.position = w.position.max(js.position.len());
+                w.velocity = w.velocity.max(js.velocity.len());
+                w.effort = w.effort.max(js.effort.len());
+            }
+            AnyMessage::Float64MultiArray(a) => w.data = w.data.max(a.data.len()),
+            _ => {}
+        }
+    }
+    Ok(widths)
+}
+
+/// One file per channel, named after its topic, unique.
+fn file_names(bag: &Bag, dir: &Path) -> Vec<PathBuf> {
+    let mut names: HashMap<String, usize> = HashMap::new();
+    let mut paths = Vec::with_capacity(bag.channels().len());
+    for (i, c) in bag.channels().iter().enumerate() {
+        let mut n = csv_name(&c.topic);
+        let seen = names.entry(n.clone()).or_insert(0);
+        *seen += 1;
+        if *seen > 1 {
+            n = format!("{}_{i}.csv", n.trim_end_matches(".csv"));
+        }
+        paths.push(dir.join(n));
+    }
+    paths
+}
+
+/// A channel's CSV header.
+fn header(kind: Kind, wd: Widths) -> Vec<String> {
+    let mut h = vec!["t".to_owned()];
+    match kind {
+        Kind::JointState => {
+            for (label, n) in [
+                ("name", wd.name),
+                ("position", wd.position),
+                ("velocity", wd.velocity),
+                ("effort", wd.effort),
+            ] {
+                h.extend((1..=n).map(|k| format!("{label}_{k}")));
+            }
+        }
+        Kind::Array { voltages } => {
+            h.extend((1..=wd.data).map(|k| {
+                if voltages {
+                    format!("v{k}")
+                } else {
+                    format!("data_{k}")
+                }
+            }));
+        }
+        Kind::Clock => h.extend(["sec".to_owned(), "nanosec".to_owned()]),
+        Kind::Other => h.push("bytes".to_owned()),
+    }
+    h.push("log_time_ns".to_owned());
+    h
+}
+
+/// One message's CSV row. `last_stamp` is the last joint state's or clock's stamp, the time of
+/// the arrays that follow (a command carries no stamp).
+fn row(
+    m: &BagMessage,
+    kind: Kind,
+    wd: Widths,
+    last_stamp: &mut Option<i64>,
+) -> Result<Vec<String>> {
+    let mut row: Vec<String> = Vec::new();
+    match kind {
+        Kind::JointState => {
+            let js: msgs::JointState = m.decode()?;
+            let stamp = js.header.stamp.as_nanos();
+            *last_stamp = Some(stamp);
+            row.push(ns_to_s_string(stamp.into()));
+            for k in 0..wd.name {
+                row.push(js.name.get(k).map(|s| cell(s)).unwrap_or_default());
+            }
+            push_values(&mut row, &js.position, wd.position);
+            push_values(&mut row, &js.velocity, wd.velocity);
+            push_values(&mut row, &js.effort, wd.effort);
+        }
+        Kind::Array { .. } => {
+            let a: msgs::Float64MultiArray = m.decode()?;
+            let t = last_stamp.map_or(i128::from(m.log_time_ns), i128::from);
+            row.push(ns_to_s_string(t));
+            push_values(&mut row, &a.data, wd.data);
+        }
+        Kind::Clock => {
+            let c: msgs::Clock = m.decode()?;
+            let stamp = c.clock.as_nanos();
+            *last_stamp = Some(stamp);
+            row.push(ns_to_s_string(stamp.into()));
+            row.push(c.clock.sec.to_string());
+            row.push(c.clock.nanosec.to_string());
+        }
+        Kind::Other => {
+            row.push(ns_to_s_string(m.log_time_ns.into()));
+            row.push(m.data.len().to_string());
+        }
+    }
+    row.push(m.log_time_ns.to_string());
+    Ok(row)
 }
 
 #[cfg(test)]
