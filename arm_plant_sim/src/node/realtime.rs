@@ -302,23 +302,8 @@ fn sim_loop(
         }
         act.arrived(&mut arrivals);
         let timeout = Duration::from_nanos(shared.command_timeout_ns.load(Ordering::Relaxed));
-        let mut watchdog_now = false;
-        plant
-            .advance_substeps(|j| {
-                let t_j = period_start + h * j;
-                match act.at(t_j) {
-                    Some((since, v)) if t_j.saturating_duration_since(since) <= timeout => {
-                        Vector2::new(v[0], v[1])
-                    }
-                    Some(_) => {
-                        stats.watchdog_substeps += 1;
-                        watchdog_now = true;
-                        Vector2::zeros()
-                    }
-                    None => Vector2::zeros(),
-                }
-            })
-            .map_err(|e| e.to_string())?;
+        let watchdog_now =
+            integrate_period(&mut plant, &mut act, &mut stats, period_start, h, timeout)?;
         if watchdog_now && !in_watchdog {
             logger.warn(&format!(
                 "no command for {} s: applying 0 V (watchdog)",
@@ -352,7 +337,52 @@ fn sim_loop(
     if let Some(w) = act.log.as_mut() {
         let _ = w.flush();
     }
-    let summary = rodr_ros::summary::json_line(&RealtimeSummary {
+    let summary = summary_line(&act, &stats, shared, states, k, start);
+    logger.info(&format!("run finished: {summary}"));
+    println!("{summary}");
+    Ok(())
+}
+
+/// One period of the plant: each substep under the command the actuation contract says acts
+/// then, 0 V past the watchdog's timeout; true if the watchdog acted.
+fn integrate_period(
+    plant: &mut ArmPlant,
+    act: &mut Actuator,
+    stats: &mut SimStats,
+    period_start: Instant,
+    h: Duration,
+    timeout: Duration,
+) -> Result<bool, String> {
+    let mut watchdog_now = false;
+    plant
+        .advance_substeps(|j| {
+            let t_j = period_start + h * j;
+            match act.at(t_j) {
+                Some((since, v)) if t_j.saturating_duration_since(since) <= timeout => {
+                    Vector2::new(v[0], v[1])
+                }
+                Some(_) => {
+                    stats.watchdog_substeps += 1;
+                    watchdog_now = true;
+                    Vector2::zeros()
+                }
+                None => Vector2::zeros(),
+            }
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(watchdog_now)
+}
+
+/// The run's exit summary line.
+fn summary_line(
+    act: &Actuator,
+    stats: &SimStats,
+    shared: &Shared,
+    states: &rodr_ros::RenewablePublisher<msgs::JointState>,
+    k: u64,
+    start: Instant,
+) -> String {
+    rodr_ros::summary::json_line(&RealtimeSummary {
         node: "arm_plant_sim",
         mode: "realtime",
         actuation: act.schedule.mode().name(),
@@ -369,10 +399,7 @@ fn sim_loop(
         publish_failures: stats.publish_failures,
         writer_renewals: states.renewals(),
         last_command_v: shared.last_command_v.lock().ok().and_then(|last| *last),
-    });
-    logger.info(&format!("run finished: {summary}"));
-    println!("{summary}");
-    Ok(())
+    })
 }
 
 /// Moves the commands that count as arrived by `deadline` into `out` (later ones wait).
