@@ -53,7 +53,6 @@ pub struct ArmPlant {
     /// Number of periods σ integrated so far; t = step·σ.
     step: u64,
     electrical_open: bool,
-    last_terminal_v: Vector2<f64>,
     /// The constants of eq. (56) and of the motors, computed once.
     eq56: Eq56Terms,
     motor: MotorTerms,
@@ -95,7 +94,6 @@ impl ArmPlant {
             x,
             step: 0,
             electrical_open: false,
-            last_terminal_v: Vector2::zeros(),
             eq56: arm.eq56_terms(),
             motor: MotorTerms::new(&params.motor),
             max_step_s: params.integrator_max_step_s(),
@@ -110,11 +108,6 @@ impl ArmPlant {
     /// The arm's dynamic terms.
     pub fn arm(&self) -> &ArmDynamics {
         &self.arm
-    }
-
-    /// Periods integrated so far.
-    pub fn step_index(&self) -> u64 {
-        self.step
     }
 
     /// Current time t = step·σ, s.
@@ -170,11 +163,6 @@ impl ArmPlant {
         if open {
             self.x.fixed_rows_mut::<2>(4).fill(0.0);
         }
-    }
-
-    /// Voltage at the motor terminals during the last substep, V − ξ.
-    pub fn last_terminal_voltage_v(&self) -> Vector2<f64> {
-        self.last_terminal_v
     }
 
     /// State derivative for a terminal voltage held constant, with the sines and cosines of
@@ -277,7 +265,6 @@ impl ArmPlant {
                 end += 1;
             }
             self.integrate_piece(&q0, &trig0, &v, end - start, h_sub);
-            self.last_terminal_v = v;
             (start, v) = (end, next_v);
         }
         self.step += 1;

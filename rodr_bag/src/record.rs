@@ -58,7 +58,7 @@ use ros2_client::{
 use rustdds::discovery::DiscoveredWriterData;
 use serde::Serialize;
 
-use crate::dds::{self, KnownTopic};
+use crate::dds;
 use crate::error::{Result, RodrBagError};
 use bags::params::{self, ParamMap};
 use bags::split::{SplitPolicy, SplitWriter};
@@ -931,14 +931,6 @@ impl Recorder {
     pub fn path(&self) -> &Path {
         &self.path
     }
-}
-
-/// Known topics, for `--help` texts.
-pub fn default_topic_names() -> Vec<&'static str> {
-    dds::default_topics()
-        .iter()
-        .map(|t: &KnownTopic| t.name)
-        .collect()
 }
 
 /// `--topics` resolved as rcl resolves names for the recorder's node; an invalid name is a

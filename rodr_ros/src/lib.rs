@@ -33,7 +33,7 @@
 //! let stop = rodr_ros::install_shutdown_flag()?;
 //! let ctx = rodr_ros::ros_context()?;
 //! let mut node = RosNode::new(&ctx, spec, &args)?; // refuses bad -p values
-//! let sigma = node.param_f64("sigma_s")?;
+//! let sigma = rodr_ros::param_map::f64_of(node.params(), "sigma_s"); // Result<f64, String>
 //! let states = node.publisher::<msgs::JointState>("/joint_states", &qos::joint_states_qos())?;
 //! while !stop.load(std::sync::atomic::Ordering::Relaxed) {
 //!     for (name, value) in node.poll_param_updates() { /* apply */ }

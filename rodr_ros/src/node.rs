@@ -345,56 +345,6 @@ impl RosNode {
         self.params.get(name)
     }
 
-    fn typed<T>(
-        &self,
-        name: &str,
-        want: &str,
-        f: impl Fn(&ParamValue) -> Option<T>,
-    ) -> Result<T, RosError> {
-        let v = self.params.get(name).ok_or_else(|| RosError::Parameter {
-            name: name.to_string(),
-            origin: "the node".to_string(),
-            reason: "not declared".to_string(),
-        })?;
-        f(v).ok_or_else(|| RosError::Parameter {
-            name: name.to_string(),
-            origin: "the node".to_string(),
-            reason: format!("is a {}, not a {want}", v.type_name()),
-        })
-    }
-
-    /// A double (or integer) parameter.
-    pub fn param_f64(&self, name: &str) -> Result<f64, RosError> {
-        self.typed(name, "double", ParamValue::as_f64)
-    }
-
-    /// A double-array (or integer-array) parameter.
-    pub fn param_f64_array(&self, name: &str) -> Result<Vec<f64>, RosError> {
-        self.typed(name, "double_array", ParamValue::as_f64_array)
-    }
-
-    /// An integer parameter.
-    pub fn param_i64(&self, name: &str) -> Result<i64, RosError> {
-        self.typed(name, "integer", ParamValue::as_i64)
-    }
-
-    /// A bool parameter.
-    pub fn param_bool(&self, name: &str) -> Result<bool, RosError> {
-        self.typed(name, "bool", ParamValue::as_bool)
-    }
-
-    /// A string parameter.
-    pub fn param_str(&self, name: &str) -> Result<String, RosError> {
-        self.typed(name, "string", |v| v.as_str().map(str::to_string))
-    }
-
-    /// A string-array parameter.
-    pub fn param_string_array(&self, name: &str) -> Result<Vec<String>, RosError> {
-        self.typed(name, "string_array", |v| {
-            v.as_string_array().map(<[String]>::to_vec)
-        })
-    }
-
     /// Parameter changes accepted through the parameter services since the last call, in
     /// order (each already validated); [`Self::params`] reflects them afterwards. Never blocks.
     pub fn poll_param_updates(&mut self) -> Vec<(String, ParamValue)> {

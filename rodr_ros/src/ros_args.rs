@@ -584,12 +584,6 @@ fn apply_param_rules(out: &mut RosArgs, param_rules: &Rules) -> Result<(), RosAr
     Ok(())
 }
 
-/// Parses the process's own arguments (`std::env::args()` without the program name).
-pub fn parse_env(node_name: &str) -> Result<RosArgs, RosArgsError> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    parse(&args, node_name)
-}
-
 /// Does the params-file node pattern `pattern` (absolute, may hold `*`/`**`) match `fqn`?
 fn node_pattern_matches(pattern: &str, fqn: &str) -> bool {
     fn token_matches(p: &str, t: &str) -> bool {

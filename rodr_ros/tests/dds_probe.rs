@@ -80,7 +80,7 @@ fn child_main() -> Result<i32, RosError> {
     let states = node.publisher::<JointState>("joint_states", &joint_states_qos())?;
     let cmds = node.subscription::<Float64MultiArray>("motor_voltages", &motor_voltages_qos())?;
     println!("PROBE READY {}", node.resolve_topic("joint_states"));
-    let mut gain = node.param_f64("gain")?;
+    let mut gain = rodr_ros::param_map::f64_of(node.params(), "gain").map_err(RosError::Name)?;
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut k: i64 = 0;
     while !stop.load(Ordering::Relaxed) && Instant::now() < deadline {
