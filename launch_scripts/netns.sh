@@ -4,7 +4,7 @@
 #
 #   launch_scripts/netns.sh COMMAND [ARGS...]   (needs root, or unprivileged user namespaces)
 #
-# e.g. launch_scripts/netns.sh cargo test --release --offline -p bags (build outside it first:
+# e.g. launch_scripts/netns.sh cargo test --release --offline -p system_tests (build outside it first:
 # cargo cannot reach the registry from inside).
 set -euo pipefail
 if [ $# -eq 0 ] || [ "$1" = -h ] || [ "$1" = --help ]; then

@@ -113,12 +113,7 @@ fn actuation(
             "`actuation.extra_delay_s` = {extra:?} must be [min, max] with 0 <= min <= max <= 1 s"
         ));
     }
-    for (name, _) in rodr_params::realtime::declared() {
-        if let Some(Err(e)) = rodr_params::realtime::check(&name, get(m, &name)?) {
-            return Err(format!("`{name}`: {e}"));
-        }
-    }
-    rodr_params::input_qos::from_params(m)?;
+    rodr_params::check_shared_groups(m)?;
     Ok((mode, extra))
 }
 

@@ -14,21 +14,8 @@ use msgs::{Float64MultiArray, JointState, ParameterEvent};
 use crate::error::Result;
 use crate::reader::{Bag, ProgressFn};
 use crate::run::RunTopics;
+pub use crate::stream::{Logged, PARAMETER_EVENTS};
 use crate::stream::{RunMsg, RunStream};
-
-/// `/parameter_events`.
-pub const PARAMETER_EVENTS: &str = "/parameter_events";
-
-/// A message with its log time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Logged<T> {
-    /// Receive time (ns).
-    pub log_time_ns: u64,
-    /// Send time (ns).
-    pub publish_time_ns: u64,
-    /// The message.
-    pub msg: T,
-}
 
 /// The topics of a run, each in recorded order.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -6,8 +6,21 @@ use msgs::{Float64MultiArray, JointState, ParameterEvent};
 
 use crate::error::{BagError, Result};
 use crate::reader::{Bag, BagMessage, Messages, ProgressFn};
-use crate::recorded::{Logged, PARAMETER_EVENTS};
 use crate::run::RunTopics;
+
+/// `/parameter_events`.
+pub const PARAMETER_EVENTS: &str = "/parameter_events";
+
+/// A message with its log time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Logged<T> {
+    /// Receive time (ns).
+    pub log_time_ns: u64,
+    /// Send time (ns).
+    pub publish_time_ns: u64,
+    /// The message.
+    pub msg: T,
+}
 
 /// One message of a run's topics.
 #[derive(Debug, Clone, PartialEq)]

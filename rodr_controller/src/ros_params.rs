@@ -193,12 +193,7 @@ pub fn controller_params(m: &BTreeMap<String, ParamValue>) -> Result<ControllerP
         },
     };
     p.validate().map_err(|e| e.to_string())?;
-    for (name, _) in rodr_params::realtime::declared() {
-        if let Some(Err(e)) = rodr_params::realtime::check(&name, get(m, &name)?) {
-            return Err(format!("`{name}`: {e}"));
-        }
-    }
-    rodr_params::input_qos::from_params(m)?;
+    rodr_params::check_shared_groups(m)?;
     Ok(p)
 }
 

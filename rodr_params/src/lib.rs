@@ -14,3 +14,14 @@ pub mod value;
 pub use map::ParamMap;
 pub use table::{ParamSpec, ParamTable};
 pub use value::ParamValue;
+
+/// Checks the parameter groups every node declares (`realtime.*`, `qos.*`) in a node's set.
+pub fn check_shared_groups(m: &ParamMap) -> Result<(), String> {
+    for (name, _) in realtime::declared() {
+        if let Some(Err(e)) = realtime::check(&name, map::get(m, &name)?) {
+            return Err(format!("`{name}`: {e}"));
+        }
+    }
+    input_qos::from_params(m)?;
+    Ok(())
+}

@@ -2,7 +2,7 @@
 //! (`{from, to, steps}` / `{from, to, step}`, `log: true` for geometric spacing with `steps`;
 //! in Monte-Carlo mode `{from, to}` is drawn uniformly).
 
-use crate::study_file::{
+use crate::axis::{
     check_value, value_kind_name, AxisKey, AxisSpec, AxisValue, Mode, StudyError, ValueKind,
     MAX_RANGE_VALUES,
 };

@@ -4,6 +4,7 @@
 //! runs is checked, run in parallel with rayon (order kept: the rows are the same bit for bit
 //! whatever the thread count), and written as rows.csv / rows.jsonl, a summary table and PNG plots.
 
+pub mod axis;
 pub mod axis_parse;
 pub mod cli;
 pub mod grid;

@@ -168,6 +168,15 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
         &["use_sim_time:=true"],
         &at,
     );
+    // One participant's start at a time: the controller's endpoints exist before the plant's
+    // participant appears (fewer discovery events at once; RustDDS 0.15.1 can deadlock while
+    // creating an endpoint under a burst of them, DESIGN.md).
+    wait_for(
+        Duration::from_secs(60),
+        &[&ctl, &echo],
+        "the controller",
+        || ctl.stderr().contains("controller up"),
+    );
     // Two /joint_states readers before sample 0: the controller's and the peer's, so the plant
     // starts once the peer's handshake and matching are done.
     let log = dir.join("commands.csv");

@@ -100,6 +100,34 @@ pub struct Proc {
     pub stderr_path: PathBuf,
 }
 
+/// The stacks of every thread of process `pid` (gdb, at most 30 s), for the report of a process
+/// that hangs; what went wrong instead when gdb cannot tell.
+pub fn thread_stacks(pid: u32) -> String {
+    let out = Command::new("timeout")
+        .args(["30", "gdb", "-p", &pid.to_string(), "-batch", "-nx"])
+        .args(["-ex", "set pagination off", "-ex", "thread apply all bt 16"])
+        .stdin(Stdio::null())
+        .output();
+    match out {
+        Ok(o) => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            let frames: Vec<&str> = text
+                .lines()
+                .filter(|l| l.starts_with("Thread ") || l.starts_with('#'))
+                .collect();
+            if frames.is_empty() {
+                format!(
+                    "(gdb gave no stacks: {})",
+                    String::from_utf8_lossy(&o.stderr).trim()
+                )
+            } else {
+                frames.join("\n")
+            }
+        }
+        Err(e) => format!("(no gdb: {e})"),
+    }
+}
+
 impl Proc {
     /// Starts `program args` with ROS_DOMAIN_ID = `domain`; stdout and stderr go to
     /// `<dir>/<name>.out` and `<dir>/<name>.err`.
@@ -150,11 +178,13 @@ impl Proc {
                 return s;
             }
             if start.elapsed() > timeout {
+                let stacks = thread_stacks(self.pid);
                 let _ = child.kill();
                 let _ = child.wait();
                 self.child = None;
                 panic!(
-                    "{} did not finish within {timeout:?}; stderr:\n{}",
+                    "{} did not finish within {timeout:?}; stderr:\n{}\nits threads when it was \
+                     stopped:\n{stacks}",
                     self.name,
                     self.stderr()
                 );
