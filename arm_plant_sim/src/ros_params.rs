@@ -83,8 +83,7 @@ fn build_table() -> ParamTable {
         .fixed("actuation.mode", ParamValue::String("on_arrival".into()), "", "when a command acts: on_arrival | next_tick (at the next sample instant, a delay of σ) | fixed_delay (actuation.delay_s after the sample; late ones on arrival)")
         .fixed("actuation.delay_s", dbl(0.0), "s", "fixed_delay's delay d, 0 ≤ d ≤ σ")
         .fixed("actuation.extra_delay_s", ParamValue::DoubleArray(vec![0.0, 0.0]), "s", "real time: hold each arriving command a further delay drawn uniformly from [min, max] (an emulated network; seeded by disturbance.seed)")
-        .extend(rodr_params::realtime::table())
-        .extend(rodr_params::input_qos::table())
+        .extend(rodr_params::shared_groups())
 }
 
 /// Declared parameters and defaults.

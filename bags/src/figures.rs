@@ -10,7 +10,7 @@
 //!   points; a path that goes round the same loop every period keeps one loop's worth of
 //!   points, and a path that leaves it shows where.
 //!
-//! The data are those of [`crate::run::load_run`]: joint states and references from their
+//! The data are those of `test_support::run_data::load_run` (the former in-memory plot data): joint states and references from their
 //! stamps (relative to the first when they are wall-clock times), states paired with the
 //! reference of the same stamp (each stamp once), commands at the stamp of the latest state or
 //! reference logged before them.
@@ -359,21 +359,7 @@ impl RunFigures {
     /// Reads `bag` once, as a stream. `link_lengths` overrides the metadata; missing topics give
     /// empty figures, but a bag without joint states is an error.
     pub fn read(bag: &Bag, topics: &RunTopics, link_lengths: Option<[f64; 2]>) -> Result<Self> {
-        if bag.channel(&topics.joint_states).is_none() {
-            return Err(BagError::MissingData(format!(
-                "the bag has no {} topic (joint states)",
-                topics.joint_states
-            )));
-        }
-        let wanted: Vec<&str> = [
-            &topics.joint_states,
-            &topics.reference,
-            &topics.motor_voltages,
-        ]
-        .into_iter()
-        .filter(|t| bag.channel(t).is_some())
-        .map(String::as_str)
-        .collect();
+        let wanted = crate::run::run_channels(bag, topics)?;
         let mut f = RunFigures {
             link_lengths: link_lengths
                 .or_else(|| link_lengths_from_metadata(bag))

@@ -7,10 +7,11 @@ use test_support::synthetic_bag as common;
 use std::process::Command;
 
 use bags::reader::Bag;
-use bags::run::{end_point, load_run, RunTopics};
+use bags::run::{end_point, RunTopics};
 use bags::writer::{BagWriter, WriterOptions};
 use bags::{AnyMessage, BagError, Compression};
 use msgs::{Clock, Float64MultiArray, JointState, RosMessage};
+use test_support::run_data::load_run;
 
 const N: i64 = 4000; // 40 s at 10 ms
 

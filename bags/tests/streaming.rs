@@ -281,7 +281,8 @@ fn a_difference_is_caught() {
 /// the same number of paired samples, the same extremes (the figures' axes), the same start.
 fn figures_agree(path: &Path) {
     use bags::figures::RunFigures;
-    use bags::run::{end_point, load_run, RunTopics};
+    use bags::run::{end_point, RunTopics};
+    use test_support::run_data::load_run;
     let bag = Bag::open_recover(path).unwrap();
     let f = RunFigures::read(&bag, &RunTopics::default(), None).unwrap();
     let run = load_run(&bag, &RunTopics::default(), None).unwrap();

@@ -2,6 +2,7 @@
 //! time) and the [`Command`], clipped to the voltage limit (Assumption 3) by [`clip`].
 
 use crate::error::ControllerError;
+use crate::params::UncertaintyFeedback;
 use crate::trajectory::DesiredState;
 use nalgebra::Vector2;
 
@@ -44,6 +45,50 @@ pub fn clip(v: &Vector2<f64>, limit_v: f64) -> (Vector2<f64>, [bool; 2]) {
         };
     }
     (out, sat)
+}
+
+/// The voltage a law with a time-delay estimate sends, and the U it feeds back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AppliedVoltage {
+    /// V_k after the clip, V.
+    pub voltage_v: Vector2<f64>,
+    /// Motors whose voltage was clipped.
+    pub saturated: [bool; 2],
+    /// U_k (0 after an overflow).
+    pub u: Vector2<f64>,
+    /// ψ̂ (0 after an overflow).
+    pub psi: Vector2<f64>,
+    /// The U_k the next estimate uses (see [`UncertaintyFeedback`]).
+    pub u_fed_back: Vector2<f64>,
+}
+
+/// eq. (17): V = V_d − U, then the law's own clip (Assumption 3). An overflow (states far outside
+/// anything physical, a non-finite V) restarts the law as at sample 0 (U = ψ̂ = 0) rather than
+/// sending the limiter a NaN.
+pub(crate) fn applied_voltage(
+    v_d: &Vector2<f64>,
+    u: Vector2<f64>,
+    psi: Vector2<f64>,
+    limit_v: f64,
+    feedback: UncertaintyFeedback,
+) -> AppliedVoltage {
+    let (u, psi) = if (v_d - u).iter().all(|x| x.is_finite()) {
+        (u, psi)
+    } else {
+        (Vector2::zeros(), Vector2::zeros())
+    };
+    let (voltage_v, saturated) = clip(&(v_d - u), limit_v);
+    let u_fed_back = match feedback {
+        UncertaintyFeedback::Applied => v_d - voltage_v,
+        UncertaintyFeedback::Unclipped => u,
+    };
+    AppliedVoltage {
+        voltage_v,
+        saturated,
+        u,
+        psi,
+        u_fed_back,
+    }
 }
 
 /// Refuses a sample with a non-finite entry, or one not after `last_t_s`.

@@ -4,11 +4,11 @@
 //! A plain struct with a `step` method: the sample's time comes in with the sample; no clock, no I/O,
 //! no allocation per step.
 
-use crate::command::{clip, Command, Sample};
+use crate::command::{applied_voltage, AppliedVoltage, Command, Sample};
 use crate::error::ControllerError;
 use crate::law::{answer_from_base, ControlLaw, LawBase};
 use crate::nominal_model::NominalModel;
-use crate::params::{ControllerKind, ControllerParams, LqDesign, UncertaintyFeedback};
+use crate::params::{ControllerKind, ControllerParams, LqDesign};
 use crate::riccati_gain::RiccatiGain;
 use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 use nalgebra::{Vector2, Vector4, Vector6};
@@ -161,19 +161,14 @@ impl RodrController {
             // eq. (29) U_1 = −K_k E_k; eq. (25) U_2 = −ψ_{k-1}; together eq. (34) solved for U_k.
             (u_lq - psi, psi)
         };
-        // An overflow (states far outside anything physical) restarts the law as at sample 0
-        // rather than sending the limiter a NaN.
-        let (u, psi) = if (v_d - u).iter().all(|x| x.is_finite()) {
-            (u, psi)
-        } else {
-            (Vector2::zeros(), Vector2::zeros())
-        };
-        // eq. (17): V = V_d − U, then the controller's own clip (Assumption 3).
-        let (voltage_v, saturated) = clip(&(v_d - u), self.base.params.voltage_limit_v);
-        let u_fed_back = match self.base.params.uncertainty_feedback {
-            UncertaintyFeedback::Applied => v_d - voltage_v,
-            UncertaintyFeedback::Unclipped => u,
-        };
+        let p = &self.base.params;
+        let AppliedVoltage {
+            voltage_v,
+            saturated,
+            u: _,
+            psi,
+            u_fed_back,
+        } = applied_voltage(&v_d, u, psi, p.voltage_limit_v, p.uncertainty_feedback);
         // For the next sample: V_d,k − V_{k-1} (the part of the period under the older command).
         let u_prev2 = if self.memory_valid {
             v_d - self.v_prev

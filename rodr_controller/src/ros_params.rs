@@ -79,8 +79,7 @@ fn build_table() -> ParamTable {
         .fixed("rtomndr.link_com_m", d2(p.rtomndr_links.com_m), "m", "rtomndr: the distances to the links' centres of mass")
         .fixed("rtomndr.link_inertia_kgm2", d2(p.rtomndr_links.inertia_kgm2), "kg·m²", "rtomndr: the links' inertias")
         .fixed("rtomndr.lag_s", dbl(p.rtomndr_lag_s), "s", "rtomndr: the command's lag the deadbeat knows (≤ σ)")
-        .extend(rodr_params::realtime::table())
-        .extend(rodr_params::input_qos::table())
+        .extend(rodr_params::shared_groups())
 }
 
 /// Declared parameters with their defaults, in the order `ros2 param list` shows them.

@@ -13,10 +13,10 @@
 //!   origin": the two-step deadbeat E_{k+2} = A_k²E_k + [A_kB_k, B_k][U_k; U_{k+1}] = 0 solved
 //!   with the minimum-norm pseudo-inverse, its first block applied (U_k = −K_k E_k − ψ̂).
 
-use crate::command::{clip, Command, Sample};
+use crate::command::{applied_voltage, AppliedVoltage, Command, Sample};
 use crate::error::ControllerError;
 use crate::law::{answer_from_base, ControlLaw, LawBase};
-use crate::params::{ControllerKind, ControllerParams, NominalLinks, UncertaintyFeedback};
+use crate::params::{ControllerKind, ControllerParams, NominalLinks};
 use crate::trajectory::{DesiredState, Trajectory, TrajectorySpec};
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Matrix4x2, SMatrix, Vector2, Vector4, Vector6};
 
@@ -234,16 +234,14 @@ impl ControlLaw for RtomndrController {
         let psi = self.lumped_uncertainty(&e);
         let u = w - psi;
         let finite = (v_d - u).iter().all(|x| x.is_finite());
-        let (u, psi) = if finite {
-            (u, psi)
-        } else {
-            (Vector2::zeros(), Vector2::zeros())
-        };
-        let (voltage_v, saturated) = clip(&(v_d - u), self.base.params.voltage_limit_v);
-        let u_fed_back = match self.base.params.uncertainty_feedback {
-            UncertaintyFeedback::Applied => v_d - voltage_v,
-            UncertaintyFeedback::Unclipped => u,
-        };
+        let p = &self.base.params;
+        let AppliedVoltage {
+            voltage_v,
+            saturated,
+            u: _,
+            psi,
+            u_fed_back,
+        } = applied_voltage(&v_d, u, psi, p.voltage_limit_v, p.uncertainty_feedback);
         let u2 = self.memory.map_or(u_fed_back, |m| m.u);
         self.memory = (finite && u_fed_back.iter().all(|x| x.is_finite())).then_some(Memory {
             e,

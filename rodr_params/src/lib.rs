@@ -15,6 +15,11 @@ pub use map::ParamMap;
 pub use table::{ParamSpec, ParamTable};
 pub use value::ParamValue;
 
+/// The parameter groups every node declares, after its own: `realtime.*`, then `qos.*`.
+pub fn shared_groups() -> ParamTable {
+    realtime::table().extend(input_qos::table())
+}
+
 /// Checks the parameter groups every node declares (`realtime.*`, `qos.*`) in a node's set.
 pub fn check_shared_groups(m: &ParamMap) -> Result<(), String> {
     for (name, _) in realtime::declared() {

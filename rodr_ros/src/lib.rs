@@ -88,7 +88,7 @@ pub use context::{
 pub use error::RosError;
 pub use log::{RateLimitedLog, RosLogger};
 pub use node::{resolve_params, write_result, NodeSpec, ResolvedParams, RosNode};
-pub use param_map::{node_main, AcceptedParams, NodeStart, ParamMap, RunningNode};
+pub use param_map::{node_main, AcceptedParams, NodeError, NodeStart, ParamMap, RunningNode};
 pub use raw::{RawMessage, RawPublisher, RawSubscription};
 pub use realtime::RealtimeSettings;
 pub use renewable::RenewablePublisher;

@@ -56,7 +56,8 @@ impl AcceptedParams {
 
 /// A node's start, up to its DDS entities: the parsed arguments, the spec with its validator, and
 /// the starting parameter values (checked by the node as a whole set before anything is created).
-/// Errors are `(exit status, message)`: 2 for bad arguments or parameters, 1 otherwise.
+/// Errors are [`NodeError`]s: usage (exit 2) for bad arguments, parameters or keystores, runtime (1)
+/// otherwise.
 #[derive(Debug)]
 pub struct NodeStart {
     pub args: crate::RosArgs,
@@ -73,20 +74,17 @@ impl NodeStart {
         declared: Vec<(String, ParamValue)>,
         check: impl Fn(&ParamMap, &str, &ParamValue) -> Result<ParamMap, String> + Send + Sync + 'static,
         argv: &[String],
-    ) -> Result<NodeStart, (i32, String)> {
-        let args = crate::ros_args::parse(argv, name).map_err(|e| (2, e.to_string()))?;
+    ) -> Result<NodeStart, NodeError> {
+        let args = crate::ros_args::parse(argv, name).map_err(NodeError::usage)?;
         // The nodes take no arguments of their own: anything outside `--ros-args` is a mistake
         // (a misspelt subcommand or flag), not something to ignore while a node starts.
         if let Some(unknown) = args.rest.first() {
-            return Err((
-                2,
-                format!(
-                    "unknown argument `{unknown}`: {name} takes only `--ros-args ...` (see `{name} --help`)"
-                ),
-            ));
+            return Err(NodeError::Usage(format!(
+                "unknown argument `{unknown}`: {name} takes only `--ros-args ...` (see `{name} --help`)"
+            )));
         }
         let (spec, accepted) = AcceptedParams::install(NodeSpec::new(name), declared, check);
-        let resolved = crate::resolve_params(&spec, &args).map_err(|e| (2, e.to_string()))?;
+        let resolved = crate::resolve_params(&spec, &args).map_err(NodeError::usage)?;
         Ok(NodeStart {
             args,
             params: resolved.values.into_iter().collect(),
@@ -97,12 +95,11 @@ impl NodeStart {
 
     /// Installs the SIGINT/SIGTERM flag, creates the DDS context and the node, and from then on
     /// checks parameter changes against the accepted set. Warns about ignored params-file entries.
-    pub fn create(self) -> Result<(crate::RosNode, Arc<AtomicBool>), (i32, String)> {
-        let stop = crate::install_shutdown_flag().map_err(|e| (1, e.to_string()))?;
+    pub fn create(self) -> Result<(crate::RosNode, Arc<AtomicBool>), NodeError> {
+        let stop = crate::install_shutdown_flag().map_err(NodeError::runtime)?;
         let ctx = crate::ros_context_for(&self.spec.name, self.args.enclave.as_deref())
-            .map_err(|e| (2, e.to_string()))?;
-        let node =
-            crate::RosNode::new(&ctx, self.spec, &self.args).map_err(|e| (2, e.to_string()))?;
+            .map_err(NodeError::usage)?;
+        let node = crate::RosNode::new(&ctx, self.spec, &self.args).map_err(NodeError::usage)?;
         self.accepted.start(node.params());
         for (name, origin) in node.ignored_params() {
             node.logger().warn(&format!(
@@ -132,8 +129,8 @@ impl NodeStart {
         self,
         realtime: &crate::RealtimeSettings,
         input_topic: &str,
-    ) -> Result<RunningNode, (i32, String)> {
-        let input_qos = crate::input_qos::reader_qos(&self.params).map_err(|e| (2, e))?;
+    ) -> Result<RunningNode, NodeError> {
+        let input_qos = crate::input_qos::reader_qos(&self.params).map_err(NodeError::Usage)?;
         let scheduling = crate::realtime::ApplyRealtime::apply_to_process(realtime);
         let (node, stop) = self.create()?;
         for r in scheduling {
@@ -144,7 +141,7 @@ impl NodeStart {
         }
         let qos_watch = node
             .watch_offered_qos(input_topic, &input_qos)
-            .map_err(|e| (1, e.to_string()))?;
+            .map_err(NodeError::runtime)?;
         Ok(RunningNode {
             node,
             stop,
@@ -154,13 +151,45 @@ impl NodeStart {
     }
 }
 
+/// Why a node did not run, and so its exit status.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NodeError {
+    /// What the user gave cannot be used (arguments, parameters, a keystore): exit 2, before
+    /// anything moves.
+    #[error("{0}")]
+    Usage(String),
+    /// Something failed while starting or running: exit 1.
+    #[error("{0}")]
+    Runtime(String),
+}
+
+impl NodeError {
+    /// A usage error from any error.
+    pub fn usage(e: impl std::fmt::Display) -> Self {
+        NodeError::Usage(e.to_string())
+    }
+
+    /// A runtime error from any error.
+    pub fn runtime(e: impl std::fmt::Display) -> Self {
+        NodeError::Runtime(e.to_string())
+    }
+
+    /// The process's exit status: 2 for usage, 1 for runtime.
+    pub fn exit_status(&self) -> i32 {
+        match self {
+            NodeError::Usage(_) => 2,
+            NodeError::Runtime(_) => 1,
+        }
+    }
+}
+
 /// A node binary's main: `--help` prints `help`; otherwise `run(argv)`, whose error is printed
 /// in ROS's log format and becomes the exit status.
 pub fn node_main(
     name: &str,
     help: &str,
     argv: &[String],
-    run: impl FnOnce(&[String]) -> Result<(), (i32, String)>,
+    run: impl FnOnce(&[String]) -> Result<(), NodeError>,
 ) -> i32 {
     if argv.first().is_some_and(|a| a == "--help" || a == "-h") {
         print!("{help}");
@@ -168,9 +197,9 @@ pub fn node_main(
     }
     match run(argv) {
         Ok(()) => 0,
-        Err((code, msg)) => {
-            eprintln!("[ERROR] [{name}]: {msg}");
-            code
+        Err(e) => {
+            eprintln!("[ERROR] [{name}]: {e}");
+            e.exit_status()
         }
     }
 }

@@ -5,8 +5,8 @@
 //! - [`bag_tools`]: `rodr-bag` and the recorder as processes; [`security`]: SROS2 keystores;
 //! - [`synthetic_bag`] and [`lockstep_bag`]: bags written without DDS (a synthetic run; a
 //!   lockstep run stepped in one process as the node pair does);
-//! - [`in_memory`]: the former in-memory report and replay, the oracle the streaming ones are
-//!   tested against;
+//! - [`in_memory`] and [`run_data`]: the former in-memory report, replay and plot data, the
+//!   oracles the streaming ones are tested against;
 //! - [`two_hosts`]: two network namespaces joined by a veth pair.
 #![allow(clippy::unwrap_used)] // test support: a failed unwrap is a failed test
 
@@ -14,6 +14,7 @@ pub mod bag_tools;
 pub mod in_memory;
 pub mod lockstep_bag;
 pub mod nodes;
+pub mod run_data;
 pub mod security;
 pub mod synthetic_bag;
 pub mod two_hosts;

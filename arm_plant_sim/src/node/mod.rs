@@ -12,6 +12,7 @@ mod realtime;
 use arm_plant_sim::ArmPlant;
 use msgs::{Clock, Float64MultiArray, Header, JointState, Time};
 use rodr_ros::qos;
+use rodr_ros::NodeError;
 
 const NODE_NAME: &str = "arm_plant_sim";
 
@@ -94,13 +95,13 @@ pub fn main(argv: &[String]) -> i32 {
     rodr_ros::node_main(NODE_NAME, &help(), argv, run)
 }
 
-fn run(argv: &[String]) -> Result<(), (i32, String)> {
+fn run(argv: &[String]) -> Result<(), NodeError> {
     let start =
         rodr_ros::NodeStart::prepare(NODE_NAME, params::declared(), params::check_change, argv)?;
     let start_map = &start.params;
-    let (plant_params, settings) =
-        params::plant_params(start_map).map_err(|e| (2, format!("invalid parameters: {e}")))?;
-    let plant = ArmPlant::new(plant_params).map_err(|e| (2, e.to_string()))?;
+    let (plant_params, settings) = params::plant_params(start_map)
+        .map_err(|e| NodeError::Usage(format!("invalid parameters: {e}")))?;
+    let plant = ArmPlant::new(plant_params).map_err(NodeError::usage)?;
     let rodr_ros::RunningNode {
         mut node,
         stop,
@@ -110,13 +111,13 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let io = Io {
         states: node
             .publisher::<JointState>("/joint_states", &qos::joint_states_qos())
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
         clock: node
             .publisher::<Clock>("/clock", &qos::clock_qos())
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
         commands: node
             .subscription::<Float64MultiArray>("/motor_voltages", &commands_qos)
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
     };
     node.logger().info(&format!(
         "simulated arm up: σ = {} s, {} substeps, {} mode, disturbance ±{} V (seed {}), limit ±{} V, duration {}",
@@ -134,5 +135,5 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         realtime::run(&mut node, io, plant, &settings, stop.clone())
     };
     node.logger().info("shutting down");
-    result.map_err(|e| (1, e))
+    result.map_err(NodeError::Runtime)
 }

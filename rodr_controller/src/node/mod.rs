@@ -13,6 +13,7 @@ pub use params::{apply_change, changes_from_updates, Change};
 
 use msgs::{JointState, JointState2, MotorVoltages2, Time};
 use rodr_controller::{Command, ControllerParams};
+use rodr_ros::NodeError;
 use rodr_ros::{qos, ParamValue};
 use std::sync::Arc;
 
@@ -118,12 +119,12 @@ pub fn main(argv: &[String]) -> i32 {
     rodr_ros::node_main(NODE_NAME, &help(), argv, run)
 }
 
-fn run(argv: &[String]) -> Result<(), (i32, String)> {
+fn run(argv: &[String]) -> Result<(), NodeError> {
     let start =
         rodr_ros::NodeStart::prepare(NODE_NAME, params::declared(), params::check_change, argv)?;
     let start_map = &start.params;
     let controller_params: ControllerParams = params::controller_params(start_map)
-        .map_err(|e| (2, format!("invalid parameters: {e}")))?;
+        .map_err(|e| NodeError::Usage(format!("invalid parameters: {e}")))?;
     let use_sim_time = start_map
         .get("use_sim_time")
         .and_then(ParamValue::as_bool)
@@ -138,16 +139,15 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
     let io = Io {
         states: node
             .subscription::<JointState>("/joint_states", &states_qos)
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
         voltages: node
             .publisher::<MotorVoltages2>("/motor_voltages", &qos::motor_voltages_qos())
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
         reference: node
             .publisher::<JointState2>("/rodr_controller/reference", &qos::reference_qos())
-            .map_err(|e| (1, e.to_string()))?,
+            .map_err(NodeError::runtime)?,
     };
-    let controller =
-        rodr_controller::build(controller_params.clone()).map_err(|e| (2, e.to_string()))?;
+    let controller = rodr_controller::build(controller_params.clone()).map_err(NodeError::usage)?;
     if let Ok(built) = controller_params.trajectory.build() {
         if let Some(w) = controller_params.nominal_voltage_warning(&built) {
             node.logger().warn(&w);
@@ -169,5 +169,5 @@ fn run(argv: &[String]) -> Result<(), (i32, String)> {
         realtime::run(&mut node, io, controller, stop.clone(), sched)
     };
     node.logger().info("shutting down");
-    result.map_err(|e| (1, e))
+    result.map_err(NodeError::Runtime)
 }
