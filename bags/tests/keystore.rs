@@ -1,7 +1,7 @@
 //! `launch_scripts/make_keystore.sh`: an SROS2 keystore from openssl alone. The layout is SROS2's,
 //! every identity is signed by the identity CA (and not the permissions CA), governance and
 //! permissions are S/MIME signed by the permissions CA, and the grants say who may publish what.
-//! No DDS here: the secured nodes are issue 9's next step.
+//! No DDS here: the secured nodes run end to end in `system_tests` (`dds_security`).
 #![allow(clippy::unwrap_used)]
 
 use test_support::bag_tools as support;

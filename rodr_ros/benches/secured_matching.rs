@@ -1,4 +1,4 @@
-//! The minimal reproducer of two RustDDS 0.15.1 DDS Security limits (issue 9).
+//! The minimal reproducer of two RustDDS 0.15.1 DDS Security limits.
 //!
 //! Two participants on loopback, both secured with enclaves of a `make_keystore.sh` keystore
 //! (RTPS messages encrypted, payload protection NONE): A (the plant's enclave, which may

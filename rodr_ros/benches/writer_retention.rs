@@ -1,5 +1,5 @@
 //! How much heap a reliable RustDDS writer holds at a given sample rate: the minimal reproducer
-//! of the lockstep nodes' memory (issue 10, item 2).
+//! of the lockstep nodes' memory.
 //!
 //! Each case runs in its own process (the bench starts itself again), with two DDS participants
 //! on loopback: a reliable, volatile, keep-last-10 writer of a 100-byte sample (the size of a

@@ -1,5 +1,5 @@
 //! SROS2 security (DDS Security) configured as rcl does, and the enclave's files checked before
-//! RustDDS reads them (issue 9, items 4-5).
+//! RustDDS reads them.
 //!
 //! | variable | value | effect |
 //! |---|---|---|

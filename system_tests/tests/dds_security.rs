@@ -1,4 +1,4 @@
-//! SROS2 security end to end (issue 9, items 4-5): the node pair and the recorder as separate
+//! SROS2 security end to end: the node pair and the recorder as separate
 //! processes with enclaves of a `make_keystore.sh` keystore, `ROS_SECURITY_STRATEGY=Enforce`,
 //! inside the loopback-only network namespace.
 //!

@@ -1,4 +1,4 @@
-//! A secured non-Rust DDS peer and the secured nodes (issue 9, item 5): `interop/secure_peer`, on
+//! A secured non-Rust DDS peer and the secured nodes: `interop/secure_peer`, on
 //! eProsima Fast DDS 2.9 (Debian's `libfastrtps-dev`, with its builtin DDS Security plugins), loads
 //! enclaves of a `make_keystore.sh --peer secure_peer` keystore as rcl does, with
 //! `ROS_SECURITY_STRATEGY=Enforce`, inside the loopback-only network namespace.
@@ -176,6 +176,15 @@ fn a_secured_fast_dds_peer_reads_the_secured_lockstep_pair_bit_for_bit() {
         &[&ctl, &echo],
         "the controller",
         || ctl.stderr().contains("controller up"),
+    );
+    // The peer's command reader and the controller's writer have their own handshake: done
+    // before sample 0, or the peer misses the commands (a CI rehearsal: matched 0.8 s after the
+    // 3 s run ended).
+    wait_for(
+        Duration::from_secs(60),
+        &[&ctl, &echo],
+        "the peer's /motor_voltages reader to match the controller",
+        || echo.stderr().contains("rt/motor_voltages matched a writer"),
     );
     // Two /joint_states readers before sample 0: the controller's and the peer's, so the plant
     // starts once the peer's handshake and matching are done.

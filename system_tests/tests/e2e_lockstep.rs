@@ -331,7 +331,7 @@ fn fake_answer(k: i64) -> [f64; 2] {
     }
 }
 
-/// Issue 12 item 6: after a resend of a state the controller never got, the plant used to wait
+/// After a resend of a state the controller never got, the plant used to wait
 /// for a repeat of the answer that never came and drop the next byte-identical command — on a
 /// saturated stretch every later sample then cost a timeout (this test with the old rule:
 /// 81 resends, 80 dropped "repeats", 24.7 s for 200 samples; now 2, 1 and 0.9 s). An in-process fake controller in lockstep

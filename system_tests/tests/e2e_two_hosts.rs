@@ -72,7 +72,7 @@ fn the_pair_drives_the_plant_across_a_lossy_link() {
     assert_eq!(c["refused_states"], 0, "{c}");
 }
 
-/// Issue 12 item 3: the 0 V a stopping controller sends must reach the plant even when the
+/// The 0 V a stopping controller sends must reach the plant even when the
 /// link is dark at that moment. The controller's side of the link drops everything from just
 /// before its SIGINT until 150 ms after; the controller holds 0 V (every σ, writer alive) for
 /// `stop_zero_hold_s`, so once the link is back the plant gets it. Before the hold, three 0 V
