@@ -32,6 +32,17 @@ pub enum Verdict {
     Fail,
 }
 
+impl Verdict {
+    /// `pass`, `warn` or `fail`, as `--json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Warn => "warn",
+            Verdict::Fail => "fail",
+        }
+    }
+}
+
 /// One check's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Finding {
@@ -146,5 +157,9 @@ mod tests {
         assert_eq!((none.len(), exit_status(&none)), (1, 2));
         let json = serde_json::to_string(&good[0]).unwrap_or_default();
         assert!(json.contains("\"verdict\":\"pass\""), "{json}");
+        for v in [Verdict::Pass, Verdict::Warn, Verdict::Fail] {
+            let as_json = serde_json::to_value(v).unwrap_or_default();
+            assert_eq!(as_json.as_str(), Some(v.name()));
+        }
     }
 }

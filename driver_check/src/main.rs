@@ -80,13 +80,7 @@ fn run(args: &Args) -> Result<ExitCode, String> {
             args.bag.display()
         );
         for f in &findings {
-            let v = serde_json::to_value(f.verdict).unwrap_or_default();
-            println!(
-                "{:<5} {:<17} {}",
-                v.as_str().unwrap_or("?"),
-                f.check,
-                f.detail
-            );
+            println!("{:<5} {:<17} {}", f.verdict.name(), f.check, f.detail);
         }
     }
     let code = exit_status(&findings);

@@ -217,7 +217,10 @@ pub fn play(
     let (ctx, mut node) = player_node(opts)?;
     let outs = open_writers(bag, &selected, &waited, &ctx, &mut node)?;
     let clock = match opts.clock_hz {
-        Some(_) => Some(node.publisher::<Clock>(bags::topics::CLOCK, &qos::clock_qos())?),
+        Some(hz) => Some((
+            node.publisher::<Clock>(bags::topics::CLOCK, &qos::clock_qos())?,
+            Duration::from_secs_f64(1.0 / hz),
+        )),
         None => None,
     };
     wait_for_readers(&outs, opts, stop)?;
@@ -238,6 +241,7 @@ pub fn play(
         });
     };
     let t0_ns = first_ns.saturating_add((opts.start_offset_s * 1e9).round() as u64);
+    let started = Instant::now();
     let mut playback = Playback {
         opts,
         stop,
@@ -248,10 +252,9 @@ pub fn play(
         clock_published: 0,
         passes: 0,
         max_late: Duration::ZERO,
-        started: Instant::now(),
-        last_sent: Instant::now(),
+        started,
+        last_sent: started,
     };
-    playback.last_sent = playback.started;
     playback.run(bag, &selected, progress, log)?;
     let bag_span_s = last_ns.map_or(0.0, |l| l.saturating_sub(t0_ns) as f64 * 1e-9);
     Ok(playback.finish(node, bag_span_s))
@@ -394,7 +397,8 @@ struct Playback<'a> {
     opts: &'a PlayOptions,
     stop: &'a AtomicBool,
     outs: BTreeMap<usize, Out>,
-    clock: Option<ros2_client::Publisher<Clock>>,
+    /// `--clock`: the /clock writer and its tick period.
+    clock: Option<(ros2_client::Publisher<Clock>, Duration)>,
     /// The bag time played at the start of each pass, ns.
     t0_ns: u64,
     failed: u64,
@@ -478,10 +482,10 @@ impl Playback<'_> {
         ticks: &mut u64,
         until: Instant,
     ) -> bool {
-        let (Some(hz), Some(c)) = (self.opts.clock_hz, self.clock.as_ref()) else {
+        let Some((c, period)) = self.clock.as_ref() else {
             return true;
         };
-        let period = Duration::from_secs_f64(1.0 / hz);
+        let period = *period;
         loop {
             let due = pass_start + period * u32::try_from(*ticks).unwrap_or(u32::MAX);
             if due > until {
