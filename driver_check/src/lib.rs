@@ -13,7 +13,11 @@
 //!
 //! Every check gives a [`Finding`] with a [`Verdict`] and the measured figure.
 
+pub mod contract;
+pub mod exciter;
+pub mod fit;
 pub mod names;
+pub mod response;
 pub mod stats;
 pub mod timing;
 pub mod values;

@@ -1,0 +1,323 @@
+//! The excitation: small, bounded commands, one joint at a time, decided sample by sample (the
+//! shape of the laws: a plain struct with a step method, time passed in as samples, no clock).
+//!
+//! 1. **Settle**: 0 V until the arm rests (every |q̇| below `rest_velocity_radps` for 0.1 s) or
+//!    `rest_timeout_s` passes (an arm under gravity moves at 0 V); its posture then is the one
+//!    excited around.
+//! 2. **Hold**: for `hold_s`, a proportional-derivative hold of both joints at that posture
+//!    (`hold_gain_v_per_rad`, `hold_damping_v_s_per_rad`), until gravity is carried.
+//! 3. **Excite joint 0, then joint 1**, `excite_s` each: a square wave of ±`excite_v` with
+//!    segment lengths drawn from a fixed sequence (5-30 samples), on top of the hold; each segment is published after a
+//!    wait cycling through [`OFFSETS`] (× σ) after its sample arrived, so that a delay that
+//!    follows the publication (`on_arrival`) shows.
+//! 4. **Watchdog**: one command held for `watchdog_hold_s` (the hold of that moment plus
+//!    `excite_v` on joint 0), then nothing published for `watchdog_listen_s`: the driver should
+//!    go to 0 V within its ~0.1 s watchdog.
+//! 5. **Done**: 0 V.
+//!
+//! Every command is clipped to ±`max_voltage_v`. From the first excitation sample on, a joint
+//! farther than `max_travel_rad` from the posture or faster than `max_velocity_radps` aborts at
+//! once: 0 V from that sample on (the shell exits non-zero).
+
+use serde::Serialize;
+
+/// The publication waits, × σ, cycled per segment.
+pub const OFFSETS: [f64; 4] = [0.0, 0.1, 0.2, 0.3];
+/// Samples at rest that count as resting.
+const REST_SAMPLES: usize = 100;
+
+/// The excitation's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ExciteSettings {
+    pub sigma_s: f64,
+    /// No command exceeds this, V.
+    pub max_voltage_v: f64,
+    /// The square wave's amplitude, V.
+    pub excite_v: f64,
+    pub hold_gain_v_per_rad: f64,
+    pub hold_damping_v_s_per_rad: f64,
+    pub hold_s: f64,
+    pub max_travel_rad: f64,
+    pub max_velocity_radps: f64,
+    pub rest_velocity_radps: f64,
+    pub rest_timeout_s: f64,
+    /// Per joint, s.
+    pub excite_s: f64,
+    pub watchdog_hold_s: f64,
+    pub watchdog_listen_s: f64,
+}
+
+impl ExciteSettings {
+    /// Defaults for a period σ and a command bound.
+    pub fn new(sigma_s: f64, max_voltage_v: f64) -> Self {
+        ExciteSettings {
+            sigma_s,
+            max_voltage_v,
+            excite_v: (0.5 * max_voltage_v).min(2.0),
+            hold_gain_v_per_rad: 400.0,
+            hold_damping_v_s_per_rad: 5.0,
+            hold_s: 1.0,
+            max_travel_rad: 0.2,
+            max_velocity_radps: 1.0,
+            rest_velocity_radps: 0.02,
+            rest_timeout_s: 2.0,
+            excite_s: 3.0,
+            watchdog_hold_s: 0.2,
+            watchdog_listen_s: 0.5,
+        }
+    }
+
+    fn samples(&self, s: f64) -> usize {
+        (s / self.sigma_s).round().max(1.0) as usize
+    }
+}
+
+/// Where the excitation is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    Settle,
+    Hold,
+    Excite(usize),
+    WatchdogHold,
+    Silence,
+    Done,
+    Aborted,
+}
+
+/// What to do with one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// The command to publish, V, or `None`: publish nothing.
+    pub command_v: Option<[f64; 2]>,
+    /// How long after the sample arrived to publish it, s.
+    pub offset_s: f64,
+}
+
+/// One sample and what was done with it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    pub phase: Phase,
+    pub q_rad: [f64; 2],
+    pub qdot_radps: [f64; 2],
+    pub step: Step,
+}
+
+/// The excitation's state.
+#[derive(Debug, Clone)]
+pub struct Exciter {
+    s: ExciteSettings,
+    phase: Phase,
+    in_phase: usize,
+    resting: usize,
+    posture_rad: [f64; 2],
+    did_not_rest: bool,
+    segment_left: usize,
+    segment: usize,
+    level_v: f64,
+    seed: u64,
+    held_v: [f64; 2],
+    abort: Option<String>,
+    log: Vec<Row>,
+}
+
+impl Exciter {
+    /// An excitation with these settings (checked by the caller).
+    pub fn new(s: ExciteSettings) -> Self {
+        Exciter {
+            s,
+            phase: Phase::Settle,
+            in_phase: 0,
+            resting: 0,
+            posture_rad: [0.0; 2],
+            did_not_rest: false,
+            segment_left: 0,
+            segment: 0,
+            level_v: 0.0,
+            seed: 0x9E37_79B9_7F4A_7C15,
+            held_v: [0.0; 2],
+            abort: None,
+            log: Vec::new(),
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Why it aborted, if it did.
+    pub fn abort_reason(&self) -> Option<&str> {
+        self.abort.as_deref()
+    }
+
+    /// The posture excited around, and whether the arm never came to rest before it.
+    pub fn posture(&self) -> ([f64; 2], bool) {
+        (self.posture_rad, self.did_not_rest)
+    }
+
+    /// Every sample so far.
+    pub fn log(&self) -> &[Row] {
+        &self.log
+    }
+
+    pub fn settings(&self) -> &ExciteSettings {
+        &self.s
+    }
+
+    /// The command for the newest sample.
+    pub fn step(&mut self, q_rad: [f64; 2], qdot_radps: [f64; 2]) -> Step {
+        let step = self.decide(q_rad, qdot_radps);
+        self.log.push(Row {
+            phase: self.phase,
+            q_rad,
+            qdot_radps,
+            step,
+        });
+        step
+    }
+
+    fn zero() -> Step {
+        Step {
+            command_v: Some([0.0; 2]),
+            offset_s: 0.0,
+        }
+    }
+
+    fn enter(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.in_phase = 0;
+    }
+
+    fn decide(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        if !matches!(self.phase, Phase::Settle | Phase::Done | Phase::Aborted) {
+            if let Some(why) = self.crossed(q, qdot) {
+                self.abort = Some(why);
+                self.enter(Phase::Aborted);
+            }
+        }
+        self.in_phase += 1;
+        match self.phase {
+            Phase::Settle => self.settle(q, qdot),
+            Phase::Hold => self.hold_phase(q, qdot),
+            Phase::Excite(j) => self.excite(j, q, qdot),
+            Phase::WatchdogHold => self.watchdog_hold(q, qdot),
+            Phase::Silence => self.silence(),
+            Phase::Done | Phase::Aborted => Self::zero(),
+        }
+    }
+
+    fn crossed(&self, q: [f64; 2], qdot: [f64; 2]) -> Option<String> {
+        (0..2).find_map(|j| {
+            let travel = (q[j] - self.posture_rad[j]).abs();
+            if travel.is_nan() || travel > self.s.max_travel_rad {
+                Some(format!(
+                    "joint {j} moved {travel:.4} rad from the posture (limit --max-travel-rad {})",
+                    self.s.max_travel_rad
+                ))
+            } else if qdot[j].is_nan() || qdot[j].abs() > self.s.max_velocity_radps {
+                Some(format!(
+                    "joint {j} reached {:.4} rad/s (limit --max-velocity-radps {})",
+                    qdot[j], self.s.max_velocity_radps
+                ))
+            } else {
+                None
+            }
+        })
+    }
+
+    fn settle(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        let still = qdot.iter().all(|v| v.abs() < self.s.rest_velocity_radps);
+        self.resting = if still { self.resting + 1 } else { 0 };
+        let timed_out = self.in_phase >= self.s.samples(self.s.rest_timeout_s);
+        if self.resting >= REST_SAMPLES || timed_out {
+            self.did_not_rest = self.resting < REST_SAMPLES;
+            self.posture_rad = q;
+            self.enter(Phase::Hold);
+        }
+        Self::zero()
+    }
+
+    fn hold(&self, q: [f64; 2], qdot: [f64; 2]) -> [f64; 2] {
+        [0, 1].map(|j| {
+            -self.s.hold_gain_v_per_rad * (q[j] - self.posture_rad[j])
+                - self.s.hold_damping_v_s_per_rad * qdot[j]
+        })
+    }
+
+    fn hold_phase(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        if self.in_phase >= self.s.samples(self.s.hold_s) {
+            self.enter(Phase::Excite(0));
+        }
+        Step {
+            command_v: Some(self.clip(self.hold(q, qdot))),
+            offset_s: 0.0,
+        }
+    }
+
+    fn clip(&self, v: [f64; 2]) -> [f64; 2] {
+        let m = self.s.max_voltage_v;
+        v.map(|x| if x.is_finite() { x.clamp(-m, m) } else { 0.0 })
+    }
+
+    /// The next segment length, 5-30 samples (xorshift64: the same sequence every run).
+    fn next_length(&mut self) -> usize {
+        self.seed ^= self.seed << 13;
+        self.seed ^= self.seed >> 7;
+        self.seed ^= self.seed << 17;
+        5 + (self.seed % 26) as usize
+    }
+
+    fn excite(&mut self, j: usize, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        if self.segment_left == 0 {
+            self.segment_left = self.next_length();
+            self.segment += 1;
+            self.level_v = if self.segment.is_multiple_of(2) {
+                self.s.excite_v
+            } else {
+                -self.s.excite_v
+            };
+        }
+        self.segment_left -= 1;
+        let mut v = self.hold(q, qdot);
+        v[j] += self.level_v;
+        let offset_s = OFFSETS[self.segment % OFFSETS.len()] * self.s.sigma_s;
+        let step = Step {
+            command_v: Some(self.clip(v)),
+            offset_s,
+        };
+        if self.in_phase >= self.s.samples(self.s.excite_s) {
+            self.segment_left = 0;
+            self.enter(if j == 0 {
+                Phase::Excite(1)
+            } else {
+                Phase::WatchdogHold
+            });
+        }
+        step
+    }
+
+    fn watchdog_hold(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        if self.in_phase == 1 {
+            let mut v = self.hold(q, qdot);
+            v[0] += self.s.excite_v;
+            self.held_v = self.clip(v);
+        }
+        if self.in_phase >= self.s.samples(self.s.watchdog_hold_s) {
+            self.enter(Phase::Silence);
+        }
+        Step {
+            command_v: Some(self.held_v),
+            offset_s: 0.0,
+        }
+    }
+
+    fn silence(&mut self) -> Step {
+        if self.in_phase >= self.s.samples(self.s.watchdog_listen_s) {
+            self.enter(Phase::Done);
+        }
+        Step {
+            command_v: None,
+            offset_s: 0.0,
+        }
+    }
+}
