@@ -185,6 +185,15 @@ fn evaluate(
     })
 }
 
+/// The residual sum of squares of `y` over one window after its own state, bias and coupling
+/// to `other` are taken out.
+pub fn window_rss(lags: &Lags, sigma_s: f64, y: &[f64], other: &[f64]) -> f64 {
+    let zeros = vec![0.0; y.len()];
+    WindowSums::new(lags, sigma_s, y, &zeros, other)
+        .projected()
+        .map_or(f64::INFINITY, |p| p.0)
+}
+
 /// The residual sum of squares of `trace` for one (timing, delay, lags), over all windows.
 pub fn cost(trace: &Trace, timing: Timing, delay_s: f64, lags: &Lags) -> Option<(f64, f64)> {
     let all = windows(trace);

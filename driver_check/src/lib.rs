@@ -14,6 +14,7 @@
 //! Every check gives a [`Finding`] with a [`Verdict`] and the measured figure.
 
 pub mod contract;
+pub mod excited;
 pub mod exciter;
 pub mod fit;
 pub mod names;

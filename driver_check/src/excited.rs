@@ -1,0 +1,363 @@
+//! What an excitation ([`crate::exciter`]) says about a driver: per joint its actuation
+//! contract and delay ([`crate::contract`]) and its motor response against the controller's
+//! nominal model; the watchdog; each a [`Finding`].
+//!
+//! **The motor model as the law sees it.** The law's nominal model is the motors alone (eq.
+//! 9-18); in joint coordinates it has an input gain b̂ = r̂K̂_m/(Ĵ_mR̂) (joint acceleration per
+//! volt) and a steady-state speed per volt ĝ = r̂K̂_m/(R̂B̂_m + K̂_mK̂_b). The excitation measures
+//! g and b = g/τ_m of the motor *with the arm it carries*, so b ≤ b̂ even for exact motor data:
+//! J_eff = r̂K̂_m/(R̂ b) is the rotor inertia plus the arm's, reflected. The time-delay estimate
+//! fails when Ĵ_m is too large against what it drives; the studies (docs/STUDIES.md,
+//! "Nominal-model error", `nominal_scale.yaml`) found on the paper's arm that RODR holds for
+//! Ĵ_m up to 0.95 × 1.78 J_m and breaks from 0.95 × 3.16 J_m, and on that arm this check
+//! measures J_eff = 9.36 J_m (joint 1) and 11.3 J_m (joint 2) (`excite_lockstep.rs`): hence
+//! the limits [`INERTIA_HOLDS`] (0.150) and [`INERTIA_BREAKS`] (0.266) on Ĵ_m/J_eff (the
+//! stricter joint's) and [`INERTIA_LOW`] (0.057). They are the paper arm's; on another arm
+//! they are the best evidence there is, not a proof. The check does
+//! not replace the data-sheet values by fitted ones: it says which field looks wrong.
+//!
+//! **The armature.** The studies found RODR settles for L/R below 0.875σ and not above ~1.03σ
+//! ("Armature inductance"): τ_e is a warning from [`TAU_E_WARN`]σ, a failure from σ.
+
+use serde::Serialize;
+
+use crate::contract::{measure, JointResponse, Mode};
+use crate::exciter::{Exciter, Phase, Row};
+use crate::fit::Trace;
+use crate::response::{forced, Lags};
+use crate::{Finding, Verdict};
+
+/// The studies' nominal Ĵ_m is 0.95 × scale × J_m; RODR held up to this scale...
+const STUDY_HOLDS_SCALE: f64 = 1.78;
+/// ...broke from this one...
+const STUDY_BREAKS_SCALE: f64 = 3.16;
+/// ...and degraded slowly below this one.
+const STUDY_LOW_SCALE: f64 = 0.56;
+/// J_eff/J_m this check measures on the paper's arm: joint 1 9.36, joint 2 11.3
+/// (`excite_lockstep.rs`; the limits take the stricter joint for the upper, the other for the
+/// lower).
+const PAPER_JEFF_OVER_JM: [f64; 2] = [9.36, 11.3];
+/// Ĵ_m/J_eff up to which the studies saw RODR hold.
+pub const INERTIA_HOLDS: f64 = 0.95 * STUDY_HOLDS_SCALE / PAPER_JEFF_OVER_JM[1];
+/// Ĵ_m/J_eff from which the studies saw RODR break.
+pub const INERTIA_BREAKS: f64 = 0.95 * STUDY_BREAKS_SCALE / PAPER_JEFF_OVER_JM[1];
+/// Ĵ_m/J_eff below which the studies saw RODR degrade.
+pub const INERTIA_LOW: f64 = 0.95 * STUDY_LOW_SCALE / PAPER_JEFF_OVER_JM[0];
+/// τ_e/σ from which the armature is a warning.
+pub const TAU_E_WARN: f64 = 0.75;
+/// The contract's watchdog, s, and the most this check accepts, s.
+pub const WATCHDOG_S: f64 = 0.1;
+const WATCHDOG_MAX_S: f64 = 0.15;
+
+/// The controller's nominal motor fields for one joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NominalJoint {
+    pub resistance_ohm: f64,
+    pub torque_constant: f64,
+    pub back_emf: f64,
+    pub rotor_inertia: f64,
+    pub rotor_damping: f64,
+    pub gear_ratio: f64,
+}
+
+impl NominalJoint {
+    /// b̂, rad/s² per V.
+    pub fn input_gain(&self) -> f64 {
+        self.gear_ratio * self.torque_constant / (self.rotor_inertia * self.resistance_ohm)
+    }
+
+    /// ĝ, rad/s per V.
+    pub fn speed_per_volt(&self) -> f64 {
+        self.gear_ratio * self.torque_constant
+            / (self.resistance_ohm * self.rotor_damping + self.torque_constant * self.back_emf)
+    }
+}
+
+/// The motor model's comparison for one joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MotorCheck {
+    /// g / ĝ.
+    pub speed_ratio: f64,
+    /// J_eff, kg·m² (motor side).
+    pub j_eff_kgm2: f64,
+    /// Ĵ_m / J_eff.
+    pub inertia_ratio: f64,
+    pub tau_e_s: f64,
+}
+
+/// Everything measured by one excitation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Excited {
+    pub joints: [Option<JointResponse>; 2],
+    pub motors: [Option<MotorCheck>; 2],
+    /// From the last command published to the driver's 0 V, s (`None`: not seen).
+    pub watchdog_s: Option<f64>,
+    pub findings: Vec<Finding>,
+}
+
+fn trace_columns(rows: &[Row], joint: usize) -> [Vec<f64>; 4] {
+    let mut c: [Vec<f64>; 4] = Default::default();
+    for r in rows.iter().filter(|r| r.phase == Phase::Excite(joint)) {
+        c[0].push(r.qdot_radps[joint]);
+        c[1].push(r.qdot_radps[1 - joint]);
+        c[2].push(r.step.command_v.map_or(0.0, |v| v[joint]));
+        c[3].push(r.step.offset_s);
+    }
+    c
+}
+
+/// One joint's contract and response from the excitation's log.
+pub fn joint_response(ex: &Exciter, joint: usize) -> Option<JointResponse> {
+    let [omega, other, u, offset] = trace_columns(ex.log(), joint);
+    let trace = Trace {
+        sigma_s: ex.settings().sigma_s,
+        omega: &omega,
+        other_omega: &other,
+        u: &u,
+        offset_s: &offset,
+    };
+    measure(&trace, ex.settings().excite_v)
+}
+
+/// The motor comparison of a measured response against the nominal fields.
+pub fn motor_check(r: &JointResponse, nominal: &NominalJoint) -> MotorCheck {
+    let b = r.gain_radps_per_v / r.tau_m_s;
+    let j_eff = nominal.gear_ratio * nominal.torque_constant / (nominal.resistance_ohm * b);
+    MotorCheck {
+        speed_ratio: r.gain_radps_per_v / nominal.speed_per_volt(),
+        j_eff_kgm2: j_eff,
+        inertia_ratio: nominal.rotor_inertia / j_eff,
+        tau_e_s: r.tau_e_s,
+    }
+}
+
+/// When the driver went to 0 V after the last command, from joint 1's response (the held
+/// command carries the excitation's voltage on it), s after that command's sample.
+pub fn watchdog(ex: &Exciter, response: &JointResponse) -> Option<f64> {
+    let rows: Vec<&Row> = ex
+        .log()
+        .iter()
+        .filter(|r| matches!(r.phase, Phase::WatchdogHold | Phase::Silence))
+        .collect();
+    let last = rows.iter().rposition(|r| r.step.command_v.is_some())?;
+    let held = rows[last].step.command_v.map_or(0.0, |v| v[0]);
+    let from = last.saturating_sub(50);
+    let y: Vec<f64> = rows[from..].iter().map(|r| r.qdot_radps[0]).collect();
+    let other: Vec<f64> = rows[from..].iter().map(|r| r.qdot_radps[1]).collect();
+    let lags = Lags {
+        tau_e_s: response.tau_e_s,
+        tau_m_s: response.tau_m_s,
+    };
+    let s = ex.settings().sigma_s;
+    let rss_if_off_at = |k_off: usize| {
+        let u: Vec<f64> = (0..y.len())
+            .map(|k| if k < k_off { held } else { 0.0 })
+            .collect();
+        let w = forced(&lags, s, &u, |_| 0.0);
+        let r: Vec<f64> = y
+            .iter()
+            .zip(&w)
+            .map(|(y, w)| y - response.gain_radps_per_v * w)
+            .collect();
+        crate::fit::window_rss(&lags, s, &r, &other)
+    };
+    let never = rss_if_off_at(y.len());
+    let first = last - from + 1;
+    let (k, best) = (first..y.len())
+        .map(|k| (k, rss_if_off_at(k)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    // A watchdog explains the response far better than a held command.
+    (best < 0.25 * never).then(|| (k - (last - from)) as f64 * s)
+}
+
+fn ms(x: f64) -> String {
+    format!("{:.3} ms", x * 1e3)
+}
+
+/// The paper's law on an `on_arrival` driver only if a command acts within this (README), s.
+pub const ON_ARRIVAL_MAX_S: f64 = 0.00015;
+
+fn contract_finding(j: usize, r: &JointResponse) -> Finding {
+    let d = r.delays.map_or(String::new(), |d| {
+        format!(
+            "delay p50 {} / p99 {} / max {} over {} commands",
+            ms(d.p50),
+            ms(d.p99),
+            ms(d.max),
+            d.n
+        )
+    });
+    let figure = format!(
+        "joint {}: {}: {d}; one command resolved to ±{} (fit: fixed {:.3e}, arrival {:.3e})",
+        j + 1,
+        r.mode.name(),
+        ms(r.resolution_s),
+        r.rss_fixed,
+        r.rss_arrival
+    );
+    let verdict = match r.mode {
+        Mode::Unclear => Verdict::Warn,
+        Mode::OnArrival if r.delay_s > ON_ARRIVAL_MAX_S => Verdict::Warn,
+        _ => Verdict::Pass,
+    };
+    Finding::new("actuation", verdict, figure)
+}
+
+fn motor_findings(j: usize, m: &MotorCheck, sigma_s: f64) -> Vec<Finding> {
+    let inertia = m.inertia_ratio;
+    let (v, what) = if inertia >= INERTIA_BREAKS {
+        (
+            Verdict::Fail,
+            "nominal.rotor_inertia is too large for what the motor drives: the studies' break",
+        )
+    } else if inertia > INERTIA_HOLDS {
+        (
+            Verdict::Warn,
+            "nominal.rotor_inertia is beyond where the studies saw the law hold",
+        )
+    } else if inertia < INERTIA_LOW {
+        (
+            Verdict::Warn,
+            "nominal.rotor_inertia is small: the studies saw the law degrade slowly below",
+        )
+    } else {
+        (Verdict::Pass, "within the studies' window")
+    };
+    let inertia_f = Finding::new(
+        "motor_inertia",
+        v,
+        format!(
+            "joint {}: J_eff {:.3e} kg·m² (rotor and arm), nominal Ĵ_m/J_eff {:.3} (window {INERTIA_LOW:.3}-{INERTIA_HOLDS:.3}, break {INERTIA_BREAKS:.3}): {what}",
+            j + 1,
+            m.j_eff_kgm2,
+            inertia
+        ),
+    );
+    let speed_v = if (0.5..=2.0).contains(&m.speed_ratio) {
+        Verdict::Pass
+    } else {
+        Verdict::Warn
+    };
+    let speed_f = Finding::new(
+        "motor_speed",
+        speed_v,
+        format!(
+            "joint {}: speed per volt {:.3} × the nominal model's (beyond 0.5-2: check back_emf, resistance_ohm, rotor_damping, gear_ratio)",
+            j + 1,
+            m.speed_ratio
+        ),
+    );
+    let te = m.tau_e_s / sigma_s;
+    let te_v = if te >= 1.0 {
+        Verdict::Fail
+    } else if te >= TAU_E_WARN {
+        Verdict::Warn
+    } else {
+        Verdict::Pass
+    };
+    let te_f = Finding::new(
+        "armature",
+        te_v,
+        format!(
+            "joint {}: electrical time constant {} = {te:.2}σ (the studies: RODR settles below 0.875σ, not above ~1.03σ)",
+            j + 1,
+            ms(m.tau_e_s)
+        ),
+    );
+    vec![inertia_f, speed_f, te_f]
+}
+
+fn watchdog_finding(w: Option<f64>) -> Finding {
+    match w {
+        Some(t) if t <= WATCHDOG_MAX_S => Finding::new(
+            "watchdog",
+            Verdict::Pass,
+            format!(
+                "0 V {} after the last command (contract ~{WATCHDOG_S} s)",
+                ms(t)
+            ),
+        ),
+        Some(t) => Finding::new(
+            "watchdog",
+            Verdict::Warn,
+            format!(
+                "0 V only {} after the last command (contract ~{WATCHDOG_S} s)",
+                ms(t)
+            ),
+        ),
+        None => Finding::new(
+            "watchdog",
+            Verdict::Fail,
+            "the driver kept the last command while none came (no watchdog within the silence)"
+                .to_owned(),
+        ),
+    }
+}
+
+/// Everything an excitation measured, against the nominal fields of both joints.
+pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
+    let s = ex.settings().sigma_s;
+    let mut findings = Vec::new();
+    if let Some(why) = ex.abort_reason() {
+        findings.push(Finding::new(
+            "excitation",
+            Verdict::Fail,
+            format!("aborted: {why}"),
+        ));
+    }
+    let (_, did_not_rest) = ex.posture();
+    if did_not_rest {
+        findings.push(Finding::new(
+            "rest",
+            Verdict::Warn,
+            format!(
+                "the arm did not come to rest at 0 V within {} s (gravity?): excited around where it was",
+                ex.settings().rest_timeout_s
+            ),
+        ));
+    }
+    let joints = [joint_response(ex, 0), joint_response(ex, 1)];
+    let mut motors = [None, None];
+    for (j, r) in joints.iter().enumerate() {
+        match r {
+            Some(r) => {
+                findings.push(contract_finding(j, r));
+                let m = motor_check(r, &nominal[j]);
+                findings.extend(motor_findings(j, &m, s));
+                motors[j] = Some(m);
+            }
+            None if ex.abort_reason().is_none() => findings.push(Finding::new(
+                "actuation",
+                Verdict::Fail,
+                format!("joint {}: the response could not be fitted", j + 1),
+            )),
+            None => {}
+        }
+    }
+    let watchdog_s = match (&joints[0], ex.phase()) {
+        (Some(r), Phase::Done) => watchdog(ex, r),
+        _ => None,
+    };
+    if ex.phase() == Phase::Done {
+        findings.push(watchdog_finding(watchdog_s));
+    }
+    if let (Some(a), Some(b)) = (&joints[0], &joints[1]) {
+        if a.mode != b.mode {
+            findings.push(Finding::new(
+                "actuation",
+                Verdict::Warn,
+                format!(
+                    "the joints disagree: {} and {}",
+                    a.mode.name(),
+                    b.mode.name()
+                ),
+            ));
+        }
+    }
+    Excited {
+        joints,
+        motors,
+        watchdog_s,
+        findings,
+    }
+}
