@@ -24,7 +24,6 @@ use serde::Serialize;
 use crate::contract::{measure, JointResponse, Mode};
 use crate::exciter::{Exciter, Phase, Row};
 use crate::fit::Trace;
-use crate::response::{forced, Lags};
 use crate::{Finding, Verdict};
 
 /// The studies' nominal Ĵ_m is 0.95 × scale × J_m; RODR held up to this scale...
@@ -132,7 +131,9 @@ pub fn motor_check(r: &JointResponse, nominal: &NominalJoint) -> MotorCheck {
 }
 
 /// When the driver went to 0 V after the last command, from joint 1's response (the held
-/// command carries the excitation's voltage on it), s after that command's sample.
+/// command carries the excitation's voltage on it), s after that command's sample: the first
+/// silent sample whose acceleration jumps by a fifth of what dropping the held voltage would
+/// (g·V/τ_m, from the fit) and beyond 5× the acceleration noise while the command was held.
 pub fn watchdog(ex: &Exciter, response: &JointResponse) -> Option<f64> {
     let rows: Vec<&Row> = ex
         .log()
@@ -141,33 +142,17 @@ pub fn watchdog(ex: &Exciter, response: &JointResponse) -> Option<f64> {
         .collect();
     let last = rows.iter().rposition(|r| r.step.command_v.is_some())?;
     let held = rows[last].step.command_v.map_or(0.0, |v| v[0]);
-    let from = last.saturating_sub(50);
-    let y: Vec<f64> = rows[from..].iter().map(|r| r.qdot_radps[0]).collect();
-    let other: Vec<f64> = rows[from..].iter().map(|r| r.qdot_radps[1]).collect();
-    let lags = Lags {
-        tau_e_s: response.tau_e_s,
-        tau_m_s: response.tau_m_s,
-    };
+    let w: Vec<f64> = rows.iter().map(|r| r.qdot_radps[0]).collect();
+    let jerk = |k: usize| (w[k + 1] - 2.0 * w[k] + w[k - 1]).abs();
     let s = ex.settings().sigma_s;
-    let rss_if_off_at = |k_off: usize| {
-        let u: Vec<f64> = (0..y.len())
-            .map(|k| if k < k_off { held } else { 0.0 })
-            .collect();
-        let w = forced(&lags, s, &u, |_| 0.0);
-        let r: Vec<f64> = y
-            .iter()
-            .zip(&w)
-            .map(|(y, w)| y - response.gain_radps_per_v * w)
-            .collect();
-        crate::fit::window_rss(&lags, s, &r, &other)
-    };
-    let never = rss_if_off_at(y.len());
-    let first = last - from + 1;
-    let (k, best) = (first..y.len())
-        .map(|k| (k, rss_if_off_at(k)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))?;
-    // A watchdog explains the response far better than a held command.
-    (best < 0.25 * never).then(|| (k - (last - from)) as f64 * s)
+    let expected = (response.gain_radps_per_v * held / response.tau_m_s * s).abs();
+    let mut quiet: Vec<f64> = (last.saturating_sub(100).max(1)..last).map(jerk).collect();
+    quiet.sort_by(f64::total_cmp);
+    let noise = quiet.get(quiet.len() * 9 / 10).copied().unwrap_or(0.0);
+    let threshold = (0.2 * expected).max(5.0 * noise);
+    (last + 1..w.len().saturating_sub(1))
+        .find(|&k| jerk(k) > threshold)
+        .map(|k| (k - last) as f64 * s)
 }
 
 fn ms(x: f64) -> String {

@@ -321,3 +321,21 @@ impl Exciter {
         }
     }
 }
+
+/// The log as CSV: one row per sample (`command` empty where nothing was published).
+pub fn csv(rows: &[Row]) -> String {
+    let mut out = String::from("phase,q1_rad,q2_rad,qdot1_radps,qdot2_radps,v1,v2,wait_s\n");
+    for r in rows {
+        let (v1, v2) = r
+            .step
+            .command_v
+            .map_or((String::new(), String::new()), |v| {
+                (v[0].to_string(), v[1].to_string())
+            });
+        out.push_str(&format!(
+            "{:?},{},{},{},{},{v1},{v2},{}\n",
+            r.phase, r.q_rad[0], r.q_rad[1], r.qdot_radps[0], r.qdot_radps[1], r.step.offset_s
+        ));
+    }
+    out
+}

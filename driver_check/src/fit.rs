@@ -185,15 +185,6 @@ fn evaluate(
     })
 }
 
-/// The residual sum of squares of `y` over one window after its own state, bias and coupling
-/// to `other` are taken out.
-pub fn window_rss(lags: &Lags, sigma_s: f64, y: &[f64], other: &[f64]) -> f64 {
-    let zeros = vec![0.0; y.len()];
-    WindowSums::new(lags, sigma_s, y, &zeros, other)
-        .projected()
-        .map_or(f64::INFINITY, |p| p.0)
-}
-
 /// The residual sum of squares of `trace` for one (timing, delay, lags), over all windows.
 pub fn cost(trace: &Trace, timing: Timing, delay_s: f64, lags: &Lags) -> Option<(f64, f64)> {
     let all = windows(trace);
@@ -257,7 +248,15 @@ fn search(
     // Refinement: Nelder-Mead in (d/σ, ln τ_e, ln τ_m): the delay and τ_e trade off along a
     // narrow valley that a search along one coordinate at a time does not follow.
     let to = |x: [f64; 3]| [x[0] / s, x[1].ln(), x[2].ln()];
-    let from = |y: [f64; 3]| [(y[0] * s).clamp(0.0, DELAY_MAX * s), y[1].exp(), y[2].exp()];
+    // The box holds in the refinement too: the cascade is symmetric in its two lags, and a
+    // slow "τ_e" would be the mechanical lag's twin.
+    let from = |y: [f64; 3]| {
+        [
+            (y[0] * s).clamp(0.0, DELAY_MAX * s),
+            y[1].exp().clamp(TAU_E.0 * s, TAU_E.1 * s),
+            y[2].exp().clamp(TAU_M.0 * s, TAU_M.1 * s),
+        ]
+    };
     from(nelder_mead(to(best), [0.05, 0.3, 0.3], |y| cost(from(y))))
 }
 

@@ -18,6 +18,7 @@ pub mod excited;
 pub mod exciter;
 pub mod fit;
 pub mod names;
+pub mod params_file;
 pub mod response;
 pub mod stats;
 pub mod timing;
@@ -60,7 +61,7 @@ pub struct Finding {
 }
 
 impl Finding {
-    fn new(check: &'static str, verdict: Verdict, detail: String) -> Self {
+    pub fn new(check: &'static str, verdict: Verdict, detail: String) -> Self {
         Finding {
             check,
             verdict,

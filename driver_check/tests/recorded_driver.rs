@@ -121,7 +121,8 @@ fn a_correct_driver_passes_and_each_fault_is_named() {
         );
     }
     // The controller's σ is 2 ms but the driver runs at 1 kHz.
-    let (code, j, _) = check(&good, &["--sigma", "0.002"]);
+    let slow = params_file(&d, "slow.yaml", "sigma_s: 0.002");
+    let (code, j, _) = check(&good, &["--params-file", &slow]);
     assert_eq!(code, 2);
     assert!(
         failed_checks(&j).iter().any(|f| f.starts_with("period")),
@@ -134,9 +135,13 @@ fn bad_input_exits_2_naming_the_problem() {
     let d = dir();
     let good = d.join("input.mcap");
     write_driver(&good, Fault::None);
+    let negative = params_file(&d, "negative.yaml", "sigma_s: -1.0");
+    let one_joint = params_file(&d, "one.yaml", "joint_names: [a]");
+    let missing = d.join("none.yaml").display().to_string();
     for (args, word) in [
-        (vec!["--sigma=-1"], "--sigma -1"),
-        (vec!["--joint-names", "a"], "two names"),
+        (vec!["--params-file", &negative], "sigma_s"),
+        (vec!["--params-file", &one_joint], "joint_names"),
+        (vec!["--params-file", &missing], "none.yaml"),
         (vec!["--topic", "/nothing"], "no topic /nothing"),
     ] {
         let (code, _, err) = check(&good, &args);
@@ -151,4 +156,44 @@ fn bad_input_exits_2_naming_the_problem() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
+    // Live-mode arguments are checked before the domain is joined: nothing is sent (these run
+    // outside the loopback namespace, so a DDS participant here would be a bug).
+    let limit = params_file(&d, "limit.yaml", "voltage_limit_v: 24.0");
+    for (args, word) in [
+        (
+            vec!["--excite", "--max-voltage", "30", "--params-file", &limit],
+            "--max-voltage 30",
+        ),
+        (
+            vec!["--excite", "--max-voltage", "nan"],
+            "--max-voltage NaN",
+        ),
+        (vec!["--listen-s", "0"], "--listen-s 0"),
+        (
+            vec!["--excite", "--max-travel-rad=-1"],
+            "--max-travel-rad -1",
+        ),
+        (
+            vec!["--write-params", "/nonexistent/dir/x.yaml"],
+            "no directory",
+        ),
+        (vec!["--bag", "x", "--excite"], "cannot be used"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_rodr-driver-check"))
+            .args(&args)
+            .env("ROS_DOMAIN_ID", "231")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(word), "{args:?}: {err}");
+    }
+}
+
+/// A controller params file with `body` (one line) under its section.
+fn params_file(d: &std::path::Path, name: &str, body: &str) -> String {
+    let p = d.join(name);
+    let text = format!("rodr_controller:\n  ros__parameters:\n    {body}\n");
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
 }
