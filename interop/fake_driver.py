@@ -56,6 +56,13 @@ def parse_args(argv):
     p.add_argument("--inject", choices=["none", "nan", "wrong-names", "wrong-count", "backwards", "freeze"],
                    default="none", help=f"after every {INJECT_EVERY}th sample, also send a bad one "
                    f"(freeze: then repeat the last message, same stamp, for {FREEZE_SAMPLES} samples)")
+    p.add_argument("--fault", choices=["none", "other-clock", "deg-per-s", "sign-flip", "other-velocity"],
+                   default="none",
+                   help="a driver bug on every sample: other-clock = stamps from CLOCK_MONOTONIC (time since "
+                   "boot) instead of the system clock; deg-per-s = velocity in degrees per second; "
+                   "sign-flip = velocity negated; other-velocity = each joint reports the other's velocity")
+    p.add_argument("--reliability", choices=["reliable", "best_effort"], default="reliable",
+                   help="the joint_states writer's reliability (default reliable)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     p.add_argument("--log-commands", metavar="FILE", help="write 't,v1,v2' per received command")
     p.add_argument("--wait-subscriber", type=float, default=10.0, metavar="S",
@@ -83,6 +90,17 @@ def parse_args(argv):
     return a
 
 
+def with_fault(fault: str, dq):
+    """The velocity as a driver with `fault` reports it."""
+    if fault == "deg-per-s":
+        return [math.degrees(x) for x in dq]
+    if fault == "sign-flip":
+        return [-x for x in dq]
+    if fault == "other-velocity":
+        return [dq[1], dq[0]]
+    return list(dq)
+
+
 def stamp_of(ns: int) -> rt.Time:
     return rt.Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -108,7 +126,8 @@ def main(argv=None) -> int:
         dp = ddsutil.participant()
     except ddsutil.UsageError as e:
         ddsutil.die(f"fake_driver: {e}", 2)
-    state_writer = DataWriter(dp, Topic(dp, "rt/joint_states", rt.JointState), qos=ddsutil.qos())
+    state_writer = DataWriter(dp, Topic(dp, "rt/joint_states", rt.JointState),
+                              qos=ddsutil.qos(reliability=a.reliability))
     cmd_reader = DataReader(dp, Topic(dp, "rt/motor_voltages", rt.Float64MultiArray), qos=ddsutil.qos())
     ws = WaitSet(dp)
     ws.attach(ReadCondition(cmd_reader, SampleState.Any | ViewState.Any | InstanceState.Any))
@@ -201,8 +220,8 @@ def main(argv=None) -> int:
             st["samples_sent"] += 1
             st["injected_sent"] += 1
             return
-        q, dq = plant.q(), plant.dq()
-        ns = time.time_ns() if a.stamp == "ros" else 0
+        q, dq = plant.q(), with_fault(a.fault, plant.dq())
+        ns = (time.monotonic_ns() if a.fault == "other-clock" else time.time_ns()) if a.stamp == "ros" else 0
         msg = rt.JointState(header=rt.Header(stamp=stamp_of(ns), frame_id=""),
                             name=list(a.names), position=q, velocity=dq, effort=[])
         publish(msg)

@@ -10,9 +10,9 @@
 //! fails when Ĵ_m is too large against what it drives; the studies (docs/STUDIES.md,
 //! "Nominal-model error", `nominal_scale.yaml`) found on the paper's arm that RODR holds for
 //! Ĵ_m up to 0.95 × 1.78 J_m and breaks from 0.95 × 3.16 J_m, and on that arm this check
-//! measures J_eff = 9.36 J_m (joint 1) and 11.3 J_m (joint 2) (`excite_lockstep.rs`): hence
-//! the limits [`INERTIA_HOLDS`] (0.150) and [`INERTIA_BREAKS`] (0.266) on Ĵ_m/J_eff (the
-//! stricter joint's) and [`INERTIA_LOW`] (0.057). They are the paper arm's; on another arm
+//! measures J_eff = 10.65 J_m (joint 1) and 10.24 J_m (joint 2) (`excite_lockstep.rs`): hence
+//! the limits [`INERTIA_HOLDS`] (0.159) and [`INERTIA_BREAKS`] (0.282) on Ĵ_m/J_eff (the
+//! stricter joint's) and [`INERTIA_LOW`] (0.052). They are the paper arm's; on another arm
 //! they are the best evidence there is, not a proof. The check does
 //! not replace the data-sheet values by fitted ones: it says which field looks wrong.
 //!
@@ -22,7 +22,7 @@
 use serde::Serialize;
 
 use crate::contract::{measure, JointResponse, Mode};
-use crate::exciter::{Exciter, Phase, Row};
+use crate::exciter::{Exciter, Phase, Row, Wiring};
 use crate::fit::Trace;
 use crate::{Finding, Verdict};
 
@@ -32,16 +32,16 @@ const STUDY_HOLDS_SCALE: f64 = 1.78;
 const STUDY_BREAKS_SCALE: f64 = 3.16;
 /// ...and degraded slowly below this one.
 const STUDY_LOW_SCALE: f64 = 0.56;
-/// J_eff/J_m this check measures on the paper's arm: joint 1 9.36, joint 2 11.3
-/// (`excite_lockstep.rs`; the limits take the stricter joint for the upper, the other for the
-/// lower).
-const PAPER_JEFF_OVER_JM: [f64; 2] = [9.36, 11.3];
+/// J_eff/J_m this check measures on the paper's arm: joint 1 10.65, joint 2 10.24
+/// (`excite_lockstep.rs`, a fixed 0.6 ms driver; the limits take the stricter joint: the larger
+/// ratio for the upper, the smaller for the lower).
+const PAPER_JEFF_OVER_JM: [f64; 2] = [10.65, 10.24];
 /// Ĵ_m/J_eff up to which the studies saw RODR hold.
-pub const INERTIA_HOLDS: f64 = 0.95 * STUDY_HOLDS_SCALE / PAPER_JEFF_OVER_JM[1];
+pub const INERTIA_HOLDS: f64 = 0.95 * STUDY_HOLDS_SCALE / PAPER_JEFF_OVER_JM[0];
 /// Ĵ_m/J_eff from which the studies saw RODR break.
-pub const INERTIA_BREAKS: f64 = 0.95 * STUDY_BREAKS_SCALE / PAPER_JEFF_OVER_JM[1];
+pub const INERTIA_BREAKS: f64 = 0.95 * STUDY_BREAKS_SCALE / PAPER_JEFF_OVER_JM[0];
 /// Ĵ_m/J_eff below which the studies saw RODR degrade.
-pub const INERTIA_LOW: f64 = 0.95 * STUDY_LOW_SCALE / PAPER_JEFF_OVER_JM[0];
+pub const INERTIA_LOW: f64 = 0.95 * STUDY_LOW_SCALE / PAPER_JEFF_OVER_JM[1];
 /// τ_e/σ from which the armature is a warning.
 pub const TAU_E_WARN: f64 = 0.75;
 /// The contract's watchdog, s, and the most this check accepts, s.
@@ -94,9 +94,15 @@ pub struct Excited {
     pub findings: Vec<Finding>,
 }
 
-fn trace_columns(rows: &[Row], joint: usize) -> [Vec<f64>; 4] {
-    let mut c: [Vec<f64>; 4] = Default::default();
-    for r in rows.iter().filter(|r| r.phase == Phase::Excite(joint)) {
+fn trace_columns(rows: &[Row], joint: usize) -> [Vec<f64>; 5] {
+    let mut c: [Vec<f64>; 5] = Default::default();
+    let rows: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.phase == Phase::Excite(joint))
+        .collect();
+    let t0 = rows.first().map_or(0.0, |r| r.t_s);
+    for r in rows {
+        c[4].push(r.t_s - t0);
         c[0].push(r.qdot_radps[joint]);
         c[1].push(r.qdot_radps[1 - joint]);
         c[2].push(r.step.command_v.map_or(0.0, |v| v[joint]));
@@ -107,9 +113,10 @@ fn trace_columns(rows: &[Row], joint: usize) -> [Vec<f64>; 4] {
 
 /// One joint's contract and response from the excitation's log.
 pub fn joint_response(ex: &Exciter, joint: usize) -> Option<JointResponse> {
-    let [omega, other, u, offset] = trace_columns(ex.log(), joint);
+    let [omega, other, u, offset, t] = trace_columns(ex.log(), joint);
     let trace = Trace {
         sigma_s: ex.settings().sigma_s,
+        t_s: &t,
         omega: &omega,
         other_omega: &other,
         u: &u,
@@ -146,13 +153,14 @@ pub fn watchdog(ex: &Exciter, response: &JointResponse) -> Option<f64> {
     let jerk = |k: usize| (w[k + 1] - 2.0 * w[k] + w[k - 1]).abs();
     let s = ex.settings().sigma_s;
     let expected = (response.gain_radps_per_v * held / response.tau_m_s * s).abs();
+    // One row per answered sample: the first jump's instant from its stamp.
     let mut quiet: Vec<f64> = (last.saturating_sub(100).max(1)..last).map(jerk).collect();
     quiet.sort_by(f64::total_cmp);
     let noise = quiet.get(quiet.len() * 9 / 10).copied().unwrap_or(0.0);
     let threshold = (0.2 * expected).max(5.0 * noise);
     (last + 1..w.len().saturating_sub(1))
         .find(|&k| jerk(k) > threshold)
-        .map(|k| (k - last) as f64 * s)
+        .map(|k| rows[k].t_s - rows[last].t_s)
 }
 
 fn ms(x: f64) -> String {
@@ -279,6 +287,59 @@ fn watchdog_finding(w: Option<f64>) -> Finding {
     }
 }
 
+/// The probes' finding ([`crate::exciter`]): the response matrix, and what is wrong with it.
+fn wiring_finding(w: &Wiring) -> Finding {
+    match w.fault() {
+        Some(why) => Finding::new("wiring", Verdict::Fail, why),
+        None => Finding::new(
+            "wiring",
+            Verdict::Pass,
+            format!(
+                "each joint's command moves it forward: W = [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]] rad/s per V, det {:.3e} > 0",
+                w.w[0][0], w.w[0][1], w.w[1][0], w.w[1][1], w.det()
+            ),
+        ),
+    }
+}
+
+/// Samples skipped above this fraction are a warning.
+const SKIPPED_WARN: f64 = 0.01;
+
+/// How many samples the check answered during the excitation and how many it skipped (a stamp
+/// gap of more than 1.5σ: the sample was superseded before the check read it, as it would be
+/// for a controller on this host). The fit works from the stamps, so a gap shifts nothing; many
+/// say the host is too loaded for σ.
+fn samples_finding(ex: &Exciter) -> Finding {
+    let s = ex.settings().sigma_s;
+    let t: Vec<f64> = ex
+        .log()
+        .iter()
+        .filter(|r| r.phase != Phase::Settle)
+        .map(|r| r.t_s)
+        .collect();
+    let skipped: usize = t
+        .windows(2)
+        .map(|w| ((w[1] - w[0]) / s).round() as i64 - 1)
+        .filter(|&m| m > 0)
+        .map(|m| m as usize)
+        .sum();
+    let share = skipped as f64 / (t.len() + skipped).max(1) as f64;
+    let verdict = if share > SKIPPED_WARN {
+        Verdict::Warn
+    } else {
+        Verdict::Pass
+    };
+    Finding::new(
+        "samples",
+        verdict,
+        format!(
+            "answered {} samples, skipped {skipped} ({:.1} %): the fit takes each sample's stamp",
+            t.len(),
+            100.0 * share
+        ),
+    )
+}
+
 /// Everything an excitation measured, against the nominal fields of both joints.
 pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
     let s = ex.settings().sigma_s;
@@ -300,6 +361,10 @@ pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
                 ex.settings().rest_timeout_s
             ),
         ));
+    }
+    findings.push(samples_finding(ex));
+    if let Some(w) = ex.wiring() {
+        findings.push(wiring_finding(&w));
     }
     let joints = [joint_response(ex, 0), joint_response(ex, 1)];
     let mut motors = [None, None];

@@ -1,19 +1,28 @@
 //! The excitation: small, bounded commands, one joint at a time, decided sample by sample (the
-//! shape of the laws: a plain struct with a step method, time passed in as samples, no clock).
+//! shape of the laws: a plain struct with a step method, each sample's stamp passed in, no
+//! clock read). Phases last a number of answered samples; the stamps are kept for the fit.
 //!
 //! 1. **Settle**: 0 V until the arm rests (every |q̇| below `rest_velocity_radps` for 0.1 s) or
 //!    `rest_timeout_s` passes (an arm under gravity moves at 0 V); its posture then is the one
 //!    excited around.
-//! 2. **Hold**: for `hold_s`, a proportional-derivative hold of both joints at that posture
+//! 2. **Probe joint 0, then joint 1** (before any feedback: a driver wired otherwise than the
+//!    controller assumes would turn the hold into a runaway): open loop, +`excite_v` on the one
+//!    joint for `probe_s`, −`excite_v` as long, then 0 V as long. Each joint's velocity change
+//!    over the first half less that over the second (a constant drift, gravity, cancels) gives
+//!    the response matrix W (joint i's response to joint j's command, rad/s per V). The arm's
+//!    inverse inertia is symmetric positive definite, so a driver wired as assumed has W_jj > 0
+//!    and det W > 0; swapped names, commands on the other motor or a reversed motor break one,
+//!    and the excitation stops there (0 V). See [`Wiring`].
+//! 3. **Hold**: for `hold_s`, a proportional-derivative hold of both joints at that posture
 //!    (`hold_gain_v_per_rad`, `hold_damping_v_s_per_rad`), until gravity is carried.
-//! 3. **Excite joint 0, then joint 1**, `excite_s` each: a square wave of ±`excite_v` with
+//! 4. **Excite joint 0, then joint 1**, `excite_s` each: a square wave of ±`excite_v` with
 //!    segment lengths drawn from a fixed sequence (5-30 samples), on top of the hold; each segment is published after a
 //!    wait cycling through [`OFFSETS`] (× σ) after its sample arrived, so that a delay that
 //!    follows the publication (`on_arrival`) shows.
-//! 4. **Watchdog**: one command held for `watchdog_hold_s` (the hold of that moment plus
+//! 5. **Watchdog**: one command held for `watchdog_hold_s` (the hold of that moment plus
 //!    `excite_v` on joint 0), then nothing published for `watchdog_listen_s`: the driver should
 //!    go to 0 V within its ~0.1 s watchdog.
-//! 5. **Done**: 0 V.
+//! 6. **Done**: 0 V.
 //!
 //! Every command is clipped to ±`max_voltage_v`. From the first excitation sample on, a joint
 //! farther than `max_travel_rad` from the posture or faster than `max_velocity_radps` aborts at
@@ -22,7 +31,7 @@
 use serde::Serialize;
 
 /// The publication waits, × σ, cycled per segment.
-pub const OFFSETS: [f64; 4] = [0.0, 0.1, 0.2, 0.3];
+pub const OFFSETS: [f64; 4] = [0.0, 0.05, 0.1, 0.15];
 /// Samples at rest that count as resting.
 const REST_SAMPLES: usize = 100;
 
@@ -37,6 +46,8 @@ pub struct ExciteSettings {
     pub hold_gain_v_per_rad: f64,
     pub hold_damping_v_s_per_rad: f64,
     pub hold_s: f64,
+    /// Each of the probe's three parts, s.
+    pub probe_s: f64,
     pub max_travel_rad: f64,
     pub max_velocity_radps: f64,
     pub rest_velocity_radps: f64,
@@ -57,6 +68,7 @@ impl ExciteSettings {
             hold_gain_v_per_rad: 400.0,
             hold_damping_v_s_per_rad: 5.0,
             hold_s: 1.0,
+            probe_s: 0.01,
             max_travel_rad: 0.2,
             max_velocity_radps: 1.0,
             rest_velocity_radps: 0.02,
@@ -77,6 +89,7 @@ impl ExciteSettings {
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     Settle,
+    Probe(usize),
     Hold,
     Excite(usize),
     WatchdogHold,
@@ -98,6 +111,8 @@ pub struct Step {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Row {
     pub phase: Phase,
+    /// The sample's stamp, s (from any origin: only differences are used).
+    pub t_s: f64,
     pub q_rad: [f64; 2],
     pub qdot_radps: [f64; 2],
     pub step: Step,
@@ -117,6 +132,9 @@ pub struct Exciter {
     level_v: f64,
     seed: u64,
     held_v: [f64; 2],
+    /// The log index of each probe's first command.
+    probe_start: [usize; 2],
+    wiring: Option<Wiring>,
     abort: Option<String>,
     log: Vec<Row>,
 }
@@ -136,6 +154,8 @@ impl Exciter {
             level_v: 0.0,
             seed: 0x9E37_79B9_7F4A_7C15,
             held_v: [0.0; 2],
+            probe_start: [0; 2],
+            wiring: None,
             abort: None,
             log: Vec::new(),
         }
@@ -155,6 +175,11 @@ impl Exciter {
         (self.posture_rad, self.did_not_rest)
     }
 
+    /// The probes' response matrix, once both ran.
+    pub fn wiring(&self) -> Option<Wiring> {
+        self.wiring
+    }
+
     /// Every sample so far.
     pub fn log(&self) -> &[Row] {
         &self.log
@@ -164,11 +189,12 @@ impl Exciter {
         &self.s
     }
 
-    /// The command for the newest sample.
-    pub fn step(&mut self, q_rad: [f64; 2], qdot_radps: [f64; 2]) -> Step {
+    /// The command for the newest sample, stamped `t_s`.
+    pub fn step(&mut self, t_s: f64, q_rad: [f64; 2], qdot_radps: [f64; 2]) -> Step {
         let step = self.decide(q_rad, qdot_radps);
         self.log.push(Row {
             phase: self.phase,
+            t_s,
             q_rad,
             qdot_radps,
             step,
@@ -198,6 +224,7 @@ impl Exciter {
         self.in_phase += 1;
         match self.phase {
             Phase::Settle => self.settle(q, qdot),
+            Phase::Probe(j) => self.probe(j),
             Phase::Hold => self.hold_phase(q, qdot),
             Phase::Excite(j) => self.excite(j, q, qdot),
             Phase::WatchdogHold => self.watchdog_hold(q, qdot),
@@ -232,9 +259,50 @@ impl Exciter {
         if self.resting >= REST_SAMPLES || timed_out {
             self.did_not_rest = self.resting < REST_SAMPLES;
             self.posture_rad = q;
-            self.enter(Phase::Hold);
+            self.enter(Phase::Probe(0));
         }
         Self::zero()
+    }
+
+    fn probe(&mut self, j: usize) -> Step {
+        let n = self.s.samples(self.s.probe_s);
+        let k = self.in_phase - 1;
+        if k == 0 {
+            self.probe_start[j] = self.log.len();
+        }
+        let mut v = [0.0; 2];
+        v[j] = match k / n {
+            0 => self.s.excite_v,
+            1 => -self.s.excite_v,
+            _ => 0.0,
+        };
+        if k + 1 >= 3 * n {
+            if j == 0 {
+                self.enter(Phase::Probe(1));
+            } else {
+                self.end_probes(n);
+            }
+        }
+        Step {
+            command_v: Some(self.clip(v)),
+            offset_s: 0.0,
+        }
+    }
+
+    fn end_probes(&mut self, n: usize) {
+        let w = Wiring::from_probes(&self.log, self.probe_start, n, self.s.excite_v);
+        self.wiring = w;
+        match w.map(|w| w.fault()) {
+            Some(None) => self.enter(Phase::Hold),
+            Some(Some(why)) => {
+                self.abort = Some(format!("wiring: {why}"));
+                self.enter(Phase::Aborted);
+            }
+            None => {
+                self.abort = Some("wiring: the probes' samples are missing".to_owned());
+                self.enter(Phase::Aborted);
+            }
+        }
     }
 
     fn hold(&self, q: [f64; 2], qdot: [f64; 2]) -> [f64; 2] {
@@ -322,9 +390,62 @@ impl Exciter {
     }
 }
 
+/// The probe's response is read this many samples after each part starts (the actuation
+/// delay and the armature's lag).
+const PROBE_LAG: usize = 2;
+
+/// The probes' response matrix: `w[i][j]`, joint i's velocity response to joint j's command,
+/// rad/s per V.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Wiring {
+    pub w: [[f64; 2]; 2],
+}
+
+impl Wiring {
+    /// From the probes that started at log rows `start`, parts of `n` samples at ±`v`.
+    fn from_probes(log: &[Row], start: [usize; 2], n: usize, v: f64) -> Option<Wiring> {
+        let mut w = [[0.0; 2]; 2];
+        for (j, &s) in start.iter().enumerate() {
+            let at = |m: usize| log.get(s + m * n + PROBE_LAG).map(|r| r.qdot_radps);
+            let (a, b, c) = (at(0)?, at(1)?, at(2)?);
+            for i in 0..2 {
+                w[i][j] = ((b[i] - a[i]) - (c[i] - b[i])) / (2.0 * v);
+            }
+        }
+        Some(Wiring { w })
+    }
+
+    pub fn det(&self) -> f64 {
+        self.w[0][0] * self.w[1][1] - self.w[0][1] * self.w[1][0]
+    }
+
+    /// What is wrong with the wiring, if anything.
+    pub fn fault(&self) -> Option<String> {
+        let w = &self.w;
+        let figure = format!(
+            "W = [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]] rad/s per V (row: joint moved, column: joint commanded), det {:.3e}",
+            w[0][0], w[0][1], w[1][0], w[1][1], self.det()
+        );
+        if !w.iter().flatten().all(|x| x.is_finite()) {
+            return Some(format!("{figure}: not finite"));
+        }
+        if self.det() <= 0.0 {
+            return Some(format!(
+                "{figure}: det W <= 0, as with the joint names swapped, commands applied to the other motor or one motor's sign reversed"
+            ));
+        }
+        (0..2).find(|&j| w[j][j] <= 0.0).map(|j| {
+            format!(
+                "{figure}: a positive voltage on joint {} drives it backwards (both motors' signs reversed?)",
+                j + 1
+            )
+        })
+    }
+}
+
 /// The log as CSV: one row per sample (`command` empty where nothing was published).
 pub fn csv(rows: &[Row]) -> String {
-    let mut out = String::from("phase,q1_rad,q2_rad,qdot1_radps,qdot2_radps,v1,v2,wait_s\n");
+    let mut out = String::from("phase,t_s,q1_rad,q2_rad,qdot1_radps,qdot2_radps,v1,v2,wait_s\n");
     for r in rows {
         let (v1, v2) = r
             .step
@@ -333,8 +454,14 @@ pub fn csv(rows: &[Row]) -> String {
                 (v[0].to_string(), v[1].to_string())
             });
         out.push_str(&format!(
-            "{:?},{},{},{},{},{v1},{v2},{}\n",
-            r.phase, r.q_rad[0], r.q_rad[1], r.qdot_radps[0], r.qdot_radps[1], r.step.offset_s
+            "{:?},{},{},{},{},{},{v1},{v2},{}\n",
+            r.phase,
+            r.t_s,
+            r.q_rad[0],
+            r.q_rad[1],
+            r.qdot_radps[0],
+            r.qdot_radps[1],
+            r.step.offset_s
         ));
     }
     out

@@ -29,10 +29,13 @@ const MIN_WINDOWS: usize = 10;
 /// Samples after a switch that [`switch_delays`] reads.
 const SWITCH_SAMPLES: usize = 4;
 
-/// One joint's excitation: consecutive samples (no gap) σ apart.
+/// One joint's excitation: the samples the check answered, in order.
 #[derive(Debug, Clone, Copy)]
 pub struct Trace<'a> {
+    /// The driver's period (the scale of the search), s.
     pub sigma_s: f64,
+    /// t_k, sample k's stamp from the trace's start, s.
+    pub t_s: &'a [f64],
     /// ω_k, the joint's velocity at sample k, rad/s.
     pub omega: &'a [f64],
     /// The other joint's velocity at sample k, rad/s (its motion reaches this joint through
@@ -94,7 +97,7 @@ struct WindowSums {
 }
 
 impl WindowSums {
-    fn new(lags: &Lags, sigma_s: f64, y: &[f64], yu: &[f64], other: &[f64]) -> Self {
+    fn new(lags: &Lags, t_s: &[f64], y: &[f64], yu: &[f64], other: &[f64]) -> Self {
         let mut s = WindowSums {
             gram: Matrix4::zeros(),
             ly: Vector4::zeros(),
@@ -104,8 +107,9 @@ impl WindowSums {
             uu: 0.0,
         };
         let o0 = other.first().copied().unwrap_or(0.0);
-        for (j, ((&y, &u), &o)) in y.iter().zip(yu).zip(other).enumerate() {
-            let t = j as f64 * sigma_s;
+        let t0 = t_s.first().copied().unwrap_or(0.0);
+        for (((&y, &u), &o), &tk) in y.iter().zip(yu).zip(other).zip(t_s) {
+            let t = tk - t0;
             let w = lags.from_omega(t);
             let l = Vector4::new(lags.from_z(t), w, 1.0 - w, o - o0);
             s.gram += l * l.transpose();
@@ -155,7 +159,7 @@ fn evaluate(
     if !(lags.tau_e_s > 0.0 && lags.tau_m_s > lags.tau_e_s * 1.2) {
         return None;
     }
-    let yu = forced(lags, trace.sigma_s, trace.u, |k| match timing {
+    let yu = forced(lags, trace.t_s, trace.u, |k| match timing {
         Timing::Fixed => p,
         Timing::Arrival => p + trace.offset_s.get(k).copied().unwrap_or(0.0),
     });
@@ -163,7 +167,8 @@ fn evaluate(
     let (mut py, mut pu) = (0.0, 0.0);
     for (i, w) in windows.iter().enumerate() {
         let (y, u) = (&trace.omega[w.clone()], &yu[w.clone()]);
-        let s = WindowSums::new(lags, trace.sigma_s, y, u, &trace.other_omega[w.clone()]);
+        let other = &trace.other_omega[w.clone()];
+        let s = WindowSums::new(lags, &trace.t_s[w.clone()], y, u, other);
         let (yy, uy, uu) = s.projected()?;
         py += uy;
         pu += uu;
@@ -194,7 +199,7 @@ pub fn cost(trace: &Trace, timing: Timing, delay_s: f64, lags: &Lags) -> Option<
 /// The windows: one per voltage switch (a change of at least half the largest change), from
 /// [`BEFORE_SWITCH`] samples before it to [`BEFORE_SWITCH`] after the next one.
 pub fn windows(trace: &Trace) -> Vec<Range<usize>> {
-    let n = trace.omega.len().min(trace.u.len());
+    let n = trace.omega.len().min(trace.u.len()).min(trace.t_s.len());
     let step = |k: usize| (trace.u[k] - trace.u[k - 1]).abs();
     let largest = (1..n).map(step).fold(0.0, f64::max);
     let switches: Vec<usize> = (1..n)
@@ -216,6 +221,23 @@ fn log_grid(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
     (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
 }
 
+/// The share of windows the search's cost leaves out (the worst fitting).
+const TRIMMED: f64 = 0.1;
+
+/// The residual sum of squares without the [`TRIMMED`] share of windows that fit worst per
+/// sample: a disturbance jump inside a window fits no lags, and left in it would pull the
+/// search into a wrong minimum (two slow lags that smear the jump).
+fn trimmed(e: &Eval, windows: &[Range<usize>]) -> f64 {
+    let mut per: Vec<(f64, f64)> = e
+        .per_window
+        .iter()
+        .map(|&(w, rss)| (rss / windows[w].len().max(1) as f64, rss))
+        .collect();
+    per.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let keep = per.len() - (TRIMMED * per.len() as f64).floor() as usize;
+    per[..keep].iter().map(|x| x.1).sum()
+}
+
 fn search(
     trace: &Trace,
     timing: Timing,
@@ -228,7 +250,8 @@ fn search(
             tau_e_s: x[1],
             tau_m_s: x[2],
         };
-        evaluate(trace, timing, x[0], &lags, windows).map_or(f64::INFINITY, |e| e.rss)
+        evaluate(trace, timing, x[0], &lags, windows)
+            .map_or(f64::INFINITY, |e| trimmed(&e, windows))
     };
     let mut best = start.unwrap_or([0.0, s, 10.0 * s]);
     if start.is_none() {
@@ -346,17 +369,16 @@ pub fn fit(trace: &Trace, timing: Timing) -> Option<Fit> {
 /// The fitted model's velocity at each sample of the kept windows (NaN elsewhere).
 pub fn predicted(trace: &Trace, fit: &Fit) -> Vec<f64> {
     let n = trace.omega.len();
-    let yu = forced(&fit.lags, trace.sigma_s, trace.u, |k| {
-        fit.delay_of(trace, k)
-    });
+    let yu = forced(&fit.lags, trace.t_s, trace.u, |k| fit.delay_of(trace, k));
     let mut out = vec![f64::NAN; n];
     for w in &fit.windows {
         let u: Vec<f64> = yu[w.clone()].iter().map(|x| x * fit.gain).collect();
         let other = &trace.other_omega[w.clone()];
-        let s = WindowSums::new(&fit.lags, trace.sigma_s, &trace.omega[w.clone()], &u, other);
+        let t_w = &trace.t_s[w.clone()];
+        let s = WindowSums::new(&fit.lags, t_w, &trace.omega[w.clone()], &u, other);
         let theta = s.local(1.0);
         for (j, k) in w.clone().enumerate() {
-            let t = j as f64 * trace.sigma_s;
+            let t = t_w[j] - t_w[0];
             let o = fit.lags.from_omega(t);
             out[k] = u[j]
                 + theta[0] * fit.lags.from_z(t)
@@ -398,7 +420,7 @@ pub fn switch_delays(trace: &Trace, fit: &Fit, min_step_v: f64) -> Vec<SwitchDel
             r.iter()
                 .enumerate()
                 .map(|(i, r)| {
-                    let t = (i + 1) as f64 * s;
+                    let t = trace.t_s[k + i + 1] - trace.t_s[k];
                     let moved = fit.lags.step(t - d - delta) - fit.lags.step(t - d);
                     (r - fit.gain * du * moved).powi(2)
                 })

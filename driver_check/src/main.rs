@@ -65,7 +65,8 @@ struct Args {
     /// The joint-state topic in the bag.
     #[arg(long, default_value = "/joint_states")]
     topic: String,
-    /// Write the excitation's samples and commands to this CSV (phase, q, q̇, command, wait).
+    /// Write the excitation's samples and commands to this CSV (phase, stamp, q, q̇, command,
+    /// wait).
     #[arg(long)]
     excitation_csv: Option<PathBuf>,
     /// No progress on stderr.
@@ -130,7 +131,7 @@ fn run(args: &Args) -> Result<u8, String> {
     if let Some(bag) = &args.bag {
         let samples = read_bag(bag, &args.topic)?;
         let findings = listen_findings(&samples, &c.params.joint_names, c.params.sigma_s);
-        report(args, &findings, samples.len());
+        report(args, &findings, samples.len(), None);
         return Ok(exit_status(&findings) as u8);
     }
     let listen = seconds("listen-s", args.listen_s, 3600.0)?;
@@ -171,7 +172,7 @@ fn run(args: &Args) -> Result<u8, String> {
             excited = Some(e);
         }
     }
-    report(args, &findings, samples.len());
+    report(args, &findings, samples.len(), excited.as_ref());
     if let Some(path) = &args.write_params {
         write_params(path, &c, &found, &samples, excited.as_ref())?;
     }
@@ -210,12 +211,13 @@ fn ended_finding(ended: Option<Ended>) -> Option<Finding> {
     Some(Finding::new("excitation", Verdict::Fail, detail))
 }
 
-fn report(args: &Args, findings: &[Finding], samples: usize) {
+fn report(args: &Args, findings: &[Finding], samples: usize, excited: Option<&Excited>) {
     if args.json {
         let line = serde_json::json!({
             "verdict": overall(findings),
             "samples": samples,
             "findings": findings,
+            "excited": excited,
         });
         println!("{line}");
     } else {

@@ -5,10 +5,12 @@
 //!
 //! τ_e ż = g·u(t) − z,   τ_m ω̇ = z − ω + b,
 //!
-//! with u(t) the command in force at t. Command k (the answer to sample k, taken at t_k = kσ)
+//! with u(t) the command in force at t. Command k (the answer to sample k, taken at t_k)
 //! acts from t_k + d_k (the actuation delay) until the next one acts. The response is linear in
 //! g, in the initial (z, ω) and in b, so a fit searches only (d, τ_e, τ_m) and solves the rest
-//! ([`crate::fit`]). Everything is in the samples' own time: t_k = kσ from the trace's start.
+//! ([`crate::fit`]). Everything is in the samples' own time: t_k is sample k's stamp, from the
+//! trace's start (σ apart for a driver that keeps its period; a sample the check did not answer
+//! leaves a gap of 2σ, and the command before it stays in force over both).
 
 /// The two lags, s (τ_e < τ_m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,21 +58,22 @@ impl Lags {
     }
 }
 
-/// The velocity at each sample of the response from rest to the commands `u` (unit gain),
-/// command k acting from kσ + `delay_s(k)`, 0 before command 0 acts.
-/// Delays lie in [0, 2σ) and do not let a command act before the previous one.
-pub fn forced(lags: &Lags, sigma_s: f64, u: &[f64], delay_s: impl Fn(usize) -> f64) -> Vec<f64> {
-    let mut out = Vec::with_capacity(u.len());
+/// The velocity at each sample instant `t_s` of the response from rest to the commands `u`
+/// (unit gain), command k acting from t_k + `delay_s(k)`, 0 before command 0 acts. A command
+/// does not act before the previous one.
+pub fn forced(lags: &Lags, t_s: &[f64], u: &[f64], delay_s: impl Fn(usize) -> f64) -> Vec<f64> {
+    let n = u.len().min(t_s.len());
+    let mut out = Vec::with_capacity(n);
     let mut x = [0.0, 0.0];
     let mut in_force = 0.0;
     // The next command to act and when (s from the trace's start).
     let mut next = 0usize;
-    let acts = |j: usize| j as f64 * sigma_s + delay_s(j);
-    for k in 0..u.len() {
+    let acts = |j: usize| t_s[j] + delay_s(j);
+    for k in 0..n {
         out.push(x[1]);
-        let end = (k + 1) as f64 * sigma_s;
-        let mut t = k as f64 * sigma_s;
-        while next < u.len() && acts(next) < end {
+        let Some(&end) = t_s.get(k + 1) else { break };
+        let mut t = t_s[k];
+        while next < n && acts(next) < end {
             let at = acts(next).max(t);
             x = lags.hold(x, in_force, at - t);
             t = at;
@@ -80,6 +83,11 @@ pub fn forced(lags: &Lags, sigma_s: f64, u: &[f64], delay_s: impl Fn(usize) -> f
         x = lags.hold(x, in_force, end - t);
     }
     out
+}
+
+/// Sample instants σ apart from 0, s.
+pub fn regular_instants(sigma_s: f64, n: usize) -> Vec<f64> {
+    (0..n).map(|k| k as f64 * sigma_s).collect()
 }
 
 #[cfg(test)]
@@ -98,7 +106,7 @@ mod tests {
         assert!((LAGS.step(0.2) - 1.0).abs() < 1e-9);
         // The forced response to a step held from rest is the step response.
         let u = vec![1.0; 50];
-        let w = forced(&LAGS, 0.001, &u, |_| 0.0003);
+        let w = forced(&LAGS, &regular_instants(0.001, 50), &u, |_| 0.0003);
         for (k, w) in w.iter().enumerate() {
             let t = k as f64 * 0.001 - 0.0003;
             assert!((w - LAGS.step(t)).abs() < 1e-12, "k {k}: {w}");
@@ -110,7 +118,7 @@ mod tests {
         let mut u = vec![0.0; 40];
         u[10..].fill(2.0);
         for d in [0.0, 0.0004, 0.001, 0.0013] {
-            let w = forced(&LAGS, 0.001, &u, |_| d);
+            let w = forced(&LAGS, &regular_instants(0.001, 40), &u, |_| d);
             for (k, w) in w.iter().enumerate() {
                 let want = 2.0 * LAGS.step(k as f64 * 0.001 - 0.010 - d);
                 assert!((w - want).abs() < 1e-12, "d {d} k {k}: {w} vs {want}");
@@ -121,5 +129,28 @@ mod tests {
         assert_eq!(LAGS.from_omega(0.0), 1.0);
         let x = LAGS.hold([1.0, 0.0], 0.0, 0.003);
         assert!((x[1] - LAGS.from_z(0.003)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_skipped_sample_keeps_the_command_before_it_in_force() {
+        // Regular samples where command 17 repeats command 16, against the same run with
+        // sample 17 missing (the check did not answer it): the same velocities at the rest.
+        let mut u: Vec<f64> = (0..40)
+            .map(|k| if (k / 5) % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        u[17] = u[16];
+        let t = regular_instants(0.001, 40);
+        let full = forced(&LAGS, &t, &u, |_| 0.0006);
+        let keep = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .enumerate()
+                .filter(|(k, _)| *k != 17)
+                .map(|(_, x)| *x)
+                .collect()
+        };
+        let gapped = forced(&LAGS, &keep(&t), &keep(&u), |_| 0.0006);
+        for (a, b) in keep(&full).iter().zip(&gapped) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
     }
 }

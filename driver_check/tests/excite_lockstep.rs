@@ -3,10 +3,9 @@
 //! to 10 µs), the paper's ±4 V disturbance on.
 
 use arm_plant_sim::{ArmPlant, PlantParams};
-use driver_check::contract::{measure, Mode};
-use driver_check::excited::{analyse, Excited, NominalJoint};
+use driver_check::contract::Mode;
+use driver_check::excited::{analyse, joint_response, Excited, NominalJoint};
 use driver_check::exciter::{ExciteSettings, Exciter, Phase};
-use driver_check::fit::Trace;
 use driver_check::Verdict;
 use nalgebra::Vector2;
 
@@ -36,20 +35,34 @@ fn acts_after_s(driver: Driver, arrival_s: f64) -> f64 {
     }
 }
 
-fn run(driver: Driver) -> Exciter {
-    run_with(driver, |_| {})
-}
-
-fn run_with(driver: Driver, change: impl Fn(&mut PlantParams)) -> Exciter {
-    run_full(driver, Some(WATCHDOG_SAMPLES), 1.0, change)
-}
-
-fn run_full(
+/// How the emulated driver and the check's host behave.
+struct Setup {
     driver: Driver,
+    /// 0 V after this many samples without a command.
     watchdog: Option<usize>,
-    sign: f64,
-    change: impl Fn(&mut PlantParams),
-) -> Exciter {
+    /// From this sample on the driver applies the voltages reversed (0: wired reversed).
+    reversed_from: Option<usize>,
+    /// The check answers no sample k with `skipped(k)` (its host was late: the sample was
+    /// superseded before it read it); the driver holds the command before.
+    skipped: fn(usize) -> bool,
+    /// The driver names joint 1's state joint 2 and the other way round (its `name` swapped);
+    /// it applies the commands as sent.
+    swapped: bool,
+}
+
+impl Setup {
+    fn of(driver: Driver) -> Self {
+        Setup {
+            driver,
+            watchdog: Some(WATCHDOG_SAMPLES),
+            reversed_from: None,
+            skipped: |_| false,
+            swapped: false,
+        }
+    }
+}
+
+fn run_full(setup: &Setup, change: impl Fn(&mut PlantParams)) -> Exciter {
     let mut params = PlantParams::default();
     change(&mut params);
     params.integrator.substeps = SUBSTEPS;
@@ -62,18 +75,29 @@ fn run_full(
     let mut silent = 0;
     for k in 0..20_000 {
         let s = plant.state();
-        let step = ex.step(s.q_rad.into(), s.qdot_radps.into());
+        let step = if (setup.skipped)(k) {
+            None
+        } else {
+            let (mut q, mut qdot): ([f64; 2], [f64; 2]) = (s.q_rad.into(), s.qdot_radps.into());
+            if setup.swapped {
+                (q, qdot) = ([q[1], q[0]], [qdot[1], qdot[0]]);
+            }
+            Some(ex.step(k as f64 * SIGMA, q, qdot))
+        };
         if matches!(ex.phase(), Phase::Done | Phase::Aborted) {
             break;
         }
-        silent = if step.command_v.is_some() {
-            0
+        let command = step.and_then(|s| s.command_v);
+        silent = if command.is_some() { 0 } else { silent + 1 };
+        let sign = if setup.reversed_from.is_some_and(|r| k >= r) {
+            -1.0
         } else {
-            silent + 1
+            1.0
         };
-        let mut now = step.command_v.map_or(before, |v| Vector2::from(v) * sign);
-        let mut d = acts_after_s(driver, latency_s(k) + step.offset_s);
-        if watchdog.is_some_and(|w| silent >= w) {
+        let mut now = command.map_or(before, |v| Vector2::from(v) * sign);
+        let offset = step.map_or(0.0, |s| s.offset_s);
+        let mut d = acts_after_s(setup.driver, latency_s(k) + offset);
+        if setup.watchdog.is_some_and(|w| silent >= w) {
             (now, d) = (Vector2::zeros(), 0.0);
         }
         let n = ((d / SIGMA) * f64::from(SUBSTEPS)).round() as u32;
@@ -84,31 +108,15 @@ fn run_full(
     ex
 }
 
-fn trace_of(ex: &Exciter, joint: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    let rows = ex.log().iter().filter(|r| r.phase == Phase::Excite(joint));
-    let mut out = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for r in rows {
-        out.0.push(r.qdot_radps[joint]);
-        out.3.push(r.qdot_radps[1 - joint]);
-        out.1.push(r.step.command_v.map_or(0.0, |v| v[joint]));
-        out.2.push(r.step.offset_s);
-    }
-    out
+fn check(driver: Driver, want: Mode, want_delay_s: f64) -> Exciter {
+    check_setup(&Setup::of(driver), want, want_delay_s)
 }
 
-fn check(driver: Driver, want: Mode, want_delay_s: f64) -> Exciter {
-    let ex = run(driver);
+fn check_setup(setup: &Setup, want: Mode, want_delay_s: f64) -> Exciter {
+    let ex = run_full(setup, |_| {});
     assert_eq!(ex.phase(), Phase::Done, "{:?}", ex.abort_reason());
     for joint in 0..2 {
-        let (w, u, o, other) = trace_of(&ex, joint);
-        let t = Trace {
-            sigma_s: SIGMA,
-            omega: &w,
-            other_omega: &other,
-            u: &u,
-            offset_s: &o,
-        };
-        let r = measure(&t, ex.settings().excite_v);
+        let r = joint_response(&ex, joint);
         let Some(r) = r else {
             panic!("joint {joint}: no fit")
         };
@@ -177,6 +185,49 @@ fn a_fixed_delay_driver_is_named_with_its_delay_its_motors_and_watchdog_pass() {
 }
 
 #[test]
+fn samples_the_check_did_not_answer_leave_the_delay_and_contract_as_they_are() {
+    // One sample in 23 and runs of three in 101 superseded before the check read them (a
+    // loaded host): the fit works from the stamps, so the gaps shift nothing.
+    let setup = Setup {
+        skipped: |k| k % 23 == 5 || k % 101 < 3,
+        ..Setup::of(Driver::Fixed(0.0004))
+    };
+    let ex = check_setup(&setup, Mode::FixedDelay, 0.0004);
+    let e = analyse(&ex, &paper_nominal(1.0));
+    let skipped: Vec<_> = e.findings.iter().filter(|f| f.check == "samples").collect();
+    assert!(
+        skipped.len() == 1 && skipped[0].detail.contains("skipped"),
+        "{:#?}",
+        e.findings
+    );
+}
+
+#[test]
+fn a_driver_with_its_joint_names_swapped_fails_the_wiring_check() {
+    let setup = Setup {
+        swapped: true,
+        ..Setup::of(Driver::Fixed(0.0006))
+    };
+    let ex = run_full(&setup, |_| {});
+    let e = analyse(&ex, &paper_nominal(1.0));
+    for f in &e.findings {
+        eprintln!("{:<5} {:<14} {}", f.verdict.name(), f.check, f.detail);
+    }
+    let wiring: Vec<_> = e.findings.iter().filter(|f| f.check == "wiring").collect();
+    assert!(
+        wiring
+            .iter()
+            .any(|f| f.verdict == Verdict::Fail && f.detail.contains("swapped")),
+        "{:#?}",
+        e.findings
+    );
+    // Stopped by the probes: the hold never ran.
+    assert_eq!(ex.phase(), Phase::Aborted);
+    assert!(!ex.log().iter().any(|r| r.phase == Phase::Hold));
+    assert_eq!(driver_check::exit_status(&e.findings), 2);
+}
+
+#[test]
 fn a_next_tick_driver_is_named() {
     check(Driver::NextTick, Mode::NextTick, SIGMA);
 }
@@ -188,7 +239,11 @@ fn an_on_arrival_driver_is_named_with_its_latency() {
 
 #[test]
 fn a_driver_without_a_watchdog_fails() {
-    let ex = run_full(Driver::Fixed(0.0006), None, 1.0, |_| {});
+    let setup = Setup {
+        watchdog: None,
+        ..Setup::of(Driver::Fixed(0.0006))
+    };
+    let ex = run_full(&setup, |_| {});
     let e = analyse(&ex, &paper_nominal(1.0));
     assert_eq!(e.watchdog_s, None);
     assert_eq!(
@@ -201,8 +256,13 @@ fn a_driver_without_a_watchdog_fails() {
 
 #[test]
 fn a_driver_that_runs_away_is_stopped_at_0_v_on_the_sample_that_crosses_the_limit() {
-    // The driver applies the voltage reversed: the hold pushes the arm away.
-    let ex = run_full(Driver::Fixed(0.0006), Some(WATCHDOG_SAMPLES), -1.0, |_| {});
+    // The driver starts applying the voltages reversed during the hold (after the probes
+    // passed): the hold pushes the arm away.
+    let setup = Setup {
+        reversed_from: Some(2500),
+        ..Setup::of(Driver::Fixed(0.0006))
+    };
+    let ex = run_full(&setup, |_| {});
     assert_eq!(ex.phase(), Phase::Aborted);
     let why = ex.abort_reason().unwrap_or_default();
     assert!(why.contains("limit"), "{why}");
@@ -230,6 +290,31 @@ fn a_driver_that_runs_away_is_stopped_at_0_v_on_the_sample_that_crosses_the_limi
     assert!(log[first..]
         .iter()
         .all(|r| r.step.command_v == Some([0.0, 0.0])));
+    let e = analyse(&ex, &paper_nominal(1.0));
+    assert_eq!(driver_check::exit_status(&e.findings), 2);
+}
+
+#[test]
+fn a_driver_wired_reversed_is_stopped_by_the_probes_before_any_feedback() {
+    let setup = Setup {
+        reversed_from: Some(0),
+        ..Setup::of(Driver::Fixed(0.0006))
+    };
+    let ex = run_full(&setup, |_| {});
+    assert_eq!(ex.phase(), Phase::Aborted);
+    let why = ex.abort_reason().unwrap_or_default();
+    assert!(
+        why.starts_with("wiring") && why.contains("reversed"),
+        "{why}"
+    );
+    // Nothing but the probes' open-loop ±V and 0 V was sent: no hold.
+    let v = ex.settings().excite_v;
+    assert!(ex.log().iter().all(|r| {
+        r.step
+            .command_v
+            .is_some_and(|c| c.iter().all(|x| *x == 0.0 || x.abs() == v))
+    }));
+    assert!(!ex.log().iter().any(|r| r.phase == Phase::Hold));
     let e = analyse(&ex, &paper_nominal(1.0));
     assert_eq!(driver_check::exit_status(&e.findings), 2);
 }

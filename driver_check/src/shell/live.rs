@@ -185,6 +185,7 @@ impl Live {
             }
         };
         let mut last_stamp = i64::MIN;
+        let mut first_stamp = None;
         let mut last_sample = Instant::now();
         let mut phase = ex.phase();
         let result = loop {
@@ -205,10 +206,12 @@ impl Live {
                 newest = Some(m);
             }
             let Some((r, at)) = newest else { continue };
-            if r.stamp_ns == last_stamp {
+            // Only newer stamps: the fit places each sample at its stamp.
+            if r.stamp_ns <= last_stamp {
                 continue;
             }
             last_stamp = r.stamp_ns;
+            let first = *first_stamp.get_or_insert(r.stamp_ns);
             last_sample = at;
             let s = match map.extract(&r.name, &r.position, &r.velocity, r.stamp_ns) {
                 Ok(s) => s,
@@ -218,7 +221,8 @@ impl Live {
                     )))
                 }
             };
-            let step = ex.step(s.q_rad, s.qdot_radps);
+            let t_s = (r.stamp_ns - first) as f64 * 1e-9;
+            let step = ex.step(t_s, s.q_rad, s.qdot_radps);
             if let Some(v) = step.command_v {
                 let due = at + Duration::from_secs_f64(step.offset_s);
                 while Instant::now() < due {

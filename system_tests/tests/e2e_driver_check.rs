@@ -1,0 +1,253 @@
+//! `rodr-driver-check --excite` against `arm_plant_sim` in real time as the driver (separate
+//! processes over DDS, in the loopback namespace), the paper's ±4 V disturbance on: in each
+//! actuation mode the check names the mode and recovers the delay within ±0.15 ms of the
+//! plant's truth, and writes a params file with that contract. A `fixed_delay` d is one only
+//! when the command arrives by then: d above the loop's sample-to-arrival p99 plus the check's
+//! waits (up to 0.15σ); a shorter d makes the driver act on arrival, and the check says so. The plant integrates with 100
+//! substeps per σ, so its own delays resolve to 10 µs.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::time::Duration;
+
+use serde_json::Value;
+use test_support::nodes as support;
+
+use support::*;
+
+/// The check's tolerance on the delay, s (the issue's).
+const TOLERANCE_S: f64 = 0.00015;
+const SIGMA_S: f64 = 0.001;
+
+/// Runs the plant with `plant_params` (`name:=value`) and the check against it; returns the
+/// check's JSON line, its exit code and the params file it wrote.
+fn check_against(
+    dir: &Path,
+    domain: u32,
+    plant_params: &[&str],
+    check_args: &[&str],
+) -> (Value, Option<i32>, String) {
+    let mut args = vec!["--ros-args", "-p", "integrator.substeps:=100"];
+    for p in plant_params {
+        args.extend(["-p", p]);
+    }
+    let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, dir);
+    let written = dir.join("written.yaml");
+    let csv = dir.join("excitation.csv");
+    let mut check_args: Vec<&str> = check_args.to_vec();
+    let (w, c) = (written.display().to_string(), csv.display().to_string());
+    check_args.extend([
+        "--excite",
+        "--json",
+        "--listen-s",
+        "2",
+        "--discovery-timeout-s",
+        "60",
+        "--write-params",
+        &w,
+        "--excitation-csv",
+        &c,
+    ]);
+    let mut check = Proc::spawn("check", &bin("rodr-driver-check"), &check_args, domain, dir);
+    let status = check.wait_watching(Duration::from_secs(180), &[&plant]);
+    plant.interrupt(Duration::from_secs(20));
+    let line = check.last_json();
+    eprintln!("{}", check.stderr());
+    for f in line["findings"].as_array().into_iter().flatten() {
+        eprintln!("{} {} {}", f["verdict"], f["check"], f["detail"]);
+    }
+    let text = std::fs::read_to_string(&written).unwrap_or_default();
+    (line, status.code(), text)
+}
+
+/// Joint j's measured mode and delay p50 (s).
+fn joint(line: &Value, j: usize) -> (String, f64) {
+    let r = &line["excited"]["joints"][j];
+    (
+        r["mode"].as_str().unwrap_or("none").to_owned(),
+        r["delays"]["p50"].as_f64().unwrap_or(f64::NAN),
+    )
+}
+
+fn assert_contract(line: &Value, mode: &str, delay_s: f64) {
+    for j in 0..2 {
+        let (m, d) = joint(line, j);
+        assert_eq!(m, mode, "joint {}: {line}", j + 1);
+        assert!(
+            (d - delay_s).abs() <= TOLERANCE_S,
+            "joint {}: delay p50 {d} s vs the plant's {delay_s} s: {line}",
+            j + 1
+        );
+    }
+}
+
+fn param<'a>(text: &'a str, name: &str) -> Option<&'a str> {
+    text.lines()
+        .map(str::trim)
+        .find_map(|l| l.strip_prefix(name)?.strip_prefix(':'))
+        .map(|v| v.trim().trim_matches('"'))
+}
+
+fn case(test: &str, domain: u32, plant: &[&str], mode: &str, delay_s: f64) -> (Value, String) {
+    if !dds_allowed(test) {
+        return (Value::Null, String::new());
+    }
+    let _serial = serial();
+    let (line, code, written) = check_against(&scratch(test), domain, plant, &[]);
+    assert_contract(&line, mode, delay_s);
+    assert!(code.is_some_and(|c| c <= 1), "exit {code:?}: {line}");
+    (line, written)
+}
+
+fn written_delay(written: &str) -> f64 {
+    param(written, "actuation_delay_s")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN)
+}
+
+#[test]
+fn a_fixed_delay_of_0_6_ms_is_named_and_measured() {
+    let (_, written) = case(
+        "a_fixed_delay_of_0_6_ms_is_named_and_measured",
+        121,
+        &["actuation.mode:=fixed_delay", "actuation.delay_s:=0.0006"],
+        "fixed_delay",
+        0.0006,
+    );
+    if written.is_empty() {
+        return;
+    }
+    assert_eq!(
+        param(&written, "design"),
+        Some("delay_augmented"),
+        "{written}"
+    );
+    assert!(
+        (written_delay(&written) - 0.0006).abs() <= TOLERANCE_S,
+        "{written}"
+    );
+}
+
+#[test]
+fn a_fixed_delay_of_0_85_ms_with_network_jitter_is_named_and_measured() {
+    // Each command reaches the plant a further 0-0.1 ms late (within the 0.85 ms).
+    case(
+        "a_fixed_delay_of_0_85_ms_with_network_jitter_is_named_and_measured",
+        122,
+        &[
+            "actuation.mode:=fixed_delay",
+            "actuation.delay_s:=0.00085",
+            "actuation.extra_delay_s:=[0.0, 0.0001]",
+        ],
+        "fixed_delay",
+        0.00085,
+    );
+}
+
+#[test]
+fn a_next_tick_driver_is_named() {
+    let (_, written) = case(
+        "a_next_tick_driver_is_named",
+        123,
+        &["actuation.mode:=next_tick"],
+        "next_tick",
+        SIGMA_S,
+    );
+    if written.is_empty() {
+        return;
+    }
+    assert!(
+        (written_delay(&written) - SIGMA_S).abs() < 1e-9,
+        "{written}"
+    );
+}
+
+/// The truth of an `on_arrival` run: each excitation command of joint `j`'s phase, from its
+/// sample to when the plant applied it, less the check's wait before publishing it, s. The
+/// plant's command log has when each command acted (s since its start; its sample instants are
+/// the multiples of σ since then, so the delay is that time modulo σ); the check's CSV has each
+/// command's wait; a command is known in both by its voltages (exact through CDR).
+fn on_arrival_truth(plant_log: &str, check_csv: &str, j: usize) -> Vec<f64> {
+    let key = |a: &str, b: &str| -> Option<(u64, u64)> {
+        Some((
+            a.parse::<f64>().ok()?.to_bits(),
+            b.parse::<f64>().ok()?.to_bits(),
+        ))
+    };
+    let phase = format!("Excite({j})");
+    let mut wait = std::collections::HashMap::new();
+    for l in check_csv.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        if c.len() == 9 && c[0] == phase {
+            if let (Some(k), Ok(w)) = (key(c[6], c[7]), c[8].parse::<f64>()) {
+                wait.insert(k, w);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for l in plant_log.lines() {
+        let c: Vec<&str> = l.split(',').collect();
+        let (Some(t), Some(k)) = (
+            c.first().and_then(|t| t.parse::<f64>().ok()),
+            c.get(1).zip(c.get(2)).and_then(|(a, b)| key(a, b)),
+        ) else {
+            continue;
+        };
+        if let Some(w) = wait.get(&k) {
+            out.push(t.rem_euclid(SIGMA_S) - w);
+        }
+    }
+    out
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+#[test]
+fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
+    let test = "an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch(test);
+    let log = dir.join("applied.csv");
+    let log_param = format!("command_log_path:={}", log.display());
+    let (line, code, _) = check_against(
+        &dir,
+        124,
+        &[
+            "actuation.mode:=on_arrival",
+            "actuation.extra_delay_s:=[0.0001, 0.0002]",
+            &log_param,
+        ],
+        &[],
+    );
+    let plant_log = std::fs::read_to_string(&log).unwrap_or_default();
+    let csv = std::fs::read_to_string(dir.join("excitation.csv")).unwrap_or_default();
+    for j in 0..2 {
+        let truth = on_arrival_truth(&plant_log, &csv, j);
+        assert!(
+            truth.len() > 1000,
+            "joint {}: {} commands matched",
+            j + 1,
+            truth.len()
+        );
+        let want = median(truth);
+        let (m, d) = joint(&line, j);
+        eprintln!(
+            "joint {}: on_arrival delay p50 {d} s, the plant's {want} s",
+            j + 1
+        );
+        assert_eq!(m, "on_arrival", "joint {}: {line}", j + 1);
+        assert!(
+            (d - want).abs() <= TOLERANCE_S,
+            "joint {}: delay p50 {d} s vs the plant's {want} s: {line}",
+            j + 1
+        );
+    }
+    assert!(code.is_some(), "{line}");
+}
