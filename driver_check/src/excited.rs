@@ -22,7 +22,7 @@
 use serde::Serialize;
 
 use crate::contract::{measure, JointResponse, Mode};
-use crate::exciter::{Exciter, Phase, Row, Wiring};
+use crate::exciter::{velocity_fault, Exciter, Phase, Row, Wiring};
 use crate::fit::Trace;
 use crate::{Finding, Verdict};
 
@@ -287,6 +287,21 @@ fn watchdog_finding(w: Option<f64>) -> Finding {
     }
 }
 
+/// The probes' velocity finding: the reported velocity against the position's change.
+fn probe_velocity_finding(scale: [f64; 2]) -> Finding {
+    match velocity_fault(scale) {
+        Some(why) => Finding::new("velocity", Verdict::Fail, why),
+        None => Finding::new(
+            "velocity",
+            Verdict::Pass,
+            format!(
+                "over the probes ∫q̇dt ÷ Δq = {:.3} (joint 1), {:.3} (joint 2)",
+                scale[0], scale[1]
+            ),
+        ),
+    }
+}
+
 /// The probes' finding ([`crate::exciter`]): the response matrix, and what is wrong with it.
 fn wiring_finding(w: &Wiring) -> Finding {
     match w.fault() {
@@ -363,6 +378,9 @@ pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
         ));
     }
     findings.push(samples_finding(ex));
+    if let Some(a) = ex.velocity_scale() {
+        findings.push(probe_velocity_finding(a));
+    }
     if let Some(w) = ex.wiring() {
         findings.push(wiring_finding(&w));
     }

@@ -12,7 +12,9 @@
 //!    the response matrix W (joint i's response to joint j's command, rad/s per V). The arm's
 //!    inverse inertia is symmetric positive definite, so a driver wired as assumed has W_jj > 0
 //!    and det W > 0; swapped names, commands on the other motor or a reversed motor break one,
-//!    and the excitation stops there (0 V). See [`Wiring`].
+//!    and the excitation stops there (0 V). See [`Wiring`]. Before that, each joint's velocity
+//!    integrated over the probes must match its position's change (deg/s, a flipped sign: the
+//!    hold's damping would push instead), else it stops too.
 //! 3. **Hold**: for `hold_s`, a proportional-derivative hold of both joints at that posture
 //!    (`hold_gain_v_per_rad`, `hold_damping_v_s_per_rad`), until gravity is carried.
 //! 4. **Excite joint 0, then joint 1**, `excite_s` each: a square wave of ±`excite_v` with
@@ -135,6 +137,7 @@ pub struct Exciter {
     /// The log index of each probe's first command.
     probe_start: [usize; 2],
     wiring: Option<Wiring>,
+    velocity_scale: Option<[f64; 2]>,
     abort: Option<String>,
     log: Vec<Row>,
 }
@@ -156,6 +159,7 @@ impl Exciter {
             held_v: [0.0; 2],
             probe_start: [0; 2],
             wiring: None,
+            velocity_scale: None,
             abort: None,
             log: Vec::new(),
         }
@@ -178,6 +182,12 @@ impl Exciter {
     /// The probes' response matrix, once both ran.
     pub fn wiring(&self) -> Option<Wiring> {
         self.wiring
+    }
+
+    /// Per joint, the reported velocity integrated over the probes ÷ the position's change over
+    /// them (1 for a driver that reports rad/s of the position it reports), once both ran.
+    pub fn velocity_scale(&self) -> Option<[f64; 2]> {
+        self.velocity_scale
     }
 
     /// Every sample so far.
@@ -217,7 +227,7 @@ impl Exciter {
     fn decide(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
         if !matches!(self.phase, Phase::Settle | Phase::Done | Phase::Aborted) {
             if let Some(why) = self.crossed(q, qdot) {
-                self.abort = Some(why);
+                self.abort = Some(self.with_probe_diagnosis(why));
                 self.enter(Phase::Aborted);
             }
         }
@@ -250,6 +260,19 @@ impl Exciter {
                 None
             }
         })
+    }
+
+    /// An abort during the probes says what the probes saw so far of the velocity (a velocity
+    /// in deg/s crosses the velocity limit before the probes end).
+    fn with_probe_diagnosis(&self, why: String) -> String {
+        if !matches!(self.phase, Phase::Probe(_)) {
+            return why;
+        }
+        let rows = &self.log[self.probe_start[0].min(self.log.len())..];
+        match velocity_scale(rows).and_then(velocity_fault) {
+            Some(v) => format!("{why}; velocity: {v}"),
+            None => why,
+        }
     }
 
     fn settle(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
@@ -290,6 +313,13 @@ impl Exciter {
     }
 
     fn end_probes(&mut self, n: usize) {
+        let probes = &self.log[self.probe_start[0].min(self.log.len())..];
+        self.velocity_scale = velocity_scale(probes);
+        if let Some(why) = self.velocity_scale.and_then(velocity_fault) {
+            self.abort = Some(format!("velocity: {why}"));
+            self.enter(Phase::Aborted);
+            return;
+        }
         let w = Wiring::from_probes(&self.log, self.probe_start, n, self.s.excite_v);
         self.wiring = w;
         match w.map(|w| w.fault()) {
@@ -388,6 +418,53 @@ impl Exciter {
             offset_s: 0.0,
         }
     }
+}
+
+/// A velocity scale this close to 1 (as a factor) is right.
+const VELOCITY_SCALE_TOLERANCE: f64 = 1.25;
+
+/// Per joint: ∫ q̇ dt over `rows` (trapezoids on the stamps) ÷ the position's change over them;
+/// `None` when a joint did not move. Integrating the velocity, rather than differentiating the
+/// position, keeps encoder quantization out of it.
+fn velocity_scale(rows: &[Row]) -> Option<[f64; 2]> {
+    let (first, last) = (rows.first()?, rows.last()?);
+    let mut out = [0.0; 2];
+    for (j, o) in out.iter_mut().enumerate() {
+        let integral: f64 = rows
+            .windows(2)
+            .map(|w| 0.5 * (w[0].qdot_radps[j] + w[1].qdot_radps[j]) * (w[1].t_s - w[0].t_s))
+            .sum();
+        let moved = last.q_rad[j] - first.q_rad[j];
+        if moved == 0.0 || !moved.is_finite() {
+            return None;
+        }
+        *o = integral / moved;
+    }
+    Some(out)
+}
+
+/// What the velocity scales say is wrong, if anything.
+pub fn velocity_fault(scale: [f64; 2]) -> Option<String> {
+    let t = VELOCITY_SCALE_TOLERANCE;
+    (0..2).find_map(|j| {
+        let a = scale[j];
+        let near = |x: f64| (a / x) >= 1.0 / t && (a / x) <= t;
+        let why = if near(1.0) {
+            return None;
+        } else if near(-1.0) {
+            "its sign is flipped"
+        } else if near(180.0 / std::f64::consts::PI) {
+            "it is in deg/s (the position in rad)"
+        } else if near(std::f64::consts::PI / 180.0) {
+            "the position is in degrees"
+        } else {
+            "it is not the position's derivative"
+        };
+        Some(format!(
+            "joint {}'s velocity integrated over the probes is {a:.3} × its position's change: {why}",
+            j + 1
+        ))
+    })
 }
 
 /// The probe's response is read this many samples after each part starts (the actuation

@@ -166,6 +166,13 @@ fn run(args: &Args) -> Result<u8, String> {
             ));
         } else {
             let (e, ended) = run_excitation(&mut live, s, &c, discovery, args)?;
+            // A joint at rest while listening had its velocity checked by the probes.
+            if e.findings
+                .iter()
+                .any(|f| f.check == "velocity" && f.verdict == Verdict::Pass)
+            {
+                findings.retain(|f| f.check != driver_check::values::AT_REST);
+            }
             signal = ended == Some(Ended::Signal);
             findings.extend(ended_finding(ended));
             findings.extend(e.findings.iter().cloned());

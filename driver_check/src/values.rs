@@ -8,6 +8,9 @@ use crate::{Finding, Received, Verdict};
 /// Below this RMS speed of the position's derivative a joint is at rest: its velocity cannot be
 /// checked from listening (the excitation does), rad/s.
 const AT_REST_RADPS: f64 = 0.01;
+/// The check of a joint at rest while listening (its velocity unchecked; the excitation's probes
+/// check it).
+pub const AT_REST: &str = "velocity_at_rest";
 /// The fitted velocity scale must lie within this factor of 1.
 const SCALE_TOLERANCE: f64 = 1.25;
 
@@ -83,16 +86,17 @@ fn misfit(v: &[f64], d: &[f64]) -> f64 {
 fn velocity(names: &[String], j: usize, derivatives: &[Vec<(f64, f64)>]) -> Finding {
     let check = "velocity";
     let name = &names[j];
-    let Some((a, rms)) = fit(&derivatives[j]) else {
+    if derivatives[j].is_empty() {
         return Finding::new(
             check,
             Verdict::Warn,
             format!("{name}: too few samples to check the velocity"),
         );
-    };
+    }
+    let (a, rms) = fit(&derivatives[j]).unwrap_or((0.0, 0.0));
     if rms < AT_REST_RADPS {
         return Finding::new(
-            check,
+            AT_REST,
             Verdict::Warn,
             format!(
                 "{name}: at rest (|dq/dt| RMS {rms:.2e} rad/s): velocity unchecked while listening"
@@ -197,6 +201,12 @@ mod tests {
         }
         let f = check(&s, &names());
         assert_eq!(joint1(&f).verdict, Verdict::Warn, "{}", joint1(&f).detail);
+        assert_eq!(joint1(&f).check, AT_REST);
+        assert!(
+            joint1(&f).detail.contains("at rest"),
+            "{}",
+            joint1(&f).detail
+        );
         assert_eq!(f[2].verdict, Verdict::Pass, "{}", f[2].detail);
     }
 }

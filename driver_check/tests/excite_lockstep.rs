@@ -48,6 +48,8 @@ struct Setup {
     /// The driver names joint 1's state joint 2 and the other way round (its `name` swapped);
     /// it applies the commands as sent.
     swapped: bool,
+    /// The driver reports the velocity × this (57.3: deg/s; −1: sign flipped).
+    velocity_scale: f64,
 }
 
 impl Setup {
@@ -58,6 +60,7 @@ impl Setup {
             reversed_from: None,
             skipped: |_| false,
             swapped: false,
+            velocity_scale: 1.0,
         }
     }
 }
@@ -79,6 +82,7 @@ fn run_full(setup: &Setup, change: impl Fn(&mut PlantParams)) -> Exciter {
             None
         } else {
             let (mut q, mut qdot): ([f64; 2], [f64; 2]) = (s.q_rad.into(), s.qdot_radps.into());
+            qdot = qdot.map(|v| v * setup.velocity_scale);
             if setup.swapped {
                 (q, qdot) = ([q[1], q[0]], [qdot[1], qdot[0]]);
             }
@@ -317,4 +321,23 @@ fn a_driver_wired_reversed_is_stopped_by_the_probes_before_any_feedback() {
     assert!(!ex.log().iter().any(|r| r.phase == Phase::Hold));
     let e = analyse(&ex, &paper_nominal(1.0));
     assert_eq!(driver_check::exit_status(&e.findings), 2);
+}
+
+#[test]
+fn a_velocity_in_deg_per_s_or_with_its_sign_flipped_is_stopped_by_the_probes() {
+    // Without gravity the arm rests at 0 V (with it the listening checks see the fall: a joint
+    // that moves is checked there, and 57 × its speed would cross the velocity limit at once).
+    for (scale, naming) in [(180.0 / std::f64::consts::PI, "deg/s"), (-1.0, "sign")] {
+        let setup = Setup {
+            velocity_scale: scale,
+            ..Setup::of(Driver::Fixed(0.0006))
+        };
+        let ex = run_full(&setup, |p| p.gravity_mps2 = 0.0);
+        assert_eq!(ex.phase(), Phase::Aborted);
+        let why = ex.abort_reason().unwrap_or_default();
+        assert!(why.contains("velocity: ") && why.contains(naming), "{why}");
+        assert!(!ex.log().iter().any(|r| r.phase == Phase::Hold));
+        let e = analyse(&ex, &paper_nominal(1.0));
+        assert_eq!(driver_check::exit_status(&e.findings), 2);
+    }
 }

@@ -15,50 +15,22 @@ use serde_json::Value;
 use test_support::nodes as support;
 
 use support::*;
+use test_support::driver_check::{self, CheckRun};
 
 /// The check's tolerance on the delay, s (the issue's).
 const TOLERANCE_S: f64 = 0.00015;
 const SIGMA_S: f64 = 0.001;
 
-/// Runs the plant with `plant_params` (`name:=value`) and the check against it; returns the
-/// check's JSON line, its exit code and the params file it wrote.
-fn check_against(
-    dir: &Path,
-    domain: u32,
-    plant_params: &[&str],
-    check_args: &[&str],
-) -> (Value, Option<i32>, String) {
+/// Runs the plant with `plant_params` (`name:=value`) and the check (`--excite`) against it.
+fn check_against(dir: &Path, domain: u32, plant_params: &[&str]) -> CheckRun {
     let mut args = vec!["--ros-args", "-p", "integrator.substeps:=100"];
     for p in plant_params {
         args.extend(["-p", p]);
     }
     let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, dir);
-    let written = dir.join("written.yaml");
-    let csv = dir.join("excitation.csv");
-    let mut check_args: Vec<&str> = check_args.to_vec();
-    let (w, c) = (written.display().to_string(), csv.display().to_string());
-    check_args.extend([
-        "--excite",
-        "--json",
-        "--listen-s",
-        "2",
-        "--discovery-timeout-s",
-        "60",
-        "--write-params",
-        &w,
-        "--excitation-csv",
-        &c,
-    ]);
-    let mut check = Proc::spawn("check", &bin("rodr-driver-check"), &check_args, domain, dir);
-    let status = check.wait_watching(Duration::from_secs(180), &[&plant]);
+    let run = driver_check::run(dir, domain, &["--excite"], &plant);
     plant.interrupt(Duration::from_secs(20));
-    let line = check.last_json();
-    eprintln!("{}", check.stderr());
-    for f in line["findings"].as_array().into_iter().flatten() {
-        eprintln!("{} {} {}", f["verdict"], f["check"], f["detail"]);
-    }
-    let text = std::fs::read_to_string(&written).unwrap_or_default();
-    (line, status.code(), text)
+    run
 }
 
 /// Joint j's measured mode and delay p50 (s).
@@ -94,7 +66,11 @@ fn case(test: &str, domain: u32, plant: &[&str], mode: &str, delay_s: f64) -> (V
         return (Value::Null, String::new());
     }
     let _serial = serial();
-    let (line, code, written) = check_against(&scratch(test), domain, plant, &[]);
+    let CheckRun {
+        line,
+        code,
+        written,
+    } = check_against(&scratch(test), domain, plant);
     assert_contract(&line, mode, delay_s);
     assert!(code.is_some_and(|c| c <= 1), "exit {code:?}: {line}");
     (line, written)
@@ -216,7 +192,7 @@ fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
     let dir = scratch(test);
     let log = dir.join("applied.csv");
     let log_param = format!("command_log_path:={}", log.display());
-    let (line, code, _) = check_against(
+    let CheckRun { line, code, .. } = check_against(
         &dir,
         124,
         &[
@@ -224,7 +200,6 @@ fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
             "actuation.extra_delay_s:=[0.0001, 0.0002]",
             &log_param,
         ],
-        &[],
     );
     let plant_log = std::fs::read_to_string(&log).unwrap_or_default();
     let csv = std::fs::read_to_string(dir.join("excitation.csv")).unwrap_or_default();

@@ -11,6 +11,7 @@
 #![allow(clippy::unwrap_used)] // test support: a failed unwrap is a failed test
 
 pub mod bag_tools;
+pub mod driver_check;
 pub mod in_memory;
 pub mod lockstep_bag;
 pub mod nodes;
