@@ -16,7 +16,9 @@ ROS 2 driver or simulator do, in a few lines of rclpy each (ros2cli itself is no
   driver --duration S              real time, as a hardware driver: /joint_states at --rate stamped
                                    with the ROS clock from motor_model.Plant driven by the newest
                                    /motor_voltages; one JSON summary; --qos sensor_data publishes
-                                   best effort (SensorDataQoS) as many drivers do
+                                   best effort (SensorDataQoS) as many drivers do; --wait-for
+                                   reader starts without a command writer (for a tool that
+                                   listens first); --command-timeout S adds a watchdog
 
 Every mode waits for discovery (matched endpoints) before it starts and exits 1 with a message
 on a timeout. Exit 2: bad arguments. Run it inside the loopback network namespace like every DDS
@@ -227,7 +229,7 @@ def driver(node, a) -> int:
     # A reader that cannot match this writer never counts as its subscription: with
     # --expect-unmatched only the controller's own writer is awaited.
     ready = lambda: ((a.expect_unmatched or states.get_subscription_count() > 0)  # noqa: E731
-                     and node.count_publishers("/motor_voltages") > 0)
+                     and (a.wait_for == "reader" or node.count_publishers("/motor_voltages") > 0))
     if not spin_until(node, ready, a.timeout):
         die(f"the controller did not appear within {a.timeout} s")
     period = 1.0 / a.rate
@@ -236,9 +238,14 @@ def driver(node, a) -> int:
     v = [0.0, 0.0]
     sent, taken, max_abs, non_finite, over = [], 0, [0.0, 0.0], 0, 0
     deadline = t0
+    last_cmd = None  # when the last command was taken
     while deadline < t0 + a.duration:
         now = time.monotonic()
+        if a.command_timeout > 0 and last_cmd is not None and now - last_cmd > a.command_timeout:
+            model.advance_to(last_cmd + a.command_timeout, v)
+            v, last_cmd = [0.0, 0.0], None
         while taken < len(cmds):  # the newest commands act from now on
+            last_cmd = now
             data = list(cmds[taken].data)
             taken += 1
             if len(data) != 2 or not all(math.isfinite(x) for x in data):
@@ -255,6 +262,8 @@ def driver(node, a) -> int:
                                       position=model.q(), velocity=model.dq()))
             sent.append(ns)
             deadline += period
+            if deadline <= time.monotonic():  # late by a period or more: skip, never burst
+                deadline += period * (int((time.monotonic() - deadline) / period) + 1)
         rclpy.spin_once(node, timeout_sec=max(0.0, min(deadline - time.monotonic(), period)))
     spin_until(node, lambda: False, 0.3)
     print(json.dumps({"samples_sent": len(sent), "commands_received": len(cmds),
@@ -294,6 +303,12 @@ def parse_args(argv):
                         "sensor_data (best effort, keep last 5, as many drivers)")
     d.add_argument("--expect-unmatched", action="store_true",
                    help="start without a matched /joint_states reader")
+    d.add_argument("--wait-for", choices=["controller", "reader"], default="controller",
+                   help="start once a /joint_states reader matched and a /motor_voltages writer "
+                        "exists (controller), or once a reader matched (reader: a tool that "
+                        "listens before it commands)")
+    d.add_argument("--command-timeout", type=float, default=0.0,
+                   help="watchdog: 0 V once no command has come for this long, s (0: none)")
     return p.parse_args(argv)
 
 

@@ -226,3 +226,103 @@ fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
     }
     assert!(code.is_some(), "{line}");
 }
+
+/// The rclpy Jazzy peer (rmw_fastrtps_cpp, its own motor model, applies commands as it takes
+/// them: `on_arrival`, with Python's jitter) as a driver we did not write in Rust: checked, then
+/// driven by the controller with the file the check wrote, in real time; the tracking is the
+/// recording's ground truth (`rodr-bag report`: each joint state against q_d at its stamp).
+/// Such a driver is outside what the law holds well (a delay of ~0.5 ms that varies with the
+/// driver's wake-ups, and missed periods under load): the check must say so (a warning naming
+/// `on_arrival` beyond 0.15 ms), the file must carry the measured delay, and the run must stay
+/// within the limit and bounded (no limit cycle, 4e-2 m); its saturated samples are printed, not
+/// called fine.
+#[test]
+fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
+    let test = "the_rclpy_driver_is_checked_then_driven_with_the_written_file";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch(test);
+    let domain = 125;
+    let driver_args = [
+        "driver",
+        "--duration",
+        "90",
+        "--wait-for",
+        "reader",
+        "--command-timeout",
+        "0.1",
+        // Where the paper's path starts (q_d(0) = offset + amplitude): no initial transient.
+        "--q0",
+        "1.0",
+        "1.0",
+    ];
+    let mut driver = spawn_py("rclpy-driver", "rclpy_peer.py", &driver_args, domain, &dir);
+    let CheckRun { line, code, .. } = driver_check::run(&dir, domain, &["--excite"], &driver);
+    let mut worst = 0.0f64;
+    for j in 0..2 {
+        let (m, d) = joint(&line, j);
+        eprintln!("rclpy driver joint {}: {m} {d} s", j + 1);
+        assert_eq!(m, "on_arrival", "joint {}: {line}", j + 1);
+        worst = worst.max(d);
+    }
+    let actuation = driver_check::verdicts(&line, "actuation");
+    assert!(
+        actuation
+            .iter()
+            .any(|(v, d)| *v == "warn" && d.contains("on_arrival")),
+        "{actuation:?}"
+    );
+    assert_eq!(code, Some(1), "{line}");
+    let written = std::fs::read_to_string(dir.join("written.yaml")).unwrap_or_default();
+    assert_eq!(
+        param(&written, "design"),
+        Some("delay_augmented"),
+        "{written}"
+    );
+    assert!((written_delay(&written) - worst).abs() <= 1e-5, "{written}");
+    let bag = dir.join("run.mcap");
+    let mut rec = test_support::bag_tools::start_recorder(&bag, &[], domain, &dir);
+    let written = dir.join("written.yaml").display().to_string();
+    // Under the controller and the recorder, Python misses more periods than while checked.
+    let ctl_args = [
+        "--ros-args",
+        "--params-file",
+        &written,
+        "-p",
+        "use_sim_time:=false",
+    ];
+    let mut ctl = Proc::spawn(
+        "controller",
+        &bin("rodr_controller"),
+        &ctl_args,
+        domain,
+        &dir,
+    );
+    std::thread::sleep(Duration::from_secs(25));
+    assert_running(
+        &[&ctl, &driver, &rec],
+        "the controller driving the rclpy driver",
+    );
+    stop(&mut ctl);
+    stop(&mut rec);
+    let s = driver.wait_watching(Duration::from_secs(120), &[]);
+    assert!(s.success(), "{}", driver.stderr());
+    let out = driver.last_json();
+    assert_eq!(out["non_finite_commands"], 0, "{out}");
+    assert_eq!(out["over_limit_commands"], 0, "{out}");
+    let (status, report, err) =
+        test_support::bag_tools::run_rodr_bag(&["report", "--json", bag.to_str().unwrap()]);
+    assert_eq!(status, Some(0), "{err}");
+    let r: Value = serde_json::from_str(report.lines().last().unwrap_or("{}")).unwrap();
+    eprintln!("driven with the written file: {r}");
+    // Bounded: not the limit cycle of an unknown delay (4e-2 m); the saturated samples are
+    // printed above (with this driver they are not zero).
+    let e = r["max_error_norm_last_period_m"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!(e < 2e-2, "tracking error {e} m: {r}");
+    let v = f64s(&r["max_abs_voltage_v"]);
+    assert!(v.iter().all(|v| *v <= 40.0), "{r}");
+}
