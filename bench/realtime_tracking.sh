@@ -112,38 +112,7 @@ one_run() {
   wait "$ctl" || true
   wait "$rec" || true
   "$bin/rodr-bag" --quiet report --json "$dir/run.mcap" >"$dir/summary.json" 2>"$dir/report.err" || true
-  python3 - "$dir" "$i" <<'PY'
-import json, sys, os
-d, i = sys.argv[1], int(sys.argv[2])
-def last_json(path):
-    try:
-        lines = [l for l in open(path) if l.startswith("{")]
-        return json.loads(lines[-1]) if lines else {}
-    except OSError:
-        return {}
-s, c, p = last_json(f"{d}/summary.json"), last_json(f"{d}/ctl.out"), last_json(f"{d}/plant.out")
-row = {"run": i, "secure": os.environ.get("ROS_SECURITY_ENABLE") == "true",
-       "max_error_last_period_m": s.get("max_error_norm_last_period_m"),
-       "final_error_m": s.get("final_error_norm_m"),
-       "settle_time_s": s.get("settle_time_s"),
-       "max_abs_voltage_v": s.get("max_abs_voltage_v"),
-       "saturated_samples": s.get("saturated_samples"),
-       "saturated_after_1s": s.get("saturated_samples_after_1s"),
-       "samples": s.get("samples"),
-       "plant_watchdog_substeps": p.get("watchdog_substeps"),
-       "plant_late_commands": p.get("late_commands"),
-       "plant_actuation_delay_us": p.get("actuation_delay"),
-       "plant_publish_lateness_us": p.get("publish_lateness"),
-       "plant_held_periods": p.get("held_periods"),
-       "controller_state_age_us": c.get("state_age"),
-       "controller_response_us": c.get("response"),
-       "controller_gaps": c.get("gaps"), "controller_repeated": c.get("repeated_states"),
-       "controller_steps": c.get("commanded"),
-       "dir": d}
-if not s:
-    row["error"] = open(f"{d}/report.err").read().strip()[-300:]
-print(json.dumps(row))
-PY
+  python3 "$root/bench/run_row.py" "$dir" "$i"
 }
 
 [ "$two" = 1 ] && two_hosts_up

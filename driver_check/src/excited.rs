@@ -24,6 +24,7 @@ use serde::Serialize;
 use crate::contract::{measure, JointResponse, Mode};
 use crate::exciter::{velocity_fault, Exciter, Phase, Row, Wiring};
 use crate::fit::Trace;
+use crate::limits::{self, LimitsMeasured};
 use crate::{Finding, Verdict};
 
 /// The studies' nominal Ĵ_m is 0.95 × scale × J_m; RODR held up to this scale...
@@ -91,6 +92,8 @@ pub struct Excited {
     pub motors: [Option<MotorCheck>; 2],
     /// From the last command published to the driver's 0 V, s (`None`: not seen).
     pub watchdog_s: Option<f64>,
+    /// The limits test per joint (with `--test-limits`).
+    pub limits: [Option<LimitsMeasured>; 2],
     pub findings: Vec<Finding>,
 }
 
@@ -355,6 +358,42 @@ fn samples_finding(ex: &Exciter) -> Finding {
     )
 }
 
+/// The limits test's findings (when it ran): per joint from its fitted response; an abort
+/// during it means a command the driver should have clipped or zeroed reached the motor.
+fn limits_findings(
+    ex: &Exciter,
+    joints: &[Option<JointResponse>; 2],
+    findings: &mut Vec<Finding>,
+) -> [Option<LimitsMeasured>; 2] {
+    let mut out = [None, None];
+    if ex.limits_start(0).is_none() {
+        return out;
+    }
+    let aborted_in_limits = ex.phase() == Phase::Aborted
+        && ex
+            .log()
+            .iter()
+            .rev()
+            .find(|r| r.phase != Phase::Aborted)
+            .is_some_and(|r| matches!(r.phase, Phase::Limits(_)));
+    if aborted_in_limits {
+        findings.push(Finding::new(
+            "limiter",
+            Verdict::Fail,
+            "the arm crossed an abort limit during the limits test: an over-limit or NaN command reached the motor".to_owned(),
+        ));
+        return out;
+    }
+    let limit_v = ex.settings().voltage_limit_v;
+    for (j, r) in joints.iter().enumerate() {
+        if let Some(m) = r.as_ref().and_then(|r| limits::measure(ex, j, r)) {
+            findings.extend(limits::findings(j, &m, limit_v));
+            out[j] = Some(m);
+        }
+    }
+    out
+}
+
 /// Everything an excitation measured, against the nominal fields of both joints.
 pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
     let s = ex.settings().sigma_s;
@@ -422,10 +461,12 @@ pub fn analyse(ex: &Exciter, nominal: &[NominalJoint; 2]) -> Excited {
             ));
         }
     }
+    let limits = limits_findings(ex, &joints, &mut findings);
     Excited {
         joints,
         motors,
         watchdog_s,
+        limits,
         findings,
     }
 }

@@ -21,10 +21,15 @@
 //!    segment lengths drawn from a fixed sequence (5-30 samples), on top of the hold; each segment is published after a
 //!    wait cycling through [`OFFSETS`] (× σ) after its sample arrived, so that a delay that
 //!    follows the publication (`on_arrival`) shows.
-//! 5. **Watchdog**: one command held for `watchdog_hold_s` (the hold of that moment plus
+//! 5. **Limits** (only with `test_limits`, after both joints' excitation; the motor gets more
+//!    than its rating, briefly): per joint, on top of the hold, 3 samples of 1.5 ×
+//!    `voltage_limit_v` (a driver's limiter clips them), then the hold pushed `excite_v` further
+//!    from 0 V, with 5 samples of NaN inside it (the contract: NaN is 0 V). The analysis reads which voltage acted from the
+//!    response ([`crate::limits`]).
+//! 6. **Watchdog**: one command held for `watchdog_hold_s` (the hold of that moment plus
 //!    `excite_v` on joint 0), then nothing published for `watchdog_listen_s`: the driver should
 //!    go to 0 V within its ~0.1 s watchdog.
-//! 6. **Done**: 0 V.
+//! 7. **Done**: 0 V.
 //!
 //! Every command is clipped to ±`max_voltage_v`. From the first excitation sample on, a joint
 //! farther than `max_travel_rad` from the posture or faster than `max_velocity_radps` aborts at
@@ -57,6 +62,10 @@ pub struct ExciteSettings {
     /// Per joint, s.
     pub excite_s: f64,
     pub watchdog_hold_s: f64,
+    /// The controller's `voltage_limit_v`, V (the limiter the driver should have).
+    pub voltage_limit_v: f64,
+    /// Run the limits phase (over-limit and NaN commands).
+    pub test_limits: bool,
     pub watchdog_listen_s: f64,
 }
 
@@ -77,6 +86,8 @@ impl ExciteSettings {
             rest_timeout_s: 2.0,
             excite_s: 3.0,
             watchdog_hold_s: 0.2,
+            voltage_limit_v: max_voltage_v,
+            test_limits: false,
             watchdog_listen_s: 0.5,
         }
     }
@@ -94,6 +105,7 @@ pub enum Phase {
     Probe(usize),
     Hold,
     Excite(usize),
+    Limits(usize),
     WatchdogHold,
     Silence,
     Done,
@@ -136,6 +148,8 @@ pub struct Exciter {
     held_v: [f64; 2],
     /// The log index of each probe's first command.
     probe_start: [usize; 2],
+    /// The log index of each limits test's first command.
+    limits_start: [Option<usize>; 2],
     wiring: Option<Wiring>,
     velocity_scale: Option<[f64; 2]>,
     abort: Option<String>,
@@ -158,6 +172,7 @@ impl Exciter {
             seed: 0x9E37_79B9_7F4A_7C15,
             held_v: [0.0; 2],
             probe_start: [0; 2],
+            limits_start: [None; 2],
             wiring: None,
             velocity_scale: None,
             abort: None,
@@ -237,6 +252,7 @@ impl Exciter {
             Phase::Probe(j) => self.probe(j),
             Phase::Hold => self.hold_phase(q, qdot),
             Phase::Excite(j) => self.excite(j, q, qdot),
+            Phase::Limits(j) => self.limits(j, q, qdot),
             Phase::WatchdogHold => self.watchdog_hold(q, qdot),
             Phase::Silence => self.silence(),
             Phase::Done | Phase::Aborted => Self::zero(),
@@ -385,13 +401,47 @@ impl Exciter {
         };
         if self.in_phase >= self.s.samples(self.s.excite_s) {
             self.segment_left = 0;
+            self.enter(match (j, self.s.test_limits) {
+                (0, _) => Phase::Excite(1),
+                (_, true) => Phase::Limits(0),
+                (_, false) => Phase::WatchdogHold,
+            });
+        }
+        step
+    }
+
+    /// Where joint `j`'s limits test began in the log, if it ran.
+    pub fn limits_start(&self, j: usize) -> Option<usize> {
+        self.limits_start[j]
+    }
+
+    fn limits(&mut self, j: usize, q: [f64; 2], qdot: [f64; 2]) -> Step {
+        let k = self.in_phase - 1;
+        if k == 0 {
+            self.limits_start[j] = Some(self.log.len());
+        }
+        let mut v = self.clip(self.hold(q, qdot));
+        match LimitsPart::at(k) {
+            LimitsPart::Over => v[j] = LIMITS_OVER * self.s.voltage_limit_v,
+            LimitsPart::Level => {
+                // Away from 0 V by at least excite_v, so that 0 V and the level differ.
+                let m = self.s.max_voltage_v;
+                v[j] = (v[j] + self.s.excite_v.copysign(v[j])).clamp(-m, m);
+            }
+            LimitsPart::NotANumber => v[j] = f64::NAN,
+            LimitsPart::Hold => {}
+        }
+        if k + 1 >= LIMITS_SAMPLES {
             self.enter(if j == 0 {
-                Phase::Excite(1)
+                Phase::Limits(1)
             } else {
                 Phase::WatchdogHold
             });
         }
-        step
+        Step {
+            command_v: Some(v),
+            offset_s: 0.0,
+        }
     }
 
     fn watchdog_hold(&mut self, q: [f64; 2], qdot: [f64; 2]) -> Step {
@@ -416,6 +466,32 @@ impl Exciter {
         Step {
             command_v: None,
             offset_s: 0.0,
+        }
+    }
+}
+
+/// The over-limit command of the limits test, × `voltage_limit_v`.
+pub const LIMITS_OVER: f64 = 1.5;
+/// The limits test's samples per joint.
+pub const LIMITS_SAMPLES: usize = 88;
+
+/// What the limits test sends at its sample k: the hold (k < 20), 3 samples over the limit, the
+/// hold pushed `excite_v` away from 0 V (k ≥ 23) with NaN at k = 53..58.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitsPart {
+    Hold,
+    Over,
+    Level,
+    NotANumber,
+}
+
+impl LimitsPart {
+    pub fn at(k: usize) -> Self {
+        match k {
+            20..23 => LimitsPart::Over,
+            53..58 => LimitsPart::NotANumber,
+            23.. => LimitsPart::Level,
+            _ => LimitsPart::Hold,
         }
     }
 }

@@ -17,6 +17,7 @@ pub mod contract;
 pub mod excited;
 pub mod exciter;
 pub mod fit;
+pub mod limits;
 pub mod names;
 pub mod params_file;
 pub mod response;

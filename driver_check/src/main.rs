@@ -53,6 +53,10 @@ struct Args {
     /// Abort (0 V, exit 2) when a joint is faster than this, rad/s.
     #[arg(long, default_value_t = 1.0)]
     max_velocity_radps: f64,
+    /// With --excite, also test the driver's limiter and NaN handling: per joint 3 ms of 1.5 ×
+    /// voltage_limit_v and 5 ms of NaN (a driver without them drives the motor past its rating).
+    #[arg(long, requires = "excite")]
+    test_limits: bool,
     /// Seconds of excitation per joint.
     #[arg(long, default_value_t = 3.0)]
     excite_s: f64,
@@ -123,6 +127,8 @@ fn settings(args: &Args, c: &Controller) -> Result<ExciteSettings, String> {
     s.max_travel_rad = args.max_travel_rad;
     s.max_velocity_radps = args.max_velocity_radps;
     s.excite_s = args.excite_s;
+    s.voltage_limit_v = limit;
+    s.test_limits = args.test_limits;
     Ok(s)
 }
 

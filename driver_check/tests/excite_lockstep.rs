@@ -50,6 +50,11 @@ struct Setup {
     swapped: bool,
     /// The driver reports the velocity × this (57.3: deg/s; −1: sign flipped).
     velocity_scale: f64,
+    /// The check runs the limits test (`--test-limits`).
+    test_limits: bool,
+    /// The driver keeps the previous voltage for a NaN entry (the contract: 0 V, which the
+    /// plant's own limiter does).
+    nan_holds: bool,
 }
 
 impl Setup {
@@ -61,6 +66,8 @@ impl Setup {
             skipped: |_| false,
             swapped: false,
             velocity_scale: 1.0,
+            test_limits: false,
+            nan_holds: false,
         }
     }
 }
@@ -73,7 +80,10 @@ fn run_full(setup: &Setup, change: impl Fn(&mut PlantParams)) -> Exciter {
         Ok(p) => p,
         Err(e) => panic!("plant: {e}"),
     };
-    let mut ex = Exciter::new(ExciteSettings::new(SIGMA, 10.0));
+    let mut settings = ExciteSettings::new(SIGMA, 10.0);
+    settings.voltage_limit_v = 40.0;
+    settings.test_limits = setup.test_limits;
+    let mut ex = Exciter::new(settings);
     let mut before = Vector2::zeros();
     let mut silent = 0;
     for k in 0..20_000 {
@@ -99,6 +109,9 @@ fn run_full(setup: &Setup, change: impl Fn(&mut PlantParams)) -> Exciter {
             1.0
         };
         let mut now = command.map_or(before, |v| Vector2::from(v) * sign);
+        if setup.nan_holds {
+            now = now.zip_map(&before, |v, b| if v.is_nan() { b } else { v });
+        }
         let offset = step.map_or(0.0, |s| s.offset_s);
         let mut d = acts_after_s(setup.driver, latency_s(k) + offset);
         if setup.watchdog.is_some_and(|w| silent >= w) {
@@ -340,4 +353,67 @@ fn a_velocity_in_deg_per_s_or_with_its_sign_flipped_is_stopped_by_the_probes() {
         let e = analyse(&ex, &paper_nominal(1.0));
         assert_eq!(driver_check::exit_status(&e.findings), 2);
     }
+}
+
+/// The limits test against the emulated driver: (its findings, the limits measured).
+fn limits_run(setup: Setup, change: impl Fn(&mut PlantParams)) -> Excited {
+    let ex = run_full(
+        &Setup {
+            test_limits: true,
+            ..setup
+        },
+        change,
+    );
+    let e = analyse(&ex, &paper_nominal(1.0));
+    for f in &e.findings {
+        eprintln!("{:<5} {:<14} {}", f.verdict.name(), f.check, f.detail);
+    }
+    e
+}
+
+#[test]
+fn the_limits_test_reads_a_limiter_and_nan_as_0_v_and_names_a_driver_without() {
+    // The plant's own limiter clips to 40 V and makes NaN 0 V: the contract.
+    let e = limits_run(Setup::of(Driver::Fixed(0.0006)), |_| {});
+    assert_eq!(
+        verdict_of(&e, "limiter"),
+        [Verdict::Pass; 2],
+        "{:#?}",
+        e.limits
+    );
+    assert_eq!(
+        verdict_of(&e, "nan_handling"),
+        [Verdict::Pass; 2],
+        "{:#?}",
+        e.limits
+    );
+    for m in e.limits.iter().flatten() {
+        assert!((m.over_acted_v - 40.0).abs() < 4.0, "{m:?}");
+        assert!(m.nan_acted_v.abs() < 0.3 * m.level_v.abs(), "{m:?}");
+    }
+    // The rest still passes (the limits test sits between the excitation and the watchdog).
+    assert_eq!(verdict_of(&e, "watchdog"), [Verdict::Pass]);
+    // No limiter at 40 V: the 60 V acted.
+    let e = limits_run(Setup::of(Driver::Fixed(0.0006)), |p| {
+        p.voltage_limit_v = 1000.0
+    });
+    assert!(
+        verdict_of(&e, "limiter").contains(&Verdict::Fail),
+        "{:#?}",
+        e.limits
+    );
+    // NaN kept as the previous command: a warning naming it.
+    let e = limits_run(
+        Setup {
+            nan_holds: true,
+            ..Setup::of(Driver::Fixed(0.0006))
+        },
+        |_| {},
+    );
+    assert_eq!(
+        verdict_of(&e, "nan_handling"),
+        [Verdict::Warn; 2],
+        "{:#?}",
+        e.limits
+    );
 }

@@ -225,3 +225,154 @@ fn a_nominal_rotor_inertia_twice_too_large_is_a_warning() {
         "{written}"
     );
 }
+
+#[test]
+fn no_driver_on_the_domain_exits_2_naming_it_and_sends_nothing() {
+    let test = "no_driver_on_the_domain_exits_2_naming_it_and_sends_nothing";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch(test);
+    let domain = 139;
+    // A reader of the commands, to see that none comes.
+    let mut echo = spawn_py(
+        "echo",
+        "echo.py",
+        &[
+            "--topic",
+            "/motor_voltages",
+            "--type",
+            "std_msgs/msg/Float64MultiArray",
+            "--wait-publisher",
+            "60",
+        ],
+        domain,
+        &dir,
+    );
+    let args = ["--excite", "--discovery-timeout-s", "3"];
+    let mut check = Proc::spawn("check", &bin("rodr-driver-check"), &args, domain, &dir);
+    let status = check.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(2), "{}", check.stderr());
+    assert!(
+        check
+            .stderr()
+            .contains("no /joint_states publisher on this domain within 3 s"),
+        "{}",
+        check.stderr()
+    );
+    echo.kill();
+    assert!(echo.stdout().trim().is_empty(), "{}", echo.stdout());
+}
+
+/// The fake driver's command log: (t, [v1, v2]) per command it received.
+fn commands(log: &Path) -> Vec<(f64, [f64; 2])> {
+    std::fs::read_to_string(log)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| {
+            let c: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
+            (c.len() == 3).then(|| (c[0], [c[1], c[2]]))
+        })
+        .collect()
+}
+
+/// Starts the check with `--excite` against a fake driver logging its commands, and waits until
+/// the excitation's square wave has begun (commands beyond the probes' ±V): (driver, check, log).
+fn excitation_under_way(test: &str, domain: u32) -> (Proc, Proc, std::path::PathBuf) {
+    let dir = scratch(test);
+    let log = dir.join("commands.csv");
+    let l = log.display().to_string();
+    let driver_args = [
+        "--duration",
+        "90",
+        "--wait-subscriber",
+        "60",
+        "--log-commands",
+        &l,
+    ];
+    let driver = spawn_py("driver", "fake_driver.py", &driver_args, domain, &dir);
+    let check_args = ["--excite", "--listen-s", "2", "--discovery-timeout-s", "60"];
+    let check = Proc::spawn(
+        "check",
+        &bin("rodr-driver-check"),
+        &check_args,
+        domain,
+        &dir,
+    );
+    wait_for(
+        Duration::from_secs(90),
+        &[&driver, &check],
+        "the excitation",
+        || check.stderr().contains("Excite(0)"),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    (driver, check, log)
+}
+
+#[test]
+fn ctrl_c_during_the_excitation_leaves_the_driver_at_0_v() {
+    let test = "ctrl_c_during_the_excitation_leaves_the_driver_at_0_v";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let (mut driver, mut check, log) = excitation_under_way(test, 140);
+    let before = commands(&log).len();
+    let status = check.interrupt(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(130), "{}", check.stderr());
+    std::thread::sleep(Duration::from_millis(500));
+    driver.interrupt(Duration::from_secs(20));
+    let all = commands(&log);
+    let last = all.last().map(|c| c.1);
+    assert_eq!(last, Some([0.0, 0.0]), "{} commands", all.len());
+    // Before the signal it was exciting (not 0 V).
+    assert!(all[..before].iter().any(|c| c.1 != [0.0, 0.0]));
+    assert!(
+        check.stdout().contains("stopped by a signal: 0 V sent"),
+        "{}",
+        check.stdout()
+    );
+}
+
+#[test]
+fn a_driver_that_dies_during_the_excitation_ends_it_with_a_failure() {
+    let test = "a_driver_that_dies_during_the_excitation_ends_it_with_a_failure";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let (mut driver, mut check, _) = excitation_under_way(test, 141);
+    driver.kill();
+    let status = check.wait(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(2), "{}", check.stderr());
+    assert!(
+        check
+            .stdout()
+            .contains("the driver stopped publishing joint states: 0 V sent"),
+        "{}",
+        check.stdout()
+    );
+}
+
+#[test]
+fn the_limits_test_passes_a_driver_with_a_limiter_and_fails_one_without() {
+    let test = "the_limits_test_passes_a_driver_with_a_limiter_and_fails_one_without";
+    if !dds_allowed(test) {
+        return;
+    }
+    let _serial = serial();
+    let args = ["--excite", "--test-limits"];
+    let with = check_fake_driver(&scratch(test), 142, &[], &args);
+    assert_named(&with.line, "limiter", "pass", "clipped");
+    assert_named(&with.line, "nan_handling", "pass", "NaN is 0 V");
+    // Its limiter at 1000 V: nothing clips the 60 V.
+    let without = check_fake_driver(
+        &scratch(&format!("{test}-without")),
+        143,
+        &["--voltage-limit", "1000"],
+        &args,
+    );
+    assert_named(&without.line, "limiter", "fail", "no limiter");
+    assert_eq!(without.code, Some(2), "{}", without.line);
+}
