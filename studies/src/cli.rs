@@ -113,10 +113,10 @@ fn run_study(args: &Args) -> Result<(), Fail> {
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     output::write_rows(out, &jobs, &outcomes).map_err(Fail::Output)?;
-    let [ok, not_settled, diverged, failed] = output::status_counts(&outcomes);
+    let [ok, not_settled, chattering, diverged, failed] = output::status_counts(&outcomes);
     let mut text = format!(
         "study {}: {} runs in {wall:.2} s ({} threads): {ok} ok, {not_settled} not settled, \
-         {diverged} diverged, {failed} failed\n",
+         {chattering} chattering, {diverged} diverged, {failed} failed\n",
         study.name,
         jobs.len(),
         rayon_threads(args.threads)

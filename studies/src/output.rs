@@ -174,15 +174,16 @@ pub fn write_rows(dir: &Path, jobs: &[Job], outcomes: &[Outcome]) -> Result<(), 
     Ok(())
 }
 
-/// Counts of each status.
-pub fn status_counts(outcomes: &[Outcome]) -> [usize; 4] {
-    let mut c = [0; 4];
+/// Counts of each status: ok, not settled, chattering, diverged, failed.
+pub fn status_counts(outcomes: &[Outcome]) -> [usize; 5] {
+    let mut c = [0; 5];
     for o in outcomes {
         let i = match o.status {
             Status::Ok => 0,
             Status::NotSettled => 1,
-            Status::Diverged => 2,
-            Status::Failed => 3,
+            Status::Chattering => 2,
+            Status::Diverged => 3,
+            Status::Failed => 4,
         };
         c[i] += 1;
     }

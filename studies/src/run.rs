@@ -2,7 +2,7 @@
 
 use crate::grid::Point;
 use crate::payload::with_payload;
-use crate::study_file::{AxisKey, AxisValue, Study, StudyError};
+use crate::study_file::{AxisKey, AxisValue, ChatterRule, Study, StudyError};
 use closed_loop::offline::{self, Scenario};
 use closed_loop::run_summary::RunSummary;
 use closed_loop::ClosedLoopError;
@@ -31,6 +31,8 @@ pub struct Resolved {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Job {
     pub point: Point,
+    /// When the run counts as `chattering`.
+    pub chatter: ChatterRule,
     /// The line this run belongs to in tables and plots: the controller, plus the value of any
     /// swept non-numeric axis (`rodr compensate_delay=true`).
     pub group: String,
@@ -170,6 +172,7 @@ pub fn jobs(points: Vec<Point>, study: &Study) -> Result<Vec<Job>, StudyError> {
                 }
             }
             Ok(Job {
+                chatter: study.chatter,
                 group,
                 resolved: resolve(&p, &scenario, nominal_fields),
                 point: p,
@@ -187,6 +190,9 @@ pub enum Status {
     Ok,
     /// Ran to the end, finite, but |e| ≥ 1 mm at the end (settle_time_s is None).
     NotSettled,
+    /// Ran to the end, finite, but the voltage chattered or saturated after the first second
+    /// ([`ChatterRule`]), settled or not: not a run to call fine.
+    Chattering,
     /// The state, error or voltage stopped being finite.
     Diverged,
     /// The runner refused or failed (an error or a panic).
@@ -198,6 +204,7 @@ impl Status {
         match self {
             Status::Ok => "ok",
             Status::NotSettled => "not_settled",
+            Status::Chattering => "chattering",
             Status::Diverged => "diverged",
             Status::Failed => "failed",
         }
@@ -212,13 +219,39 @@ pub struct Outcome {
     pub summary: Option<RunSummary>,
 }
 
-fn classify(summary: RunSummary) -> Outcome {
+/// Why a finite run chatters under `rule`, if it does.
+fn chatter(summary: &RunSummary, rule: &ChatterRule) -> Option<String> {
+    let after_1s = summary
+        .samples
+        .saturating_sub((1.0 / summary.sigma_s).round() as u64)
+        .max(1);
+    let saturated = summary.saturated_samples_after_1s as f64 / after_1s as f64;
+    let step = summary.rms_voltage_step_v[0].max(summary.rms_voltage_step_v[1]);
+    if saturated > rule.saturated_fraction {
+        Some(format!(
+            "{} of {after_1s} samples after 1 s saturated (above {} of them); RMS voltage step {step:.3} V",
+            summary.saturated_samples_after_1s, rule.saturated_fraction
+        ))
+    } else if step > rule.rms_voltage_step_v {
+        Some(format!(
+            "RMS voltage step {step:.3} V (above {} V)",
+            rule.rms_voltage_step_v
+        ))
+    } else {
+        None
+    }
+}
+
+fn classify(summary: RunSummary, rule: &ChatterRule) -> Outcome {
+    let chattering = chatter(&summary, rule);
     let (status, reason) =
         if summary.non_finite_samples > 0 || !summary.max_error_norm_m.is_finite() {
             (
                 Status::Diverged,
                 Some(format!("{} non-finite samples", summary.non_finite_samples)),
             )
+        } else if let Some(why) = chattering {
+            (Status::Chattering, Some(why))
         } else if summary.settle_time_s.is_none() {
             (
                 Status::NotSettled,
@@ -259,7 +292,7 @@ pub fn run_one(job: &Job) -> Outcome {
         offline::run(&job.scenario, |_| {})
     }));
     match result {
-        Ok(Ok(summary)) => classify(summary),
+        Ok(Ok(summary)) => classify(summary, &job.chatter),
         Ok(Err(e)) => from_error(e),
         Err(panic) => {
             let msg = panic

@@ -4,7 +4,7 @@
 pub use crate::axis::{
     AxisKey, AxisSpec, AxisValue, Mode, StudyError, MAX_DURATION_S, MAX_RANGE_VALUES,
 };
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_yaml::Value;
 
 /// Largest number of runs a study may expand to.
@@ -18,6 +18,57 @@ pub struct Study {
     pub axes: Vec<(AxisKey, AxisSpec)>,
     /// The fields of `controller.nominal` that `nominal_scale` multiplies (default: all six).
     pub nominal_fields: Vec<String>,
+    /// When a run is `chattering`.
+    pub chatter: ChatterRule,
+}
+
+/// A run chatters (its status is `chattering`, whatever its error) when, after the first second,
+/// more than `saturated_fraction` of its samples hit the voltage limit, or the RMS voltage step
+/// of a joint exceeds `rms_voltage_step_v`. On the paper's arm RODR's and RTOMNDR's steps are
+/// 0.06-0.4 V and none saturates after 1 s (`rodr-offline --json`); the chattering runs the
+/// studies met step 20-34 V with most samples saturated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChatterRule {
+    pub saturated_fraction: f64,
+    pub rms_voltage_step_v: f64,
+}
+
+impl Default for ChatterRule {
+    fn default() -> Self {
+        ChatterRule {
+            saturated_fraction: 0.01,
+            rms_voltage_step_v: 5.0,
+        }
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawChatter {
+    saturated_fraction: Option<f64>,
+    rms_voltage_step_v: Option<f64>,
+}
+
+fn parse_chatter(raw: Option<RawChatter>) -> Result<ChatterRule, StudyError> {
+    let raw = raw.unwrap_or_default();
+    let d = ChatterRule::default();
+    let rule = ChatterRule {
+        saturated_fraction: raw.saturated_fraction.unwrap_or(d.saturated_fraction),
+        rms_voltage_step_v: raw.rms_voltage_step_v.unwrap_or(d.rms_voltage_step_v),
+    };
+    if !(0.0..=1.0).contains(&rule.saturated_fraction) {
+        return Err(StudyError::new(
+            "chatter.saturated_fraction",
+            format!("{}: must lie in [0, 1]", rule.saturated_fraction),
+        ));
+    }
+    if !(rule.rms_voltage_step_v.is_finite() && rule.rms_voltage_step_v > 0.0) {
+        return Err(StudyError::new(
+            "chatter.rms_voltage_step_v",
+            format!("{}: must be a finite number > 0 V", rule.rms_voltage_step_v),
+        ));
+    }
+    Ok(rule)
 }
 
 /// The fields of the nominal motor model (`rodr_controller::nominal_model::NominalMotorParams`).
@@ -70,6 +121,8 @@ struct RawStudy {
     draw_seed: Option<u64>,
     #[serde(default)]
     nominal_fields: Option<Vec<String>>,
+    #[serde(default)]
+    chatter: Option<RawChatter>,
     axes: RawAxes,
 }
 
@@ -113,6 +166,7 @@ pub fn parse(text: &str, default_name: &str) -> Result<Study, StudyError> {
         serde_yaml::from_str(text).map_err(|e| StudyError::new("", e.to_string()))?;
     let mode = parse_mode(&raw)?;
     let nominal_fields = parse_nominal_fields(raw.nominal_fields)?;
+    let chatter = parse_chatter(raw.chatter)?;
     let mut axes_raw = raw.axes;
     let mut axes = Vec::new();
     for key in AxisKey::ALL {
@@ -127,6 +181,7 @@ pub fn parse(text: &str, default_name: &str) -> Result<Study, StudyError> {
         mode,
         axes,
         nominal_fields,
+        chatter,
     })
 }
 

@@ -9,8 +9,10 @@ use std::fmt::Write;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stats {
     pub runs: usize,
-    /// Runs whose status is not `ok`.
+    /// Runs whose status is not `ok` (chattering ones included).
     pub failed: usize,
+    /// Of them, the `chattering` runs.
+    pub chattering: usize,
     pub error_median_m: f64,
     pub error_max_m: f64,
     pub settle_median_s: f64,
@@ -48,11 +50,15 @@ pub fn error_of(o: &Outcome) -> f64 {
 
 /// Stats over the runs `pick` selects.
 pub fn stats<'a>(rows: impl Iterator<Item = (&'a Job, &'a Outcome)>) -> Stats {
-    let (mut e, mut s, mut runs, mut failed) = (Vec::new(), Vec::new(), 0, 0);
+    let (mut e, mut s) = (Vec::new(), Vec::new());
+    let (mut runs, mut failed, mut chattering) = (0, 0, 0);
     for (_, o) in rows {
         runs += 1;
         if o.status != Status::Ok {
             failed += 1;
+        }
+        if o.status == Status::Chattering {
+            chattering += 1;
         }
         e.push(error_of(o));
         if let Some(t) = o.summary.as_ref().and_then(|s| s.settle_time_s) {
@@ -62,6 +68,7 @@ pub fn stats<'a>(rows: impl Iterator<Item = (&'a Job, &'a Outcome)>) -> Stats {
     Stats {
         runs,
         failed,
+        chattering,
         error_median_m: median(e.clone()),
         error_max_m: max(&e),
         settle_median_s: median(s.clone()),
@@ -132,9 +139,10 @@ fn secs(x: f64) -> String {
 fn line(out: &mut String, axis: &str, value: &str, (ctrl, w): (&str, usize), s: &Stats) {
     let _ = writeln!(
         out,
-        "{axis:<18} {value:>10} {ctrl:<w$} {:>5} {:>5} {:>11} {:>11} {:>8} {:>8}",
+        "{axis:<18} {value:>10} {ctrl:<w$} {:>5} {:>5} {:>5} {:>11} {:>11} {:>8} {:>8}",
         s.runs,
         s.failed,
+        s.chattering,
         sci(s.error_median_m),
         sci(s.error_max_m),
         secs(s.settle_median_s),
@@ -154,8 +162,17 @@ pub fn render(study: &Study, jobs: &[Job], outcomes: &[Outcome]) -> String {
         .max(8);
     let _ = writeln!(
         out,
-        "{:<18} {:>10} {:<w$} {:>5} {:>5} {:>11} {:>11} {:>8} {:>8}",
-        "axis", "value", "law", "runs", "fail", "e_last med", "e_last max", "settle~", "settle^"
+        "{:<18} {:>10} {:<w$} {:>5} {:>5} {:>5} {:>11} {:>11} {:>8} {:>8}",
+        "axis",
+        "value",
+        "law",
+        "runs",
+        "fail",
+        "chat",
+        "e_last med",
+        "e_last max",
+        "settle~",
+        "settle^"
     );
     let rows = || jobs.iter().zip(outcomes.iter());
     for c in &ctrls {
@@ -173,7 +190,8 @@ pub fn render(study: &Study, jobs: &[Job], outcomes: &[Outcome]) -> String {
     let _ = writeln!(
         out,
         "e_last: max |P_d - P| over the last period [m]; settle~/^: median/max settle time [s] \
-         of the settled runs; fail: runs not ok (not settled, diverged or failed)"
+         of the settled runs; fail: runs not ok (not settled, chattering, diverged or failed); \
+         chat: of them chattering (saturated or a large voltage step after 1 s)"
     );
     out
 }

@@ -22,7 +22,7 @@ axes:
     assert!(r.stdout.contains("4 runs"), "{}", r.stdout);
     assert!(
         r.stdout
-            .contains("1 ok, 1 not settled, 2 diverged, 0 failed"),
+            .contains("1 ok, 1 not settled, 0 chattering, 2 diverged, 0 failed"),
         "{}",
         r.stdout
     );
@@ -46,4 +46,46 @@ axes:
         .nth(2)
         .expect("row 1")
         .contains(",diverged,plant: plant state became non-finite"));
+}
+
+#[test]
+fn a_run_that_chatters_is_chattering_whatever_its_error_and_the_rule_is_the_study_files() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    // RTOMNDR (with its shipped 0.45 ms lag model) at L = 2 mH: the voltage bangs between the
+    // limits; RODR at the paper's L = 1 mH does not.
+    let text = "\
+axes:
+  controller: [rodr, rtomndr]
+  inductance_h: [0.001, 0.002]
+  duration_s: 10
+";
+    let (r, out) = run_study(tmp.path(), "chatter.yaml", text);
+    assert_eq!(r.code, Some(0), "stderr: {}", r.stderr);
+    let first = rows(&out);
+    let by = |c: &str, l: f64| {
+        first
+            .iter()
+            .find(|r| r["controller"] == c && r["inductance_h"].as_f64() == Some(l))
+            .expect("row")
+    };
+    let bang = by("rtomndr", 0.002);
+    assert_eq!(bang["status"], "chattering", "{bang}");
+    let reason = bang["reason"].as_str().expect("a reason");
+    assert!(
+        reason.contains("saturated") || reason.contains("RMS voltage step"),
+        "{reason}"
+    );
+    assert_eq!(by("rodr", 0.001)["status"], "ok");
+    assert!(r.stdout.contains(" chattering,"), "{}", r.stdout);
+    assert!(r.stdout.contains(" chat "), "{}", r.stdout);
+    // The rule is the study file's: with limits no run reaches, the same run is not chattering.
+    let lax = format!("chatter:\n  saturated_fraction: 1.0\n  rms_voltage_step_v: 1000\n{text}");
+    let tmp2 = tempfile::tempdir().expect("tempdir");
+    let (r, out) = run_study(tmp2.path(), "lax.yaml", &lax);
+    assert_eq!(r.code, Some(0), "stderr: {}", r.stderr);
+    let lax_rows = rows(&out);
+    assert!(
+        lax_rows.iter().all(|r| r["status"] != "chattering"),
+        "{lax_rows:?}"
+    );
 }

@@ -167,3 +167,19 @@ fn bad_command_lines_exit_2_with_usage() {
     let r = rodr_study(&[]);
     assert_eq!(r.code, Some(2));
 }
+
+#[test]
+fn a_bad_chatter_rule_is_refused() {
+    refused(
+        "chatter: {saturated_fraction: 1.5}\naxes: {}\n",
+        "chatter.saturated_fraction: 1.5: must lie in [0, 1]",
+    );
+    refused(
+        "chatter: {rms_voltage_step_v: 0}\naxes: {}\n",
+        "chatter.rms_voltage_step_v: 0: must be a finite number > 0 V",
+    );
+    refused(
+        "chatter: {rms_step: 1}\naxes: {}\n",
+        "chatter: unknown field `rms_step`",
+    );
+}
