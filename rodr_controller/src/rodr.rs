@@ -170,10 +170,12 @@ impl RodrController {
             u_fed_back,
         } = applied_voltage(&v_d, u, psi, p.voltage_limit_v, p.uncertainty_feedback);
         // For the next sample: V_d,k − V_{k-1} (the part of the period under the older command).
+        // Before the first command, and after a restart (the node commands 0 V while the state
+        // is stale; a driver's watchdog gives 0 V), the driver held 0 V: V_d,k − 0.
         let u_prev2 = if self.memory_valid {
             v_d - self.v_prev
         } else {
-            u_fed_back
+            v_d
         };
         let v_prev = v_d - u_fed_back;
         let memory_finite = [u_fed_back, u_prev2, v_prev]

@@ -130,9 +130,13 @@ pub fn lagged_deadbeat_gain(model: &VariantModel, delta: f64) -> Option<SMatrix<
 struct Memory {
     /// E_{k-1}.
     e: Vector4<f64>,
-    /// U_{k-1} as fed back, and U_{k-2}.
+    /// U_{k-1} as fed back, and U_{k-2} re-expressed against V_d,k-1: V_d,k-1 − V_{k-2} (the
+    /// voltage that acted over the first δ of the last period, in that period's error
+    /// coordinates, as RODR books it).
     u: Vector2<f64>,
     u2: Vector2<f64>,
+    /// V_{k-1}, the voltage fed back (V_d,k-1 − U_{k-1}).
+    v: Vector2<f64>,
     /// W_{k-1} = U_{k-1} + ψ̂_{k-2}: the deadbeat part of the last command.
     w: Vector2<f64>,
     /// The model of sample k−1.
@@ -242,11 +246,13 @@ impl ControlLaw for RtomndrController {
             psi,
             u_fed_back,
         } = applied_voltage(&v_d, u, psi, p.voltage_limit_v, p.uncertainty_feedback);
-        let u2 = self.memory.map_or(u_fed_back, |m| m.u);
+        // Before the first command (and after a restart) the driver held 0 V.
+        let u2 = v_d - self.memory.map_or(Vector2::zeros(), |m| m.v);
         self.memory = (finite && u_fed_back.iter().all(|x| x.is_finite())).then_some(Memory {
             e,
             u: u_fed_back,
             u2,
+            v: v_d - u_fed_back,
             w: u_fed_back + psi,
             model,
         });

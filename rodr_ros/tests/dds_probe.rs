@@ -44,6 +44,11 @@ fn skip() -> bool {
     if only_loopback() {
         return false;
     }
+    // As every DDS test of the workspace: CI (`RODR_DDS_TESTS=required`) never skips silently.
+    assert!(
+        std::env::var("RODR_DDS_TESTS").as_deref() != Ok("required"),
+        "DDS tests must run inside a loopback-only network namespace (launch_scripts/netns.sh)"
+    );
     eprintln!(
         "SKIP: not inside a network namespace with only loopback; run as the rodr_ros crate doc \
          says (unshare -n ...)"

@@ -20,6 +20,8 @@ fn the_pair_drives_the_plant_across_a_lossy_link() {
     let hosts = TwoHosts::new("e2e", 5).expect("two network namespaces and a veth pair (root)");
     let dir = scratch("two-hosts");
     let domain = 71;
+    let applied = dir.join("applied.csv");
+    let log_param = format!("command_log_path:={}", applied.display());
     let mut ctl = TwoHosts::spawn(
         &hosts.controller,
         "controller",
@@ -44,6 +46,8 @@ fn the_pair_drives_the_plant_across_a_lossy_link() {
             "duration_s:=8.0",
             "-p",
             "actuation.mode:=next_tick",
+            "-p",
+            &log_param,
         ],
         domain,
         &dir,
@@ -68,8 +72,25 @@ fn the_pair_drives_the_plant_across_a_lossy_link() {
         TwoHosts::dropped(&hosts.plant) + TwoHosts::dropped(&hosts.controller) > 0,
         "the loss rule dropped nothing"
     );
-    // Every voltage the controller sent was finite and within its limit.
     assert_eq!(c["refused_states"], 0, "{c}");
+    // Every voltage that reached the plant across the link was finite and within the
+    // controller's limit (the plant's log of each command it applied: t_s,v1,v2), and the plant
+    // refused none.
+    assert_eq!(p["refused_commands"], 0, "{p}");
+    let log = std::fs::read_to_string(&applied).unwrap();
+    let volts: Vec<[f64; 2]> = log
+        .lines()
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(c.len(), 3, "{l}");
+            [c[1], c[2]]
+        })
+        .collect();
+    assert!(volts.len() as u64 > samples / 2, "{} applied", volts.len());
+    for v in &volts {
+        assert!(v.iter().all(|x| x.is_finite() && x.abs() <= 40.0), "{v:?}");
+    }
+    assert!(volts.iter().any(|v| *v != [0.0, 0.0]), "only 0 V applied");
 }
 
 /// The 0 V a stopping controller sends must reach the plant even when the
