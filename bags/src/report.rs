@@ -438,10 +438,25 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
             summary.times_went_back()
         ));
     }
+    let summary = summary.finish(span_s(span), last_period_s(&rp, summary.len()));
+    warnings.extend(short_run_warning(&summary, &rp));
     Ok(Report {
-        summary: summary.finish(span_s(span), last_period_s(&rp, summary.len())),
+        summary,
         pairing,
         warnings,
         data_loss,
+    })
+}
+
+/// A run shorter than two trajectory periods has no full period after its first one: its
+/// "last period" then includes the start's transient, which the report must say.
+pub fn short_run_warning(summary: &RunSummary, rp: &RunParams) -> Option<String> {
+    let period_s = rp.controller.trajectory.period_s();
+    (period_s.is_finite() && summary.duration_s < 2.0 * period_s).then(|| {
+        format!(
+            "the run ({:.3} s) is shorter than two trajectory periods ({period_s} s each): the \
+             last-period figure covers its last {} s and includes the start",
+            summary.duration_s, summary.period_s
+        )
     })
 }

@@ -48,7 +48,14 @@ fn report_of_a_lockstep_bag_is_the_offline_summary() {
     let bag = Bag::open(&path).unwrap();
     let r = report(&bag, &ReportOptions::default(), &mut quiet).unwrap();
     assert_eq!(r.pairing, Pairing::Lockstep);
-    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    // 3 s of a 20 s path: the one warning says the last period includes the start.
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    assert!(
+        r.warnings[0].contains("shorter than two trajectory periods (20 s each)")
+            && r.warnings[0].contains("includes the start"),
+        "{:?}",
+        r.warnings
+    );
     let mut want = offline::run(&sc, |_| {}).unwrap();
     let mut got = r.summary;
     assert!(got.wall_time_s > 0.0);

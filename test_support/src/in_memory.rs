@@ -132,8 +132,10 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
         (Some(a), Some(z)) => z.log_time_ns.saturating_sub(a.log_time_ns) as f64 * 1e-9,
         _ => 0.0,
     };
+    let summary = b.finish(wall);
+    warnings.extend(report::short_run_warning(&summary, &rp));
     Ok(Report {
-        summary: b.finish(wall),
+        summary,
         pairing,
         warnings,
         data_loss,
