@@ -325,8 +325,9 @@ pub fn assert_running(procs: &[&Proc], waiting_for: &str) {
     }
 }
 
-/// Waits until `cond` holds (panics after `timeout` with `what`), and panics at once when one of
-/// `watch` ends first.
+/// Waits until `cond` holds (panics after `timeout` with `what`, the watched processes' stderr
+/// and the stacks of their threads, so that a hung node names the lock it waits on), and panics
+/// at once when one of `watch` ends first.
 pub fn wait_for(timeout: Duration, watch: &[&Proc], what: &str, mut cond: impl FnMut() -> bool) {
     let start = Instant::now();
     loop {
@@ -337,7 +338,15 @@ pub fn wait_for(timeout: Duration, watch: &[&Proc], what: &str, mut cond: impl F
         if start.elapsed() > timeout {
             let logs: Vec<String> = watch
                 .iter()
-                .map(|p| format!("--- {} stderr:\n{}", p.name, p.stderr()))
+                .map(|p| {
+                    format!(
+                        "--- {} stderr:\n{}\n--- {} threads:\n{}",
+                        p.name,
+                        p.stderr(),
+                        p.name,
+                        thread_stacks(p.pid)
+                    )
+                })
                 .collect();
             panic!(
                 "timeout ({timeout:?}) waiting for {what}\n{}",
