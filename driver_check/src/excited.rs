@@ -313,8 +313,8 @@ fn wiring_finding(w: &Wiring) -> Finding {
             "wiring",
             Verdict::Pass,
             format!(
-                "each joint's command moves it forward: W = [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]] rad/s per V, det {:.3e} > 0",
-                w.w[0][0], w.w[0][1], w.w[1][0], w.w[1][1], w.det()
+                "each joint's command moves it forward: {} > 0",
+                w.describe()
             ),
         ),
     }

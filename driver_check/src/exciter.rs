@@ -284,8 +284,7 @@ impl Exciter {
         if !matches!(self.phase, Phase::Probe(_)) {
             return why;
         }
-        let rows = &self.log[self.probe_start[0].min(self.log.len())..];
-        match velocity_scale(rows).and_then(velocity_fault) {
+        match velocity_scale(self.probe_rows()).and_then(velocity_fault) {
             Some(v) => format!("{why}; velocity: {v}"),
             None => why,
         }
@@ -328,9 +327,13 @@ impl Exciter {
         }
     }
 
+    /// The rows since the first probe began.
+    fn probe_rows(&self) -> &[Row] {
+        &self.log[self.probe_start[0].min(self.log.len())..]
+    }
+
     fn end_probes(&mut self, n: usize) {
-        let probes = &self.log[self.probe_start[0].min(self.log.len())..];
-        self.velocity_scale = velocity_scale(probes);
+        self.velocity_scale = velocity_scale(self.probe_rows());
         if let Some(why) = self.velocity_scale.and_then(velocity_fault) {
             self.abort = Some(format!("velocity: {why}"));
             self.enter(Phase::Aborted);
@@ -496,9 +499,6 @@ impl LimitsPart {
     }
 }
 
-/// A velocity scale this close to 1 (as a factor) is right.
-const VELOCITY_SCALE_TOLERANCE: f64 = 1.25;
-
 /// Per joint: ∫ q̇ dt over `rows` (trapezoids on the stamps) ÷ the position's change over them;
 /// `None` when a joint did not move. Integrating the velocity, rather than differentiating the
 /// position, keeps encoder quantization out of it.
@@ -519,26 +519,15 @@ fn velocity_scale(rows: &[Row]) -> Option<[f64; 2]> {
     Some(out)
 }
 
-/// What the velocity scales say is wrong, if anything.
+/// What the velocity scales say is wrong, if anything ([`crate::values::scale_fault`], the
+/// listening check's rule).
 pub fn velocity_fault(scale: [f64; 2]) -> Option<String> {
-    let t = VELOCITY_SCALE_TOLERANCE;
     (0..2).find_map(|j| {
-        let a = scale[j];
-        let near = |x: f64| (a / x) >= 1.0 / t && (a / x) <= t;
-        let why = if near(1.0) {
-            return None;
-        } else if near(-1.0) {
-            "its sign is flipped"
-        } else if near(180.0 / std::f64::consts::PI) {
-            "it is in deg/s (the position in rad)"
-        } else if near(std::f64::consts::PI / 180.0) {
-            "the position is in degrees"
-        } else {
-            "it is not the position's derivative"
-        };
+        let why = crate::values::scale_fault(scale[j])?;
         Some(format!(
-            "joint {}'s velocity integrated over the probes is {a:.3} × its position's change: {why}",
-            j + 1
+            "joint {}'s velocity integrated over the probes is {:.3} × its position's change: {why}",
+            j + 1,
+            scale[j]
         ))
     })
 }
@@ -572,13 +561,19 @@ impl Wiring {
         self.w[0][0] * self.w[1][1] - self.w[0][1] * self.w[1][0]
     }
 
+    /// The matrix and its determinant, as the findings print them.
+    pub fn describe(&self) -> String {
+        let w = &self.w;
+        format!(
+            "W = [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]] rad/s per V (row: joint moved, column: joint commanded), det {:.3e}",
+            w[0][0], w[0][1], w[1][0], w[1][1], self.det()
+        )
+    }
+
     /// What is wrong with the wiring, if anything.
     pub fn fault(&self) -> Option<String> {
         let w = &self.w;
-        let figure = format!(
-            "W = [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]] rad/s per V (row: joint moved, column: joint commanded), det {:.3e}",
-            w[0][0], w[0][1], w[1][0], w[1][1], self.det()
-        );
+        let figure = self.describe();
         if !w.iter().flatten().all(|x| x.is_finite()) {
             return Some(format!("{figure}: not finite"));
         }

@@ -119,19 +119,28 @@ fn velocity(names: &[String], j: usize, derivatives: &[Vec<(f64, f64)>]) -> Find
             );
         }
     }
-    if (1.0 / SCALE_TOLERANCE..=SCALE_TOLERANCE).contains(&a) {
-        return Finding::new(check, Verdict::Pass, figure);
+    match scale_fault(a) {
+        None => Finding::new(check, Verdict::Pass, figure),
+        Some(why) => Finding::new(check, Verdict::Fail, format!("{figure}: {why}")),
     }
-    let why = if (a.abs() - 1.0).abs() < SCALE_TOLERANCE - 1.0 && a < 0.0 {
-        "the sign is flipped"
-    } else if (a / 57.29577951308232 - 1.0).abs() < 0.2 {
-        "the velocity is in deg/s (the position in rad)"
-    } else if (a * 57.29577951308232 - 1.0).abs() < 0.2 {
-        "the position is in degrees or the velocity in rad per 57 s"
+}
+
+/// What a reported velocity `a` × the position's derivative says is wrong, if anything (a
+/// scale within [`SCALE_TOLERANCE`] of 1 is right). The listening check and the excitation's
+/// probes read their scales with it.
+pub fn scale_fault(a: f64) -> Option<&'static str> {
+    const DEG: f64 = 180.0 / std::f64::consts::PI;
+    if (1.0 / SCALE_TOLERANCE..=SCALE_TOLERANCE).contains(&a) {
+        None
+    } else if (a.abs() - 1.0).abs() < SCALE_TOLERANCE - 1.0 && a < 0.0 {
+        Some("the sign is flipped")
+    } else if (a / DEG - 1.0).abs() < 0.2 {
+        Some("the velocity is in deg/s (the position in rad)")
+    } else if (a * DEG - 1.0).abs() < 0.2 {
+        Some("the position is in degrees or the velocity in rad per 57 s")
     } else {
-        "the velocity is not the position's derivative"
-    };
-    Finding::new(check, Verdict::Fail, format!("{figure}: {why}"))
+        Some("the velocity is not the position's derivative")
+    }
 }
 
 #[cfg(test)]

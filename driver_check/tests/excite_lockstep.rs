@@ -211,9 +211,12 @@ fn samples_the_check_did_not_answer_leave_the_delay_and_contract_as_they_are() {
     };
     let ex = check_setup(&setup, Mode::FixedDelay, 0.0004);
     let e = analyse(&ex, &paper_nominal(1.0));
+    // About 7 % skipped (1 in 23 and 3 in 101): counted, and a warning above 1 %.
     let skipped: Vec<_> = e.findings.iter().filter(|f| f.check == "samples").collect();
     assert!(
-        skipped.len() == 1 && skipped[0].detail.contains("skipped"),
+        skipped.len() == 1
+            && skipped[0].verdict == Verdict::Warn
+            && !skipped[0].detail.contains("skipped 0 "),
         "{:#?}",
         e.findings
     );

@@ -224,7 +224,8 @@ fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
             j + 1
         );
     }
-    assert!(code.is_some(), "{line}");
+    // A warning at most (on_arrival beyond the ~0.15 ms the paper's law needs is one).
+    assert!(code.is_some_and(|c| c <= 1), "exit {code:?}: {line}");
 }
 
 /// The rclpy Jazzy peer (rmw_fastrtps_cpp, its own motor model, applies commands as it takes
