@@ -193,19 +193,79 @@ fn summary_run(label: String, summary: RunSummary) -> Result<ComparedRun> {
 }
 
 /// The offline runner's run of `scenario` (optionally with another law and duration).
-pub fn from_offline(
-    scenario: &str,
-    controller: Option<ControllerKind>,
-    duration_s: Option<f64>,
-) -> Result<ComparedRun> {
+/// An offline run of `rodr-bag compare --offline SCENARIO[:LAW[:OPTION,...]]`: the options are
+/// `lag` (every law told the armature's lag, [`closed_loop::LagModel::Armature`]) and `qpos=K`
+/// (RODR's Q position entries × K, [`closed_loop::Scenario::with_q_position_scale`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineSpec {
+    pub scenario: String,
+    pub law: Option<ControllerKind>,
+    pub lag: closed_loop::LagModel,
+    pub q_position_scale: Option<f64>,
+}
+
+impl OfflineSpec {
+    /// From `SCENARIO[:LAW[:OPTION,...]]`; the error quotes the spec.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let bad = |why: String| BagError::Usage(format!("--offline {spec}: {why}"));
+        let mut parts = spec.splitn(3, ':');
+        let scenario = parts.next().unwrap_or_default().to_string();
+        let law = match parts.next() {
+            Some(l) => Some(ControllerKind::parse(l).map_err(|e| bad(e.to_string()))?),
+            None => None,
+        };
+        let mut out = OfflineSpec {
+            scenario,
+            law,
+            lag: closed_loop::LagModel::None,
+            q_position_scale: None,
+        };
+        for opt in parts
+            .next()
+            .unwrap_or_default()
+            .split(',')
+            .filter(|o| !o.is_empty())
+        {
+            match opt.split_once('=') {
+                None if opt == "lag" => out.lag = closed_loop::LagModel::Armature,
+                Some(("qpos", k)) => match k.parse::<f64>() {
+                    Ok(k) if k.is_finite() && k > 0.0 => out.q_position_scale = Some(k),
+                    _ => return Err(bad(format!("qpos={k}: a number > 0"))),
+                },
+                _ => return Err(bad(format!("`{opt}`: the options are lag and qpos=K"))),
+            }
+        }
+        Ok(out)
+    }
+
+    /// The label of the run: `paper-sim1 (rodr, lag, qpos=1024)`.
+    fn label(&self, law: ControllerKind) -> String {
+        let mut parts = vec![law.name().to_string()];
+        if self.lag == closed_loop::LagModel::Armature {
+            parts.push("lag".into());
+        }
+        if let Some(k) = self.q_position_scale {
+            parts.push(format!("qpos={k}"));
+        }
+        format!("{} ({})", self.scenario, parts.join(", "))
+    }
+}
+
+/// Runs `spec` offline (its scenario's 40 s, or `duration_s`), with the series.
+pub fn from_offline(spec: &OfflineSpec, duration_s: Option<f64>) -> Result<ComparedRun> {
     use closed_loop::offline;
-    let usage = |e: closed_loop::ClosedLoopError| BagError::Usage(format!("{scenario}: {e}"));
-    let mut s = offline::scenario(scenario).map_err(usage)?;
-    if let Some(kind) = controller {
+    let usage =
+        |e: closed_loop::ClosedLoopError| BagError::Usage(format!("{}: {e}", spec.scenario));
+    let mut s = offline::scenario(&spec.scenario).map_err(usage)?;
+    if let Some(kind) = spec.law {
         s.controller.controller = kind;
     }
     if let Some(d) = duration_s {
         s = s.with_duration(d);
+    }
+    s = s.with_lag_model(spec.lag, 0.0);
+    if let Some(k) = spec.q_position_scale {
+        s = s.with_q_position_scale(k);
     }
     let mut series = RunSeries::with_motors(2);
     let summary = offline::run(&s, |r| {
@@ -213,7 +273,7 @@ pub fn from_offline(
     })
     .map_err(usage)?;
     Ok(ComparedRun {
-        label: format!("{scenario} ({})", s.controller.controller.name()),
+        label: spec.label(s.controller.controller),
         step_cost_ns: step_cost_ns(&s.controller)?,
         summary,
         series: Some(series),

@@ -45,7 +45,11 @@ fn a_bag_a_summary_file_and_the_offline_runner_give_the_same_run() {
     lockstep::write(&bag_path, &sc, &Synth::default());
     let bag = Bag::open(&bag_path).unwrap();
     let from_bag = compare::from_bag(&bag, "bag".into(), &ReportOptions::default()).unwrap();
-    let from_offline = compare::from_offline("paper-sim3", None, Some(3.0)).unwrap();
+    let from_offline = compare::from_offline(
+        &compare::OfflineSpec::parse("paper-sim3").unwrap(),
+        Some(3.0),
+    )
+    .unwrap();
     let summary_path = d.path().join("sim3.json");
     std::fs::write(&summary_path, serde_json::to_string(&want).unwrap() + "\n").unwrap();
     let from_file = compare::from_summary_file(&summary_path).unwrap();
@@ -151,11 +155,19 @@ fn compare_refuses_what_it_cannot_use_with_exit_2() {
     let bad = d.path().join("bad.json");
     std::fs::write(&bad, "{\"controller\": \"rodr\"}\n").unwrap();
     let bad_arg = bad.to_str().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["compare"], "at least one RUN"),
         (&["compare", bad_arg], "bad.json:1: not a run summary"),
         (&["compare", "--offline", "paper-sim9"], "paper-sim9"),
         (&["compare", "--offline", "paper-sim1:lqr"], "lqr"),
+        (
+            &["compare", "--offline", "paper-sim1:rodr:fast"],
+            "the options are lag and qpos=K",
+        ),
+        (
+            &["compare", "--offline", "paper-sim1:rodr:qpos=-1"],
+            "qpos=-1",
+        ),
         (&["compare", "--bogus"], "--bogus"),
     ];
     for (args, what) in cases {
@@ -169,4 +181,22 @@ fn compare_refuses_what_it_cannot_use_with_exit_2() {
     let (code, _, stderr) = rodr_bag(&["compare", junk.to_str().unwrap()]);
     assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("junk.mcap"), "{stderr}");
+}
+
+#[test]
+fn an_offline_variant_tells_the_law_what_its_label_says() {
+    let spec = compare::OfflineSpec::parse("paper-sim1:rodr:lag,qpos=1024").unwrap();
+    assert_eq!(spec.q_position_scale, Some(1024.0));
+    let told = compare::from_offline(&spec, Some(3.0)).unwrap();
+    assert_eq!(told.label, "paper-sim1 (rodr, lag, qpos=1024)");
+    let plain = compare::from_offline(
+        &compare::OfflineSpec::parse("paper-sim1").unwrap(),
+        Some(3.0),
+    )
+    .unwrap();
+    assert_eq!(plain.label, "paper-sim1 (rodr)");
+    // The faster position weight brings the error down within the 3 s (1/32 s time constant);
+    // the paper's Q (1 s) does not.
+    assert!(told.summary.settle_time_s.is_some(), "{:?}", told.summary);
+    assert!(plain.summary.settle_time_s.is_none(), "{:?}", plain.summary);
 }

@@ -36,6 +36,15 @@ struct Args {
     /// The control law: rodr, rtomndr or pd (default: the scenario's).
     #[arg(long)]
     controller: Option<String>,
+    /// The lag every law is told, the same for each: none (a compensated delay only) or
+    /// armature (also the armature's L/R, by the rule of `rodr_controller::armature_lag`; RODR
+    /// then designs on the delay-augmented model, RTOMNDR's deadbeat knows it).
+    #[arg(long, value_name = "MODEL", conflicts_with = "lq_design")]
+    lag_model: Option<String>,
+    /// Multiply the position entries of RODR's LQ weight Q (eq. 30) by K: the position error's
+    /// time constant becomes 1/√K s (the paper's Q = 1e8·I, R = I: 1 s).
+    #[arg(long, value_name = "K")]
+    lq_q_position_scale: Option<f64>,
     /// Turn the disturbance off.
     #[arg(long)]
     no_disturbance: bool,
@@ -94,6 +103,22 @@ fn run(args: &Args) -> Result<(), String> {
     if let Some(name) = &args.controller {
         scenario.controller.controller = rodr_controller::ControllerKind::parse(name)
             .map_err(|e| format!("--controller: {e}"))?;
+    }
+    if let Some(model) = &args.lag_model {
+        let model =
+            closed_loop::LagModel::parse("--lag-model", model).map_err(|e| e.to_string())?;
+        let known = if args.compensate_delay {
+            args.actuation_delay
+        } else {
+            0.0
+        };
+        scenario = scenario.with_lag_model(model, known);
+    }
+    if let Some(k) = args.lq_q_position_scale {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(format!("--lq-q-position-scale {k}: must be finite and > 0"));
+        }
+        scenario = scenario.with_q_position_scale(k);
     }
     if args.no_disturbance {
         scenario = scenario.without_disturbance();

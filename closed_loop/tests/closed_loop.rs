@@ -233,6 +233,10 @@ fn the_rk4_step_from_the_armature_time_constant_keeps_every_summary_figure_withi
         if let Some(law) = law {
             s.controller.controller = law;
         }
+        if name == "paper-sim3" {
+            // The lag-aware RTOMNDR: the paper-faithful one chatters at the limit all run long.
+            s = s.with_lag_model(closed_loop::LagModel::Armature, 0.0);
+        }
         let coarse = voltages(&s).1;
         s.plant.integrator.steps_per_time_constant = 6.25;
         let fine = voltages(&s).1;

@@ -226,8 +226,12 @@ fn paper_sim3_converges_within_about_a_second_and_then_behaves() {
     // Section 6: "the norm of tracking errors is vanished well after 1S and comes under the
     // 3.2e-4 m at the end"; "the control efforts jump to the maximum values when starting, then
     // behave well under the permitted values".
-    let s = offline::scenario("paper-sim3").unwrap();
-    assert_eq!(s.controller.controller, ControllerKind::Rtomndr);
+    // The lag-aware reconstruction (docs/RTOMNDR.md), its lag by the armature rule.
+    let bare = offline::scenario("paper-sim3").unwrap();
+    assert_eq!(bare.controller.controller, ControllerKind::Rtomndr);
+    let s = bare
+        .clone()
+        .with_lag_model(closed_loop::LagModel::Armature, 0.0);
     let r = offline::run(&s, |_| {}).unwrap();
     let settle = r.settle_time_s.unwrap();
     assert!(settle < 1.5, "{settle}");
@@ -235,9 +239,9 @@ fn paper_sim3_converges_within_about_a_second_and_then_behaves() {
     assert!(r.max_abs_voltage_v.iter().all(|v| *v >= 39.9), "{r:?}");
     assert!(r.saturated_samples_after_1s < 100, "{r:?}");
     assert!(r.rms_voltage_step_v.iter().all(|v| *v < 2.0), "{r:?}");
-    // The bare reconstruction (no lag known) chatters at the limit: docs/RTOMNDR.md.
-    let mut bare = s.clone();
-    bare.controller.rtomndr_lag_s = 0.0;
+    // The paper-faithful reconstruction (no lag known, the scenario's own) chatters at the
+    // limit: docs/RTOMNDR.md.
+    assert_eq!(bare.controller.rtomndr_lag_s, 0.0);
     let r = offline::run(&bare, |_| {}).unwrap();
     assert!(r.rms_voltage_step_v.iter().all(|v| *v > 10.0), "{r:?}");
     assert!(r.saturated_samples_after_1s > 10_000, "{r:?}");
@@ -344,11 +348,12 @@ fn a_trajectory_whose_nominal_voltage_exceeds_the_limit_is_warned_with_the_figur
 
 #[test]
 fn rtomndr_lag_bounds_sigma_for_rtomndr_only() {
-    // σ = 0.4 ms is below the default lag of 0.45 ms: fine for the laws that have no lag.
+    // σ = 0.4 ms is below a lag of 0.45 ms: fine for the laws that have no lag.
     for kind in [ControllerKind::Rodr, ControllerKind::Pd] {
         let p = ControllerParams {
             controller: kind,
             sigma_s: 0.0004,
+            rtomndr_lag_s: 0.00045,
             ..ControllerParams::default()
         };
         assert!(p.validate().is_ok(), "{kind:?}: {:?}", p.validate());
@@ -357,6 +362,7 @@ fn rtomndr_lag_bounds_sigma_for_rtomndr_only() {
     let p = ControllerParams {
         controller: ControllerKind::Rtomndr,
         sigma_s: 0.0004,
+        rtomndr_lag_s: 0.00045,
         ..ControllerParams::default()
     };
     let e = p.validate().unwrap_err().to_string();

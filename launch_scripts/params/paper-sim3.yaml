@@ -18,7 +18,10 @@ rodr_controller:
       link_length_m: [0.95, 0.95]
       link_com_m: [0.475, 0.475]
       link_inertia_kgm2: [4.75, 1.9]
-      lag_s: 0.00045                  # the deadbeat knows the armature's lag (docs/RTOMNDR.md)
+      # The paper's law has no lag model (0): it chatters at the limit against the armature's
+      # L/R. The lag-aware law (docs/RTOMNDR.md): 0.000415, the armature rule's lag for
+      # Table 2's motors (rodr_controller::armature_lag).
+      lag_s: 0.0
     trajectory:
       kind: harmonic            # eq. (57): q_d = [cos(0.1πt), cos(0.1πt)]
       offset_rad: [0.0, 0.0]

@@ -98,8 +98,10 @@ enum Command {
         /// `rodr-offline --json` and `rodr-bag report --json` print them).
         runs: Vec<PathBuf>,
         /// Also run a scenario offline, in this process (repeatable): paper-sim1, paper-sim2 or
-        /// paper-sim3, optionally with another law as SCENARIO:LAW (rodr, rtomndr, pd).
-        #[arg(long, value_name = "SCENARIO[:LAW]")]
+        /// paper-sim3, optionally with another law as SCENARIO:LAW (rodr, rtomndr, pd) and
+        /// options SCENARIO:LAW:lag,qpos=K (every law told the armature's lag; RODR's Q
+        /// position entries × K).
+        #[arg(long, value_name = "SCENARIO[:LAW[:OPTIONS]]")]
         offline: Vec<String>,
         /// Duration of the offline runs, s (default: the scenario's, 40 s).
         #[arg(long)]
@@ -279,15 +281,10 @@ fn compare(
         }
     }
     for spec in offline {
-        let (scenario, law) = match spec.split_once(':') {
-            Some((s, l)) => {
-                let kind = rodr_controller::ControllerKind::parse(l)
-                    .map_err(|e| BagError::Usage(format!("--offline {spec}: {e}")))?;
-                (s, Some(kind))
-            }
-            None => (spec.as_str(), None),
-        };
-        runs.push(compare::from_offline(scenario, law, duration)?);
+        runs.push(compare::from_offline(
+            &compare::OfflineSpec::parse(spec)?,
+            duration,
+        )?);
     }
     if json {
         print!("{}", compare::json_lines(&runs)?);

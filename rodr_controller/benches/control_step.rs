@@ -47,14 +47,25 @@ fn controller_step(c: &mut Criterion) {
 /// samples: the cost behind the paper's "less computational".
 fn each_law_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("law_step");
+    // Each law as the paper gives it, and told the armature rule's lag for Table 2's motors
+    // (RODR then on the delay-augmented 6-state gain, RTOMNDR on its three-step deadbeat).
+    let lag_s = rodr_controller::armature_lag::equivalent_dead_time_s(0.000625, 0.001, 0.0);
+    let mut variants = Vec::new();
     for kind in ControllerKind::ALL {
-        let mut law = rodr_controller::build(ControllerParams {
+        variants.push((kind.name().to_string(), kind, 0.0));
+    }
+    for kind in [ControllerKind::Rodr, ControllerKind::Rtomndr] {
+        variants.push((format!("{}_lag", kind.name()), kind, lag_s));
+    }
+    for (name, kind, lag) in variants {
+        let mut params = ControllerParams {
             controller: kind,
             ..ControllerParams::default()
-        })
-        .expect("default parameters");
+        };
+        params.know_lag(lag);
+        let mut law = rodr_controller::build(params).expect("default parameters");
         let mut k = 0u64;
-        g.bench_function(kind.name(), |b| {
+        g.bench_function(name, |b| {
             b.iter(|| {
                 let t = k as f64 * 1e-3;
                 k += 1;

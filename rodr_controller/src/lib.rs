@@ -9,6 +9,8 @@
 //! - [`command`]: the [`Sample`] a law takes and the [`Command`] it gives, and the clip.
 //! - [`law`]: the seam every law sits behind ([`ControlLaw`]); [`builder`]: the law the
 //!   parameters name.
+//! - [`armature_lag`]: the rule that turns a known delay and the armature's L/R into the one lag
+//!   a law may be told, and [`ControllerParams::know_lag`], which tells every law the same.
 //! - [`lockstep_rules`]: which joint states a lockstep controller answers, and how.
 //! - [`ros_params`] (feature `params`): the node's ROS parameters and their mapping onto
 //!   [`ControllerParams`], the one home the node and `rodr-bag` both read.
@@ -17,6 +19,7 @@
 //! ROS 2, no DDS, no simulator (CI checks the dependency tree). The closed loop with the
 //! simulated arm is the crate above both, `closed_loop`.
 
+pub mod armature_lag;
 pub mod builder;
 pub mod command;
 pub mod error;

@@ -13,7 +13,7 @@ pub const MAX_TIMEOUT_S: f64 = 3600.0;
 pub const MAX_STOP_ZERO_HOLD_S: f64 = 5.0;
 
 /// Default of `rtomndr.lag_s`, s (see [`ControllerParams::rtomndr_lag_s`]).
-pub const DEFAULT_RTOMNDR_LAG_S: f64 = 0.00045;
+pub const DEFAULT_RTOMNDR_LAG_S: f64 = 0.0;
 
 /// The LQ weights of eq. (30): Q = diag(q_diag), R = diag(r_diag).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -198,10 +198,10 @@ pub struct ControllerParams {
     /// `controller: rtomndr` link data for D̂(q).
     pub rtomndr_links: NominalLinks,
     /// `controller: rtomndr`: the lag (0 ≤ lag ≤ σ) after which a command acts, which the
-    /// deadbeat gain then knows, s. 0 is the bare reconstruction of the paper's law, which
-    /// chatters at the limit against the armature's unmodelled L/R = 0.625 ms; the default
-    /// 0.45 ms (the middle of the window 0.35-0.50 ms measured to work, docs/RTOMNDR.md) is
-    /// near that lag's equivalent dead time within a period, τ(1 − e^(−σ/τ)) = 0.50 ms.
+    /// deadbeat gain then knows, s. The default 0 is the reconstruction of the paper's law, which
+    /// has no lag model and chatters at the limit against the armature's unmodelled
+    /// L/R = 0.625 ms; [`crate::armature_lag`] gives the rule for a lag-aware value (0.415 ms for
+    /// Table 2's motors at σ = 1 ms) and tells RODR the same through [`Self::know_lag`].
     pub rtomndr_lag_s: f64,
 }
 

@@ -10,8 +10,9 @@
 //!   nominal model": eq. (24) with the model of sample k−1, B_{k-1}ψ̂ = E_k − A_{k-1}E_{k-1} −
 //!   B_{k-1}U_{k-1}, by least squares;
 //! - "a time-optimal minimum-norm controller ... to locate the poles of discrete system at the
-//!   origin": the two-step deadbeat E_{k+2} = A_k²E_k + [A_kB_k, B_k][U_k; U_{k+1}] = 0 solved
-//!   with the minimum-norm pseudo-inverse, its first block applied (U_k = −K_k E_k − ψ̂).
+//!   origin": the two-step deadbeat E_{k+2} = A_k²E_k + [A_kB_k, B_k][U_k; U_{k+1}] = 0, a
+//!   square system with a unique (hence minimum-norm) solution, solved by LU, its first block
+//!   applied (U_k = −K_k E_k − ψ̂).
 
 use crate::command::{applied_voltage, AppliedVoltage, Command, Sample};
 use crate::error::ControllerError;
@@ -93,21 +94,23 @@ impl VariantModel {
         self.inertia * Vector2::new(b_psi[2], b_psi[3]) / sigma_s
     }
 
-    /// The deadbeat gain K: the first block of −[AB, B]⁺A² (minimum norm), so that
-    /// U = −K E puts both closed-loop poles pairs at the origin: (A − BK)² = 0.
+    /// The deadbeat gain K: the first block of [AB, B]⁻¹A², so that U = −K E puts both
+    /// closed-loop pole pairs at the origin: (A − BK)² = 0. [AB, B] is square and regular
+    /// wherever Ĵ(q) is, so the solution is unique (the minimum-norm one) and an LU solve
+    /// gives it; `None` when it is singular.
     pub fn deadbeat_gain(&self) -> Option<Matrix2x4<f64>> {
         let mut g = Matrix4::zeros();
         g.fixed_view_mut::<4, 2>(0, 0).copy_from(&(self.a * self.b));
         g.fixed_view_mut::<4, 2>(0, 2).copy_from(&self.b);
-        let g_pinv = g.pseudo_inverse(1e-18).ok()?;
-        let k_both = g_pinv * self.a * self.a;
+        let k_both = g.lu().solve(&(self.a * self.a))?;
         Some(k_both.fixed_view::<2, 4>(0, 0).into_owned())
     }
 }
 
 /// The lag-aware variant's gain: with δ = lag/σ the command acts as (1−δ)W_k + δW_{k-1}
 /// (E_{k+1} = A E_k + (1−δ)B W_k + δB W_{k-1}); on z = [E_k; W_{k-1}] the three-step deadbeat
-/// z_{k+3} = Ā³z + [Ā²B̄, ĀB̄, B̄][W_k; W_{k+1}; W_{k+2}] = 0, minimum norm, first block.
+/// z_{k+3} = Ā³z + [Ā²B̄, ĀB̄, B̄][W_k; W_{k+1}; W_{k+2}] = 0 (a square system, regular for
+/// δ < 1 wherever Ĵ(q) is: its unique solution by LU), first block.
 pub fn lagged_deadbeat_gain(model: &VariantModel, delta: f64) -> Option<SMatrix<f64, 2, 6>> {
     let mut a = SMatrix::<f64, 6, 6>::zeros();
     a.fixed_view_mut::<4, 4>(0, 0).copy_from(&model.a);
@@ -121,7 +124,7 @@ pub fn lagged_deadbeat_gain(model: &VariantModel, delta: f64) -> Option<SMatrix<
     g.fixed_view_mut::<6, 2>(0, 0).copy_from(&(a * a * b));
     g.fixed_view_mut::<6, 2>(0, 2).copy_from(&(a * b));
     g.fixed_view_mut::<6, 2>(0, 4).copy_from(&b);
-    let k_all = g.pseudo_inverse(1e-18).ok()? * a * a * a;
+    let k_all = g.lu().solve(&(a * a * a))?;
     Some(k_all.fixed_view::<2, 6>(0, 0).into_owned())
 }
 

@@ -93,6 +93,7 @@ fn rtomndr_books_the_older_command_against_the_last_periods_desired_voltage() {
     use rodr_controller::{ControlLaw, ControllerKind};
     let p = ControllerParams {
         controller: ControllerKind::Rtomndr,
+        rtomndr_lag_s: 0.00045,
         ..ControllerParams::default()
     };
     let delta = p.rtomndr_lag_s / p.sigma_s;

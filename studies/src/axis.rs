@@ -51,12 +51,14 @@ pub enum AxisKey {
     DisturbanceV,
     ActuationDelayS,
     CompensateDelay,
+    LagModel,
+    LqQPositionScale,
     DurationS,
     Seed,
 }
 
 impl AxisKey {
-    pub const ALL: [AxisKey; 11] = [
+    pub const ALL: [AxisKey; 13] = [
         AxisKey::Controller,
         AxisKey::Scenario,
         AxisKey::PayloadKg,
@@ -66,6 +68,8 @@ impl AxisKey {
         AxisKey::DisturbanceV,
         AxisKey::ActuationDelayS,
         AxisKey::CompensateDelay,
+        AxisKey::LagModel,
+        AxisKey::LqQPositionScale,
         AxisKey::DurationS,
         AxisKey::Seed,
     ];
@@ -82,6 +86,8 @@ impl AxisKey {
             AxisKey::DisturbanceV => "disturbance_v",
             AxisKey::ActuationDelayS => "actuation_delay_s",
             AxisKey::CompensateDelay => "compensate_delay",
+            AxisKey::LagModel => "lag_model",
+            AxisKey::LqQPositionScale => "lq_q_position_scale",
             AxisKey::DurationS => "duration_s",
             AxisKey::Seed => "seed",
         }
@@ -89,7 +95,7 @@ impl AxisKey {
 
     pub(crate) fn kind(self) -> ValueKind {
         match self {
-            AxisKey::Controller | AxisKey::Scenario => ValueKind::Name,
+            AxisKey::Controller | AxisKey::Scenario | AxisKey::LagModel => ValueKind::Name,
             AxisKey::CompensateDelay => ValueKind::Bool,
             AxisKey::Seed => ValueKind::Int,
             _ => ValueKind::Float,
@@ -136,6 +142,8 @@ impl fmt::Display for AxisValue {
             AxisValue::Name(s) => write!(f, "{s}"),
             AxisValue::Bool(b) => write!(f, "{b}"),
             AxisValue::Int(i) => write!(f, "{i}"),
+            // 1e301, not its 302 digits
+            AxisValue::Float(x) if x.abs() >= 1e15 => write!(f, "{x:e}"),
             AxisValue::Float(x) => write!(f, "{x}"),
         }
     }
@@ -174,13 +182,17 @@ pub(crate) fn check_value(key: AxisKey, v: &AxisValue) -> Result<(), StudyError>
                 ))
             }
         }
+        (AxisKey::LagModel, AxisValue::Name(n)) => closed_loop::LagModel::parse(&k, n)
+            .map(|_| ())
+            .map_err(|_| StudyError::new(&k, format!("`{n}`: use none or armature"))),
         (_, AxisValue::Float(x)) if !x.is_finite() => bad("must be finite"),
         (AxisKey::SigmaS, AxisValue::Float(x)) if !(*x > 0.0 && *x <= 1.0) => {
             bad("σ must lie in (0, 1] s")
         }
-        (AxisKey::InductanceH | AxisKey::NominalScale, AxisValue::Float(x)) if *x <= 0.0 => {
-            bad("must be > 0")
-        }
+        (
+            AxisKey::InductanceH | AxisKey::NominalScale | AxisKey::LqQPositionScale,
+            AxisValue::Float(x),
+        ) if *x <= 0.0 => bad("must be > 0"),
         (AxisKey::DurationS, AxisValue::Float(x)) if !(*x > 0.0 && *x <= MAX_DURATION_S) => {
             bad(&format!("must lie in (0, {MAX_DURATION_S}] s"))
         }

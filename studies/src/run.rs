@@ -5,7 +5,7 @@ use crate::payload::with_payload;
 use crate::study_file::{AxisKey, AxisValue, ChatterRule, Study, StudyError};
 use closed_loop::offline::{self, Scenario};
 use closed_loop::run_summary::RunSummary;
-use closed_loop::ClosedLoopError;
+use closed_loop::{ClosedLoopError, LagModel};
 use rodr_controller::{ControllerError, ControllerKind};
 use serde::Serialize;
 
@@ -23,6 +23,11 @@ pub struct Resolved {
     pub disturbance_v: f64,
     pub actuation_delay_s: f64,
     pub compensate_delay: bool,
+    /// The lag every law was told: `none` or `armature` (closed_loop::LagModel).
+    pub lag_model: String,
+    /// The lag λ that told, s (RODR's `actuation_delay_s`, RTOMNDR's `rtomndr.lag_s`).
+    pub known_lag_s: f64,
+    pub lq_q_position_scale: f64,
     pub duration_s: f64,
     pub seed: u64,
 }
@@ -98,10 +103,22 @@ fn scenario_of(p: &Point, nominal_fields: &[String]) -> Result<Scenario, String>
     }
     let delay = float(p, AxisKey::ActuationDelayS).unwrap_or(0.0);
     s = s.with_actuation_delay(delay);
-    if let Some(AxisValue::Bool(true)) = p.get(AxisKey::CompensateDelay) {
-        s.controller.actuation_delay_s = delay;
+    let known_delay = match p.get(AxisKey::CompensateDelay) {
+        Some(AxisValue::Bool(true)) => delay,
+        _ => 0.0,
+    };
+    s = s.with_lag_model(lag_model(p), known_delay);
+    if let Some(k) = float(p, AxisKey::LqQPositionScale) {
+        s = s.with_q_position_scale(k);
     }
     Ok(s)
+}
+
+/// The point's lag model (checked when the file was read; `none` when the axis is not set).
+fn lag_model(p: &Point) -> LagModel {
+    name(p, AxisKey::LagModel)
+        .and_then(|n| LagModel::parse("lag_model", n).ok())
+        .unwrap_or_default()
 }
 
 fn resolve(p: &Point, s: &Scenario, nominal_fields: &[String]) -> Resolved {
@@ -120,6 +137,9 @@ fn resolve(p: &Point, s: &Scenario, nominal_fields: &[String]) -> Resolved {
         disturbance_v: s.plant.disturbance.amplitude_v,
         actuation_delay_s: s.actuation_delay_s,
         compensate_delay: matches!(p.get(AxisKey::CompensateDelay), Some(AxisValue::Bool(true))),
+        lag_model: lag_model(p).name().into(),
+        known_lag_s: s.controller.rtomndr_lag_s,
+        lq_q_position_scale: float(p, AxisKey::LqQPositionScale).unwrap_or(1.0),
         duration_s: s.duration_s,
         seed: s.plant.disturbance.seed,
     }

@@ -138,6 +138,8 @@ struct RawAxes {
     disturbance_v: Option<Value>,
     actuation_delay_s: Option<Value>,
     compensate_delay: Option<Value>,
+    lag_model: Option<Value>,
+    lq_q_position_scale: Option<Value>,
     duration_s: Option<Value>,
     seed: Option<Value>,
 }
@@ -154,6 +156,8 @@ impl RawAxes {
             AxisKey::DisturbanceV => self.disturbance_v.take(),
             AxisKey::ActuationDelayS => self.actuation_delay_s.take(),
             AxisKey::CompensateDelay => self.compensate_delay.take(),
+            AxisKey::LagModel => self.lag_model.take(),
+            AxisKey::LqQPositionScale => self.lq_q_position_scale.take(),
             AxisKey::DurationS => self.duration_s.take(),
             AxisKey::Seed => self.seed.take(),
         }

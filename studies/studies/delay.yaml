@@ -7,6 +7,7 @@
 name: delay
 axes:
   controller: [rodr, rtomndr, pd]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   actuation_delay_s: [0, 0.0002, 0.0004, 0.0006, 0.0008, 0.0009, 0.001]
   compensate_delay: [false, true]
   duration_s: 40

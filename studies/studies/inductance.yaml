@@ -5,6 +5,7 @@
 name: inductance
 axes:
   controller: [rodr, rtomndr, pd]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   inductance_h: {from: 0.00025, to: 0.008, steps: 6, log: true}
   duration_s: 40
   seed: {from: 0, to: 4}

@@ -8,6 +8,7 @@ name: nominal_scale
 nominal_fields: [rotor_inertia]
 axes:
   controller: [rodr, rtomndr, pd]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   nominal_scale: {from: 0.1, to: 10, steps: 9, log: true}
   duration_s: 40
   seed: {from: 0, to: 4}

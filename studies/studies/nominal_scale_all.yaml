@@ -7,6 +7,7 @@
 name: nominal_scale_all
 axes:
   controller: [rodr, rtomndr]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   nominal_scale: {from: 0.1, to: 10, steps: 5, log: true}
   duration_s: 40
   seed: {from: 0, to: 2}

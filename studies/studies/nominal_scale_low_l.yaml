@@ -8,6 +8,7 @@ name: nominal_scale_low_l
 nominal_fields: [rotor_inertia]
 axes:
   controller: [rodr]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   inductance_h: [0.0001, 0.001]
   nominal_scale: {from: 0.1, to: 10, steps: 9, log: true}
   duration_s: 40

@@ -7,6 +7,7 @@
 name: payload_sigma
 axes:
   controller: [rodr, rtomndr, pd]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   scenario: paper-sim1
   payload_kg: {from: 0, to: 5, step: 1}
   sigma_s: [0.0005, 0.001, 0.002, 0.003, 0.005]

@@ -10,6 +10,7 @@ draws: 100
 draw_seed: 2026
 axes:
   controller: [rodr, rtomndr]
+  lag_model: [none, armature]       # each law paper-faithful, and told the armature rule's lag
   payload_kg: {from: 0, to: 3}
   inductance_h: {from: 0.0005, to: 0.002}
   nominal_scale: {from: 0.8, to: 1.25}

@@ -4,8 +4,12 @@
 
 use rodr_study::{grid, run, study_file};
 
-fn allocations(duration_s: f64) -> (u64, u64) {
-    let text = format!("axes: {{controller: [rodr, rtomndr, pd], duration_s: {duration_s}}}");
+fn allocations(duration_s: f64) -> (u64, u64, Vec<String>) {
+    // The lag-aware RTOMNDR: the paper-faithful one chatters from the first second, so a longer
+    // run would add the one allocation of its `chattering` reason.
+    let text = format!(
+        "axes: {{controller: [rodr, rtomndr, pd], lag_model: [armature], duration_s: {duration_s}}}"
+    );
     let study = study_file::parse(&text, "alloc").expect("a valid study");
     let jobs = run::jobs(grid::expand(&study), &study).expect("valid jobs");
     let mut statuses = Vec::new();
@@ -15,13 +19,16 @@ fn allocations(duration_s: f64) -> (u64, u64) {
         }
     });
     assert_eq!(statuses.len(), 3);
-    (info.count_total, info.bytes_total)
+    let names = statuses.iter().map(|s| s.name().to_string()).collect();
+    (info.count_total, info.bytes_total, names)
 }
 
 #[test]
 fn allocations_per_run_do_not_grow_with_the_number_of_samples() {
-    let (short_count, short_bytes) = allocations(1.0);
-    let (long_count, long_bytes) = allocations(4.0);
+    let (short_count, short_bytes, short_statuses) = allocations(1.0);
+    let (long_count, long_bytes, long_statuses) = allocations(4.0);
+    // A status's reason is one allocation: the same statuses, or the counts cannot compare.
+    assert_eq!(short_statuses, long_statuses);
     assert_eq!(
         short_count, long_count,
         "4000 more samples per run allocated more often"

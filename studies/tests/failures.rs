@@ -51,7 +51,7 @@ axes:
 #[test]
 fn a_run_that_chatters_is_chattering_whatever_its_error_and_the_rule_is_the_study_files() {
     let tmp = tempfile::tempdir().expect("tempdir");
-    // RTOMNDR (with its shipped 0.45 ms lag model) at L = 2 mH: the voltage bangs between the
+    // The paper-faithful RTOMNDR (no lag model, the default) at L = 2 mH: the voltage bangs between the
     // limits; RODR at the paper's L = 1 mH does not.
     let text = "\
 axes:

@@ -108,6 +108,14 @@ fn out_of_range_values_are_refused() {
         "axes: {compensate_delay: [yes please]}\n",
         "axes.compensate_delay[0]",
     );
+    refused(
+        "axes: {lag_model: [none, soon]}\n",
+        "axes.lag_model[1]: `soon`: use none or armature",
+    );
+    refused(
+        "axes: {lq_q_position_scale: [0]}\n",
+        "axes.lq_q_position_scale[0]: 0: must be > 0",
+    );
 }
 
 #[test]
@@ -116,11 +124,11 @@ fn per_row_checks_name_the_row_and_key() {
         "axes: {sigma_s: [0.001, 0.0005], actuation_delay_s: 0.0008}\n",
         "row 1 (sigma_s=0.0005 actuation_delay_s=0.0008): axes.actuation_delay_s: 0.0008 is more than sigma_s = 0.0005",
     );
-    // The controller's own validation (ControllerParams::validate) runs on every row: RTOMNDR
-    // needs its lag rtomndr.lag_s (0.45 ms) <= σ (rodr at 0.3 ms, row 1, is fine).
+    // The controller's own validation (ControllerParams::validate) runs on every row: a Q
+    // position scale that overflows the paper's 1e8 to inf (row 1; 1e299, row 0, is fine).
     refused(
-        "axes: {controller: [rodr, rtomndr], sigma_s: [0.001, 0.0003]}\n",
-        "row 3 (controller=rtomndr sigma_s=0.0003): controller parameters: invalid parameter `rtomndr.lag_s`",
+        "axes: {lq_q_position_scale: [1.0e299, 4.0e300]}\n",
+        "row 1 (lq_q_position_scale=4e300): controller parameters: invalid parameter `lq.q_diag`: inf",
     );
     refused(
         "axes: {scenario: paper-sim2, disturbance_v: [4, .inf]}\n",
