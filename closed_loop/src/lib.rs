@@ -6,6 +6,8 @@
 //!   does exactly this over DDS and gives the same bits.
 //! - [`knowledge`]: what every law is told of the actuator's lag ([`LagModel`]), the same for
 //!   each, and RODR's Q scale.
+//! - [`tde_condition`]: the classical robustness condition of time-delay estimation for a
+//!   scenario's nominal model and arm.
 //! - [`run_summary`]: the run figures of DESIGN.md, shared by the offline runner, `rodr-bag
 //!   report` and the studies.
 //!
@@ -15,6 +17,7 @@ pub mod error;
 pub mod knowledge;
 pub mod offline;
 pub mod run_summary;
+pub mod tde_condition;
 
 pub use error::ClosedLoopError;
 pub use knowledge::LagModel;

@@ -41,6 +41,9 @@ struct Args {
     /// then designs on the delay-augmented model, RTOMNDR's deadbeat knows it).
     #[arg(long, value_name = "MODEL", conflicts_with = "lq_design")]
     lag_model: Option<String>,
+    /// Tell every law this lag λ, s (0 ≤ λ ≤ σ), instead of a lag model's: for sweeping it.
+    #[arg(long, value_name = "S", conflicts_with_all = ["lq_design", "lag_model"])]
+    known_lag: Option<f64>,
     /// Multiply the position entries of RODR's LQ weight Q (eq. 30) by K: the position error's
     /// time constant becomes 1/√K s (the paper's Q = 1e8·I, R = I: 1 s).
     #[arg(long, value_name = "K")]
@@ -113,6 +116,12 @@ fn run(args: &Args) -> Result<(), String> {
             0.0
         };
         scenario = scenario.with_lag_model(model, known);
+    }
+    if let Some(lag) = args.known_lag {
+        if !(lag.is_finite() && (0.0..=scenario.controller.sigma_s).contains(&lag)) {
+            return Err(format!("--known-lag {lag}: must lie in [0, σ]"));
+        }
+        scenario.controller.know_lag(lag);
     }
     if let Some(k) = args.lq_q_position_scale {
         if !(k.is_finite() && k > 0.0) {
