@@ -146,3 +146,23 @@ fn the_delay_augmented_design_is_stable_and_tracks_a_next_tick_driver() {
     assert_eq!(augmented.saturated_samples_after_1s, 0, "{augmented:?}");
     assert!(augmented.final_error_norm_m < 5e-4, "{augmented:?}");
 }
+
+/// docs/DESIGN.md: told a true actuation delay d, the paper's design (the estimate books it, the
+/// gain does not know it) chatters from d = 0.95σ on the paper's arm; the augmented one holds.
+#[test]
+fn the_paper_design_breaks_between_0_9_and_0_95_of_a_period_and_the_augmented_one_holds() {
+    let rms_step = |d: f64, design: LqDesign| {
+        let mut s = offline::scenario("paper-sim1")
+            .unwrap()
+            .with_actuation_delay(d);
+        s.controller.actuation_delay_s = d;
+        s.controller.lq_design = design;
+        let r = offline::run(&s, |_| {}).unwrap();
+        r.rms_voltage_step_v.iter().fold(0.0_f64, |a, b| a.max(*b))
+    };
+    assert!(rms_step(0.0009, LqDesign::Paper) < 2.0);
+    assert!(rms_step(0.00095, LqDesign::Paper) > 5.0);
+    for d in [0.0009, 0.00095] {
+        assert!(rms_step(d, LqDesign::DelayAugmented) < 1.0, "d = {d}");
+    }
+}

@@ -78,7 +78,7 @@ fn build_table() -> ParamTable {
         .fixed("rtomndr.link_length_m", d2(p.rtomndr_links.length_m), "m", "rtomndr: the link lengths")
         .fixed("rtomndr.link_com_m", d2(p.rtomndr_links.com_m), "m", "rtomndr: the distances to the links' centres of mass")
         .fixed("rtomndr.link_inertia_kgm2", d2(p.rtomndr_links.inertia_kgm2), "kg·m²", "rtomndr: the links' inertias")
-        .fixed("rtomndr.lag_s", dbl(p.rtomndr_lag_s), "s", "rtomndr: the command's lag the deadbeat knows (≤ σ)")
+        .fixed("rtomndr.lag_s", dbl(p.rtomndr_lag_s), "s", "rtomndr: the command's lag the deadbeat and estimate know (≤ σ; 0 = the paper's law; docs/STUDIES.md gives the armature rule)")
         .extend(rodr_params::shared_groups())
 }
 

@@ -2,7 +2,8 @@
 //! a TrueType font read at run time, as `bags::plot` does: `$RODR_PLOT_FONT`, else DejaVu Sans):
 //! - `error_vs_<axis>.png` for each swept numeric axis (not the seed): the last period's max
 //!   error norm against the axis, log y, per controller the median (solid) and the max (thin)
-//!   over the other axes; a cross on top marks values where some run was not ok.
+//!   over the other axes; a cross at the bottom marks values where some run was not ok, a ring
+//!   on the median a value where some run chattered (a scatter draws chattering runs as crosses).
 //!   Monte-Carlo ranges: a scatter of every run.
 //! - `map_<law>_<x>_<y>.png` when two numeric axes are listed: a heat map of the median
 //!   (log colour scale shared by all laws), each cell labelled, failures counted.
@@ -132,8 +133,8 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// The widest range, hi/lo, drawn on a log axis: 30 decades.
 const MAX_LOG_SPAN: f64 = 1e30;
 
-/// Per controller: (x, median, max, any not ok) for each listed value.
-type Series = Vec<(String, Vec<(f64, f64, f64, bool)>)>;
+/// Per controller: (x, median, max, any not ok, any chattering) for each listed value.
+type Series = Vec<(String, Vec<(f64, f64, f64, bool, bool)>)>;
 
 fn series(key: AxisKey, values: &[AxisValue], jobs: &[Job], outcomes: &[Outcome]) -> Series {
     controllers(jobs)
@@ -150,12 +151,13 @@ fn series(key: AxisKey, values: &[AxisValue], jobs: &[Job], outcomes: &[Outcome]
                         .collect();
                     let e: Vec<f64> = rows.iter().map(|o| error_of(o)).collect();
                     let bad = rows.iter().any(|o| o.status != Status::Ok);
+                    let chat = rows.iter().any(|o| o.status == Status::Chattering);
                     let max = e
                         .iter()
                         .copied()
                         .filter(|x| x.is_finite())
                         .fold(f64::NAN, f64::max);
-                    Some((v.as_f64()?, median(e), max, bad))
+                    Some((v.as_f64()?, median(e), max, bad, chat))
                 })
                 .collect();
             (c, pts)
@@ -179,9 +181,9 @@ fn x_range(xs: &[f64]) -> (bool, f64, f64) {
     (false, lo - pad, hi + pad)
 }
 
-/// Every run's (group, x, error) for a drawn axis; per group (x, median, max, any not ok) for a
-/// listed one.
-type Scatter = Vec<(String, f64, f64)>;
+/// Every run's (group, x, error, chattering) for a drawn axis; per group (x, median, max, any
+/// not ok, any chattering) for a listed one.
+type Scatter = Vec<(String, f64, f64, bool)>;
 
 fn points_of(
     key: AxisKey,
@@ -196,7 +198,8 @@ fn points_of(
                 .zip(outcomes)
                 .filter_map(|(j, o)| {
                     let x = j.point.get(key)?.as_f64()?;
-                    Some((j.group.clone(), x, error_of(o)))
+                    let chat = o.status == Status::Chattering;
+                    Some((j.group.clone(), x, error_of(o), chat))
                 })
                 .collect(),
             Vec::new(),
@@ -217,18 +220,26 @@ fn draw_scatter<X: Ranged<ValueType = f64>>(
 ) -> Result<(), String> {
     for (i, c) in groups.iter().enumerate() {
         let col = COLOURS[i % COLOURS.len()];
-        let pts: Vec<(f64, f64)> = scatter
-            .iter()
-            .filter(|r| &r.0 == c && positive(r.2))
-            .map(|r| (r.1, r.2))
-            .collect();
-        if !pts.is_empty() {
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, col.filled())))
-                .map_err(|e| e.to_string())?
-                .label(c.as_str())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
-        }
+        let pts = |chat: bool| -> Vec<(f64, f64)> {
+            scatter
+                .iter()
+                .filter(|r| &r.0 == c && positive(r.2) && r.3 == chat)
+                .map(|r| (r.1, r.2))
+                .collect()
+        };
+        let (calm, chattering) = (pts(false), pts(true));
+        chart
+            .draw_series(calm.iter().map(|p| Circle::new(*p, 3, col.filled())))
+            .map_err(|e| e.to_string())?
+            .label(format!("{c} (cross: chattering)"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
+        chart
+            .draw_series(
+                chattering
+                    .iter()
+                    .map(|p| Cross::new(*p, 4, col.stroke_width(2))),
+            )
+            .map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -241,7 +252,7 @@ fn draw_lines<X: Ranged<ValueType = f64>>(
     let e = |e: plotters::drawing::DrawingAreaErrorKind<_>| e.to_string();
     for (i, (c, pts)) in listed.iter().enumerate() {
         let col = COLOURS[i % COLOURS.len()];
-        let pick = |f: fn(&(f64, f64, f64, bool)) -> f64| -> Vec<(f64, f64)> {
+        let pick = |f: fn(&(f64, f64, f64, bool, bool)) -> f64| -> Vec<(f64, f64)> {
             pts.iter()
                 .filter(|p| positive(f(p)))
                 .map(|p| (p.0, f(p)))
@@ -264,6 +275,13 @@ fn draw_lines<X: Ranged<ValueType = f64>>(
                 pts.iter()
                     .filter(|p| p.3)
                     .map(|p| Cross::new((p.0, bottom), 7, col.stroke_width(2))),
+            )
+            .map_err(e)?;
+        chart
+            .draw_series(
+                pts.iter()
+                    .filter(|p| p.4 && positive(p.1))
+                    .map(|p| Circle::new((p.0, p.1), 10, col.stroke_width(2))),
             )
             .map_err(e)?;
     }
@@ -338,7 +356,7 @@ where
     let marks = if fig.listed.is_empty() {
         ""
     } else {
-        "   (x at the bottom: some runs not ok)"
+        "   (x at the bottom: some runs not ok; ring: some chattering)"
     };
     let scale = if logx { ", log scale" } else { "" };
     let xdesc = format!("{}{scale}{marks}", key.name());
