@@ -162,9 +162,29 @@ impl CommandSchedule {
     }
 }
 
-/// The substeps (of `substeps` per σ) of a lockstep period under the previous command.
-pub fn delay_substeps(delay_s: f64, sigma_s: f64, substeps: u32) -> u32 {
-    ((delay_s / sigma_s * f64::from(substeps)).round() as u32).min(substeps)
+/// The substeps (of `substeps` per σ) of a period under the previous command, for a delay on the
+/// plant's input grid σ/substeps (the instants at which its integrator can change the voltage).
+/// A delay off the grid is refused rather than rounded: controller and plant must agree on it.
+pub fn delay_substeps(delay_s: f64, sigma_s: f64, substeps: u32) -> Result<u32, PlantError> {
+    let grid_s = sigma_s / f64::from(substeps);
+    let n = delay_s / grid_s;
+    if !(n.is_finite()
+        && n >= 0.0
+        && (n - n.round()).abs() <= 1e-6
+        && n.round() <= f64::from(substeps))
+    {
+        let below = n.floor().max(0.0) * grid_s;
+        return Err(PlantError::InvalidParameter {
+            name: "actuation.delay_s".into(),
+            reason: format!(
+                "{delay_s} s is not on the plant's input grid σ/integrator.substeps = {grid_s} s \
+                 (σ = {sigma_s} s, {substeps} substeps): use a multiple of it ({below} or {} s), \
+                 or more substeps",
+                below + grid_s
+            ),
+        });
+    }
+    Ok(n.round() as u32)
 }
 
 #[cfg(test)]
@@ -184,7 +204,15 @@ mod tests {
         assert_eq!(next.lockstep_delay_s(0.001), 0.001);
         let now = ActuationMode::parse("on_arrival", 0.0, 0.001).unwrap();
         assert_eq!(now.acts_after_sample_ns(300_000, sigma_ns), 300_000);
-        assert_eq!(delay_substeps(0.0006, 0.001, 10), 6);
+        assert_eq!(delay_substeps(0.0006, 0.001, 10).unwrap(), 6);
+        assert_eq!(delay_substeps(0.001, 0.001, 10).unwrap(), 10);
+        assert_eq!(delay_substeps(0.00045, 0.001, 20).unwrap(), 9);
+        let off = delay_substeps(0.00045, 0.001, 10).unwrap_err().to_string();
+        assert!(
+            off.contains("actuation.delay_s") && off.contains("0.0001 s"),
+            "{off}"
+        );
+        assert!(off.contains("0.0004") && off.contains("0.0005"), "{off}");
         assert!(ActuationMode::parse("soon", 0.0, 0.001).is_err());
         assert!(ActuationMode::parse("fixed_delay", 0.002, 0.001).is_err());
         assert!(ActuationMode::parse("fixed_delay", f64::NAN, 0.001).is_err());

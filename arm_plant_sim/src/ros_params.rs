@@ -236,6 +236,10 @@ pub fn plant_params(
         .filter(|r| (1..=100).contains(r))
         .ok_or_else(|| format!("`wait_for_readers` = {readers} must be in 1..=100"))?;
     let (actuation, extra_delay_s) = actuation(m, p.sigma_s)?;
+    if let crate::actuation::ActuationMode::FixedDelay { delay_s } = actuation {
+        crate::actuation::delay_substeps(delay_s, p.sigma_s, p.integrator.substeps)
+            .map_err(|e| e.to_string())?;
+    }
     let settings = NodeSettings {
         joint_names,
         command_timeout_s: positive(m, "command_timeout_s")?,

@@ -166,6 +166,32 @@ pub struct RealtimePairer {
     left_out: u64,
     out_of_order: u64,
     peak_held: usize,
+    tail: Option<UnansweredTail>,
+}
+
+/// The joint states stamped after the controller's last reference: the part of the run the
+/// controller no longer answered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnansweredTail {
+    /// The first reference's stamp (t = 0 of the rows), the last reference's and the last
+    /// state's, ns.
+    pub origin_ns: i64,
+    pub last_reference_ns: i64,
+    pub last_state_ns: i64,
+    /// States stamped after the last reference.
+    pub states: u64,
+}
+
+impl UnansweredTail {
+    /// How long the plant ran on after the controller's last reference, s.
+    pub fn span_s(&self) -> f64 {
+        (self.last_state_ns - self.last_reference_ns) as f64 * 1e-9
+    }
+
+    /// A stamp as the rows' t, s.
+    pub fn t_s(&self, stamp_ns: i64) -> f64 {
+        (stamp_ns - self.origin_ns) as f64 * 1e-9
+    }
 }
 
 impl RealtimePairer {
@@ -182,6 +208,7 @@ impl RealtimePairer {
             left_out: 0,
             out_of_order: 0,
             peak_held: 0,
+            tail: None,
         }
     }
 
@@ -266,8 +293,35 @@ impl RealtimePairer {
                 ));
                 self.forget_knots_before(m.stamp_ns - KNOT_KEEP_NS);
             }
-            _ => self.left_out += 1,
+            _ => {
+                self.left_out += 1;
+                self.note_tail(m);
+            }
         }
+    }
+
+    /// A state left out for lying after the newest reference joins the unanswered tail.
+    fn note_tail(&mut self, m: Option<recorded::Measured>) {
+        let (Some(m), Some(last_ref)) = (m, self.newest_knot) else {
+            return;
+        };
+        if m.stamp_ns <= last_ref {
+            return;
+        }
+        let origin_ns = self.origin.unwrap_or(last_ref);
+        let t = self.tail.get_or_insert(UnansweredTail {
+            origin_ns,
+            last_reference_ns: last_ref,
+            last_state_ns: m.stamp_ns,
+            states: 0,
+        });
+        t.states += 1;
+        t.last_state_ns = t.last_state_ns.max(m.stamp_ns);
+    }
+
+    /// The states after the controller's last reference, if any.
+    pub fn unanswered_tail(&self) -> Option<UnansweredTail> {
+        self.tail
     }
 
     fn desired_at(&self, t_ns: i64) -> Option<[f64; 2]> {

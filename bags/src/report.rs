@@ -34,7 +34,7 @@ use rodr_controller::ControllerParams;
 
 use crate::error::{BagError, Result};
 use crate::feed::Feed;
-use crate::ground_truth::RealtimePairer;
+use crate::ground_truth::{RealtimePairer, UnansweredTail};
 use crate::params::{self, ParamMap, PlantRun};
 use crate::reader::{Bag, ProgressFn};
 use crate::recorded::{self, Answer, RecordedLockstep};
@@ -53,7 +53,15 @@ pub struct ReportOptions {
     pub plant_node: String,
     /// Overrides the scenario name.
     pub scenario: Option<String>,
+    /// Real time: how long the plant may run on after the controller's last reference before
+    /// the report counts the rest as lost data, s. A launch that stops the controller first (as
+    /// `hardware.sh` does) leaves up to about a second; a controller that died mid-run leaves
+    /// the rest of the run.
+    pub unanswered_tail_s: f64,
 }
+
+/// Default of [`ReportOptions::unanswered_tail_s`], s.
+pub const UNANSWERED_TAIL_S: f64 = 2.0;
 
 impl Default for ReportOptions {
     fn default() -> Self {
@@ -62,6 +70,7 @@ impl Default for ReportOptions {
             controller_node: params::CONTROLLER_NODE.to_owned(),
             plant_node: params::PLANT_NODE.to_owned(),
             scenario: None,
+            unanswered_tail_s: UNANSWERED_TAIL_S,
         }
     }
 }
@@ -371,16 +380,19 @@ fn lockstep_summary(
     Ok(())
 }
 
+/// First and last log time of the joint states, ns.
+type LogSpan = (u64, u64);
+
 /// Real time: the ground truth, streamed ([`RealtimePairer`]); returns the joint states' span of
-/// receive times.
+/// receive times and the states after the controller's last reference.
 fn realtime_summary(
     stream: RunStream<'_>,
     ctl: &ControllerParams,
     summary: &mut StreamingSummary,
     warnings: &mut Vec<String>,
-) -> Result<Option<(u64, u64)>> {
+) -> Result<(Option<LogSpan>, Option<UnansweredTail>)> {
     let mut pairer = RealtimePairer::new(&ctl.joint_names, stream.counts().references);
-    let mut span: Option<(u64, u64)> = None;
+    let mut span: Option<LogSpan> = None;
     let mut push = |(t, q, q_d, v): Row| summary.push(t, &q, &q_d, &v);
     for m in stream {
         let m = m?;
@@ -405,7 +417,31 @@ fn realtime_summary(
             pairer.out_of_order()
         ));
     }
-    Ok(span)
+    Ok((span, pairer.unanswered_tail()))
+}
+
+/// The states after the controller's last reference, as a sentence: lost data when the plant ran
+/// on longer than `allowed_s`, else a warning (a launch that stops the controller first).
+pub fn tail_finding(tail: &UnansweredTail, allowed_s: f64) -> (bool, String) {
+    let t = |ns: i64| tail.t_s(ns);
+    let lost = tail.span_s() > allowed_s;
+    let text = format!(
+        "{} joint states from t = {:.3} s to {:.3} s ({:.3} s) came after the controller's last \
+         reference and are not in the figures{}",
+        tail.states,
+        t(tail.last_reference_ns),
+        t(tail.last_state_ns),
+        tail.span_s(),
+        if lost {
+            format!(
+                ": the controller stopped answering while the plant ran (more than the {allowed_s} s \
+                 a stop leaves; --unanswered-tail sets it)"
+            )
+        } else {
+            String::new()
+        }
+    );
+    (lost, text)
 }
 
 /// The report of `bag` (see the module doc), read as a stream: memory holds the summary's
@@ -428,7 +464,13 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
         lockstep_summary(&mut feed, &rp.controller, &mut summary, &mut warnings)?;
         (feed.state_log_span(), Pairing::Lockstep)
     } else {
-        let span = realtime_summary(stream, &rp.controller, &mut summary, &mut warnings)?;
+        let (span, tail) = realtime_summary(stream, &rp.controller, &mut summary, &mut warnings)?;
+        if let Some(tail) = tail {
+            match tail_finding(&tail, opts.unanswered_tail_s) {
+                (true, text) => data_loss.push(text),
+                (false, text) => warnings.push(text),
+            }
+        }
         (span, Pairing::RealTime)
     };
     if summary.times_went_back() > 0 {

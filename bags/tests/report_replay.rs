@@ -437,3 +437,52 @@ fn every_law_reports_like_offline_and_replays_exactly() {
         }
     }
 }
+
+#[test]
+fn states_long_after_the_last_reference_are_lost_data_and_a_normal_stop_is_not() {
+    let d = tempfile::tempdir().unwrap();
+    // A launch that stops the controller first: the plant runs on 0.5 s.
+    let stop = d.path().join("stop.mcap");
+    test_support::synthetic_bag::real_time_bag(&stop, 3000, |k| k < 2500, false);
+    let rep = report(
+        &Bag::open(&stop).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert!(rep.data_loss.is_empty(), "{:?}", rep.data_loss);
+    assert!(
+        rep.warnings
+            .iter()
+            .any(|w| w.contains("500 joint states from t = 2.499 s to 2.999 s")),
+        "{:?}",
+        rep.warnings
+    );
+    // A controller that died at 1 s of a 6 s run: the rest is lost data, named.
+    let died = d.path().join("died.mcap");
+    test_support::synthetic_bag::real_time_bag(&died, 6000, |k| k < 1000, false);
+    let rep = report(
+        &Bag::open(&died).unwrap(),
+        &ReportOptions::default(),
+        &mut quiet,
+    )
+    .unwrap();
+    assert_eq!(rep.data_loss.len(), 1, "{:?}", rep.data_loss);
+    let loss = &rep.data_loss[0];
+    assert!(
+        loss.contains("5000 joint states from t = 0.999 s to 5.999 s (5.000 s)")
+            && loss.contains("stopped answering"),
+        "{loss}"
+    );
+    let (code, _, err) = rodr_bag(&["report", died.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("data lost") && err.contains("stopped answering"),
+        "{err}"
+    );
+    // The allowance is the user's: with 6 s the same bag is a warning.
+    let (code, _, err) = rodr_bag(&["report", died.to_str().unwrap(), "--unanswered-tail", "6"]);
+    assert_eq!(code, Some(0), "{err}");
+    let (code, _, err) = rodr_bag(&["report", died.to_str().unwrap(), "--unanswered-tail", "-1"]);
+    assert_eq!(code, Some(2), "{err}");
+}

@@ -11,12 +11,10 @@ use test_support::lockstep_bag as lockstep;
 
 use std::path::{Path, PathBuf};
 
-use bags::params::{self, ParamValue};
-use bags::writer::BagWriter;
 use bags::{replay, report, Bag};
 use closed_loop::offline;
 use lockstep::{Change, Synth};
-use msgs::{Float64MultiArray, Header, JointState, Time};
+use msgs::Float64MultiArray;
 use test_support::in_memory;
 
 fn quiet(_: u64, _: u64) {}
@@ -155,79 +153,12 @@ fn the_committed_recording_reports_and_replays_as_in_memory() {
     assert!(rp.contains("divergence: None"), "{rp}");
 }
 
-/// A real-time run written as the recorder writes it: `n` states 1 ms apart on wall-clock
-/// stamps, each answered by a reference (stamped like the state) and a command, except where
-/// `answer(k)` says no. Irregular on purpose, see [`real_time_bags_report_as_in_memory`].
-fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: bool) {
-    let mut w = BagWriter::create(path).unwrap();
-    let js = w
-        .add_channel_for::<JointState>("/joint_states", "[]")
-        .unwrap();
-    let v = w
-        .add_channel_for::<Float64MultiArray>("/motor_voltages", "[]")
-        .unwrap();
-    let r = w
-        .add_channel_for::<JointState>("/rodr_controller/reference", "[]")
-        .unwrap();
-    let mut cp = params::controller_defaults();
-    cp.insert("use_sim_time".into(), ParamValue::Bool(false));
-    w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
-        .unwrap();
-    let t0: i64 = 1_750_000_000_000_000_000;
-    let msg = |stamp: i64, q: [f64; 2], qd: [f64; 2]| JointState {
-        header: Header::new(Time::from_nanos(stamp), ""),
-        name: vec!["joint1".into(), "joint2".into()],
-        position: q.to_vec(),
-        velocity: qd.to_vec(),
-        effort: vec![],
-    };
-    for k in 0..n {
-        let t = k as f64 * 1e-3;
-        let stamp = t0 + k * 1_000_000;
-        let log = stamp as u64 + 40_000;
-        let q = [(0.3 * t).cos() + 0.002 * (7.0 * t).sin(), (0.3 * t).sin()];
-        let mut state = msg(stamp, q, [0.0, 0.0]);
-        if quirks && k % 997 == 5 {
-            state.name.pop(); // unusable: measured as left out
-        }
-        w.write(js, log, stamp as u64, &state).unwrap();
-        if !answer(k) {
-            continue;
-        }
-        let (q_d, qd_d) = (
-            [(0.3 * t).cos(), (0.3 * t).sin()],
-            [-0.3 * (0.3 * t).sin(), 0.0],
-        );
-        w.write(r, log + 300_000, log, &msg(stamp, q_d, qd_d))
-            .unwrap();
-        if quirks && k % 500 == 7 {
-            // The same stamp again, different q_d: the first one counts.
-            w.write(r, log + 310_000, log, &msg(stamp, [9.0, 9.0], qd_d))
-                .unwrap();
-        }
-        let volts = [10.0 * (0.3 * t).sin(), -3.0 + (k % 40) as f64 * 0.1];
-        let cmd = Float64MultiArray::motor_voltages(&volts);
-        // Now and then logged at the very instant of the next state: not in force for this one.
-        let at = if quirks && k % 250 == 3 {
-            log + 1_000_000
-        } else {
-            log + 320_000
-        };
-        w.write(v, at, log, &cmd).unwrap();
-        if quirks && k % 333 == 4 {
-            let bad = Float64MultiArray::motor_voltages(&[1.0, 2.0, 3.0]); // ignored
-            w.write(v, log + 330_000, log, &bad).unwrap();
-        }
-    }
-    w.finish().unwrap();
-}
-
 #[test]
 fn real_time_bags_report_as_in_memory() {
     let d = tempfile::tempdir().unwrap();
     // 30 s: the 20 s last period is a window inside the run.
     let plain = d.path().join("rt.mcap");
-    real_time_bag(&plain, 30_000, |k| k > 0, false);
+    test_support::synthetic_bag::real_time_bag(&plain, 30_000, |k| k > 0, false);
     let (rep, _) = agree(&plain, false);
     assert!(
         rep.contains("RealTime") && rep.contains("samples: 29999"),
@@ -236,7 +167,7 @@ fn real_time_bags_report_as_in_memory() {
     // Unusable states and commands, duplicated references, ties in log time, unanswered states,
     // and a controller that stops 4 s before the plant.
     let quirky = d.path().join("rt-quirks.mcap");
-    real_time_bag(
+    test_support::synthetic_bag::real_time_bag(
         &quirky,
         30_000,
         |k| k > 2 && k % 101 != 50 && k < 26_000,
@@ -331,7 +262,7 @@ fn plot_data_streamed_match_the_in_memory_run() {
         &Synth::default(),
     ));
     let quirky = d.path().join("rt-quirks.mcap");
-    real_time_bag(
+    test_support::synthetic_bag::real_time_bag(
         &quirky,
         30_000,
         |k| k > 2 && k % 101 != 50 && k < 26_000,
@@ -372,7 +303,7 @@ fn the_ground_truth_holds_a_window_of_references_not_the_run() {
     use bags::stream::RunStream;
     let d = tempfile::tempdir().unwrap();
     let path = d.path().join("rt.mcap");
-    real_time_bag(&path, 30_000, |k| k > 2 && k < 26_000, true);
+    test_support::synthetic_bag::real_time_bag(&path, 30_000, |k| k > 2 && k < 26_000, true);
     let bag = Bag::open(&path).unwrap();
     let mut progress = quiet;
     let stream = RunStream::open(&bag, &RunTopics::default(), &mut progress).unwrap();

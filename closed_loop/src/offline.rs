@@ -86,7 +86,8 @@ impl Scenario {
         self
     }
 
-    /// Sets the plant-side actuation delay, s (rounded to the integrator's substeps).
+    /// Sets the plant-side actuation delay, s (a multiple of σ/substeps, the plant's input grid;
+    /// [`run`] refuses another).
     pub fn with_actuation_delay(mut self, delay_s: f64) -> Self {
         self.actuation_delay_s = delay_s;
         self
@@ -172,7 +173,8 @@ pub fn run(
             format!("{delay} must lie in [0, σ]"),
         ));
     }
-    let delay_substeps = arm_plant_sim::actuation::delay_substeps(delay, sigma, substeps);
+    let delay_substeps = arm_plant_sim::actuation::delay_substeps(delay, sigma, substeps)
+        .map_err(|e| ClosedLoopError::Plant(e.to_string()))?;
     let mut previous_v = nalgebra::Vector2::zeros();
     for k in 0..n {
         let t_s = rodr_controller::sampling::sample_time_s(k as i64, sigma);

@@ -129,9 +129,11 @@ fn a_known_actuation_delay_is_compensated_in_the_time_delay_estimate() {
     // delay (a limit cycle of centimetres at 430 µs), because eq. (24) assumes U_{k-1} acted over
     // the whole last period. Booking the period as V_{k-2} over d and V_{k-1} over σ − d restores
     // the lockstep figures.
-    let delayed = offline::scenario("paper-sim1")
+    // 0.43 ms is on the input grid of 100 substeps per σ (10 µs), not on the default σ/10.
+    let mut delayed = offline::scenario("paper-sim1")
         .unwrap()
         .with_actuation_delay(0.00043);
+    delayed.plant.integrator.substeps = 100;
     let (_, plain) = voltages(&delayed);
     assert!(
         plain.max_error_norm_last_period_m > 1e-2,

@@ -155,10 +155,17 @@ fn the_paper_design_breaks_between_0_9_and_0_95_of_a_period_and_the_augmented_on
         let mut s = offline::scenario("paper-sim1")
             .unwrap()
             .with_actuation_delay(d);
+        // 0.95 ms is on the input grid of 20 substeps per σ (50 µs).
+        s.plant.integrator.substeps = 20;
         s.controller.actuation_delay_s = d;
         s.controller.lq_design = design;
         let r = offline::run(&s, |_| {}).unwrap();
-        r.rms_voltage_step_v.iter().fold(0.0_f64, |a, b| a.max(*b))
+        let step = r.rms_voltage_step_v.iter().fold(0.0_f64, |a, b| a.max(*b));
+        eprintln!(
+            "d = {d}, {design:?}: RMS step {step:.2} V, last period {:.2e} m",
+            r.max_error_norm_last_period_m
+        );
+        step
     };
     assert!(rms_step(0.0009, LqDesign::Paper) < 2.0);
     assert!(rms_step(0.00095, LqDesign::Paper) > 5.0);

@@ -90,6 +90,10 @@ enum Command {
         /// The plant node whose recorded parameters to use.
         #[arg(long, default_value = bags::params::PLANT_NODE)]
         plant_node: String,
+        /// Real time: how long the plant may run on after the controller's last reference
+        /// before the rest counts as lost data (exit 1), s.
+        #[arg(long, value_name = "S", default_value_t = bags::report::UNANSWERED_TAIL_S)]
+        unanswered_tail: f64,
     },
     /// Runs side by side, as the paper's Simulation 3: the table of the run summaries' figures
     /// and each law's step cost, and figs. 7 (error norms, log scale) and 8 (motor voltages).
@@ -360,11 +364,18 @@ fn run(cli: Cli, ros_args: Vec<String>) -> Result<ExitCode, RodrBagError> {
             scenario,
             controller_node,
             plant_node,
+            unanswered_tail,
         } => {
+            if !(unanswered_tail.is_finite() && unanswered_tail >= 0.0) {
+                return Err(RodrBagError::usage(format!(
+                    "--unanswered-tail {unanswered_tail}: a number of seconds >= 0"
+                )));
+            }
             let opts = ReportOptions {
                 controller_node,
                 plant_node,
                 scenario,
+                unanswered_tail_s: unanswered_tail,
                 ..ReportOptions::default()
             };
             report(&bag, &opts, json, quiet)

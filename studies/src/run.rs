@@ -154,6 +154,12 @@ fn check(s: &Scenario) -> Result<(), String> {
             s.actuation_delay_s, s.controller.sigma_s
         ));
     }
+    arm_plant_sim::actuation::delay_substeps(
+        s.actuation_delay_s,
+        s.controller.sigma_s,
+        s.plant.integrator.substeps,
+    )
+    .map_err(|e| format!("axes.actuation_delay_s: {e}"))?;
     if s.samples() == 0 {
         return Err(format!(
             "axes.duration_s: {} s is less than one sample of σ = {} s",

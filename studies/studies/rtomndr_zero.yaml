@@ -13,7 +13,7 @@ name: rtomndr_zero
 axes:
   controller: [rodr, rtomndr]
   inductance_h: 0.00005
-  actuation_delay_s: [0.0003, 0.0004, 0.00045, 0.0005, 0.00055, 0.0006, 0.0008]
+  actuation_delay_s: [0.0003, 0.0004, 0.0005, 0.0006, 0.0007, 0.0008]
   compensate_delay: [true]
   lag_model: [armature]
   duration_s: 40

@@ -124,6 +124,11 @@ fn per_row_checks_name_the_row_and_key() {
         "axes: {sigma_s: [0.001, 0.0005], actuation_delay_s: 0.0008}\n",
         "row 1 (sigma_s=0.0005 actuation_delay_s=0.0008): axes.actuation_delay_s: 0.0008 is more than sigma_s = 0.0005",
     );
+    // A delay off the plant's input grid (σ/10 = 0.1 ms) is refused, not rounded.
+    refused(
+        "axes: {actuation_delay_s: [0.0004, 0.00045]}\n",
+        "row 1 (actuation_delay_s=0.00045): axes.actuation_delay_s: invalid plant parameter `actuation.delay_s`: 0.00045 s is not on the plant's input grid",
+    );
     // The controller's own validation (ControllerParams::validate) runs on every row: a Q
     // position scale that overflows the paper's 1e8 to inf (row 1; 1e299, row 0, is fine).
     refused(

@@ -313,8 +313,15 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
     let out = driver.last_json();
     assert_eq!(out["non_finite_commands"], 0, "{out}");
     assert_eq!(out["over_limit_commands"], 0, "{out}");
-    let (status, report, err) =
-        test_support::bag_tools::run_rodr_bag(&["report", "--json", bag.to_str().unwrap()]);
+    // The recorder is stopped after the controller, whose stop (0 V hold, DDS teardown) can take
+    // seconds on a loaded machine: the states after its last reference are not the point here.
+    let (status, report, err) = test_support::bag_tools::run_rodr_bag(&[
+        "report",
+        "--json",
+        "--unanswered-tail",
+        "60",
+        bag.to_str().unwrap(),
+    ]);
     assert_eq!(status, Some(0), "{err}");
     let r: Value = serde_json::from_str(report.lines().last().unwrap_or("{}")).unwrap();
     eprintln!("driven with the written file: {r}");

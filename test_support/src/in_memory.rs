@@ -99,6 +99,36 @@ fn realtime_rows(
     Ok(rows)
 }
 
+/// The states stamped after the last reference, from the whole recording at once.
+fn unanswered_tail(
+    rec: &Recorded,
+    ctl: &ControllerParams,
+) -> Option<bags::ground_truth::UnansweredTail> {
+    let stamp = |m: &msgs::JointState| {
+        recorded::extract(&ctl.joint_names, m)
+            .ok()
+            .map(|x| x.stamp_ns)
+    };
+    let refs: Vec<i64> = rec
+        .references
+        .iter()
+        .filter_map(|r| stamp(&r.msg))
+        .collect();
+    let (origin, last_ref) = (*refs.iter().min()?, *refs.iter().max()?);
+    let after: Vec<i64> = rec
+        .states
+        .iter()
+        .filter_map(|s| stamp(&s.msg))
+        .filter(|t| *t > last_ref)
+        .collect();
+    Some(bags::ground_truth::UnansweredTail {
+        origin_ns: origin,
+        last_reference_ns: last_ref,
+        last_state_ns: *after.iter().max()?,
+        states: after.len() as u64,
+    })
+}
+
 /// The report of `bag` as `rodr-bag report` made it before it streamed: every message of the
 /// run read into memory first ([`recorded::read`]), then paired, then summarised by
 /// [`SummaryBuilder`]. Kept as the reference the streaming [`report::report`] is tested against.
@@ -120,7 +150,14 @@ pub fn report(bag: &Bag, opts: &ReportOptions, progress: ProgressFn<'_>) -> Resu
     let (rows, pairing) = if lockstep {
         (lockstep_rows(&rec, ctl, &mut warnings)?, Pairing::Lockstep)
     } else {
-        (realtime_rows(&rec, ctl, &mut warnings)?, Pairing::RealTime)
+        let rows = realtime_rows(&rec, ctl, &mut warnings)?;
+        if let Some(tail) = unanswered_tail(&rec, ctl) {
+            match report::tail_finding(&tail, opts.unanswered_tail_s) {
+                (true, text) => data_loss.push(text),
+                (false, text) => warnings.push(text),
+            }
+        }
+        (rows, Pairing::RealTime)
     };
     let period_s = report::last_period_s(&rp, rows.len() as u64);
     let info = report::run_info(bag, opts, &rp, period_s);

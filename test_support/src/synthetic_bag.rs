@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::path::Path;
 
+use bags::params::{self, ParamValue};
 use bags::qos::default_offered_qos_yaml;
 use bags::writer::{BagWriter, WriterOptions};
 use msgs::{Clock, Float64MultiArray, Header, JointState, RosMessage, Time};
@@ -172,4 +173,71 @@ pub fn chunk_layout(bytes: &[u8]) -> Vec<(u64, u64, u64)> {
         ));
     }
     out
+}
+
+/// A real-time run written as the recorder writes it: `n` states 1 ms apart on wall-clock
+/// stamps, each answered by a reference (stamped like the state) and a command, except where
+/// `answer(k)` says no. Irregular on purpose, see `bags/tests/streaming.rs`.
+pub fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: bool) {
+    let mut w = BagWriter::create(path).unwrap();
+    let js = w
+        .add_channel_for::<JointState>("/joint_states", "[]")
+        .unwrap();
+    let v = w
+        .add_channel_for::<Float64MultiArray>("/motor_voltages", "[]")
+        .unwrap();
+    let r = w
+        .add_channel_for::<JointState>("/rodr_controller/reference", "[]")
+        .unwrap();
+    let mut cp = params::controller_defaults();
+    cp.insert("use_sim_time".into(), ParamValue::Bool(false));
+    w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
+        .unwrap();
+    let t0: i64 = 1_750_000_000_000_000_000;
+    let msg = |stamp: i64, q: [f64; 2], qd: [f64; 2]| JointState {
+        header: Header::new(Time::from_nanos(stamp), ""),
+        name: vec!["joint1".into(), "joint2".into()],
+        position: q.to_vec(),
+        velocity: qd.to_vec(),
+        effort: vec![],
+    };
+    for k in 0..n {
+        let t = k as f64 * 1e-3;
+        let stamp = t0 + k * 1_000_000;
+        let log = stamp as u64 + 40_000;
+        let q = [(0.3 * t).cos() + 0.002 * (7.0 * t).sin(), (0.3 * t).sin()];
+        let mut state = msg(stamp, q, [0.0, 0.0]);
+        if quirks && k % 997 == 5 {
+            state.name.pop(); // unusable: measured as left out
+        }
+        w.write(js, log, stamp as u64, &state).unwrap();
+        if !answer(k) {
+            continue;
+        }
+        let (q_d, qd_d) = (
+            [(0.3 * t).cos(), (0.3 * t).sin()],
+            [-0.3 * (0.3 * t).sin(), 0.0],
+        );
+        w.write(r, log + 300_000, log, &msg(stamp, q_d, qd_d))
+            .unwrap();
+        if quirks && k % 500 == 7 {
+            // The same stamp again, different q_d: the first one counts.
+            w.write(r, log + 310_000, log, &msg(stamp, [9.0, 9.0], qd_d))
+                .unwrap();
+        }
+        let volts = [10.0 * (0.3 * t).sin(), -3.0 + (k % 40) as f64 * 0.1];
+        let cmd = Float64MultiArray::motor_voltages(&volts);
+        // Now and then logged at the very instant of the next state: not in force for this one.
+        let at = if quirks && k % 250 == 3 {
+            log + 1_000_000
+        } else {
+            log + 320_000
+        };
+        w.write(v, at, log, &cmd).unwrap();
+        if quirks && k % 333 == 4 {
+            let bad = Float64MultiArray::motor_voltages(&[1.0, 2.0, 3.0]); // ignored
+            w.write(v, log + 330_000, log, &bad).unwrap();
+        }
+    }
+    w.finish().unwrap();
 }

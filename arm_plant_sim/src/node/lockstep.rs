@@ -83,7 +83,15 @@ pub fn run(
         )),
     };
     let commands = io.commands;
+    let sigma_s = plant.params().sigma_s;
+    let delay_substeps = arm_plant_sim::actuation::delay_substeps(
+        settings.actuation.lockstep_delay_s(sigma_s),
+        sigma_s,
+        plant.params().integrator.substeps,
+    )
+    .map_err(|e| e.to_string())?;
     let mut lp = PlantLockstep::new(node, io.states, io.clock, plant, settings, stop, log);
+    lp.delay_substeps = delay_substeps;
     if !lp.wait_for_controller(&commands) {
         return Ok(());
     }
@@ -131,12 +139,6 @@ impl<'a> PlantLockstep<'a> {
         stop: &'a AtomicBool,
         log: Option<std::io::BufWriter<std::fs::File>>,
     ) -> Self {
-        let sigma_s = plant.params().sigma_s;
-        let delay_substeps = arm_plant_sim::actuation::delay_substeps(
-            settings.actuation.lockstep_delay_s(sigma_s),
-            sigma_s,
-            plant.params().integrator.substeps,
-        );
         PlantLockstep {
             logger: node.logger().clone(),
             node,
@@ -153,7 +155,7 @@ impl<'a> PlantLockstep<'a> {
             lockstep_timeout: Duration::from_secs_f64(settings.lockstep_timeout_s),
             last_params: Instant::now(),
             previous_v: Vector2::zeros(),
-            delay_substeps,
+            delay_substeps: 0,
         }
     }
 
