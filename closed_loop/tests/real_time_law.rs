@@ -173,3 +173,27 @@ fn the_paper_design_breaks_between_0_9_and_0_95_of_a_period_and_the_augmented_on
         assert!(rms_step(d, LqDesign::DelayAugmented) < 1.0, "d = {d}");
     }
 }
+
+/// docs/DESIGN.md: not told of a delay d, the paper's law keeps its lockstep figures up to
+/// d = 150 µs and chatters from 200 µs (the plant at 20 substeps per σ: both on its grid).
+#[test]
+fn the_paper_law_not_told_a_delay_holds_to_150_us_and_chatters_from_200_us() {
+    let run = |d: f64| {
+        let mut s = offline::scenario("paper-sim1")
+            .unwrap()
+            .with_actuation_delay(d);
+        s.plant.integrator.substeps = 20;
+        let r = offline::run(&s, |_| {}).unwrap();
+        let step = r.rms_voltage_step_v.iter().fold(0.0_f64, |a, b| a.max(*b));
+        eprintln!(
+            "d = {d}: RMS step {step:.2} V, last period {:.3e} m",
+            r.max_error_norm_last_period_m
+        );
+        (step, r.max_error_norm_last_period_m)
+    };
+    let (_, lockstep) = run(0.0);
+    let (step, held) = run(0.00015);
+    assert!(step < 1.0 && held < 1.5 * lockstep, "{held} vs {lockstep}");
+    let (step, _) = run(0.0002);
+    assert!(step > 5.0, "{step}");
+}
