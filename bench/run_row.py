@@ -25,6 +25,7 @@ def main(argv):
     s, c, p = last_json(f"{d}/summary.json"), last_json(ctl_out), last_json(f"{d}/plant.out")
     row = {"run": i, "secure": os.environ.get("ROS_SECURITY_ENABLE") == "true",
            "max_error_last_period_m": s.get("max_error_norm_last_period_m"),
+           "rms_error_after_10s_m": s.get("rms_error_norm_after_10s_m"),
            "final_error_m": s.get("final_error_norm_m"),
            "settle_time_s": s.get("settle_time_s"),
            "max_abs_voltage_v": s.get("max_abs_voltage_v"),
@@ -36,6 +37,7 @@ def main(argv):
            "plant_actuation_delay_us": p.get("actuation_delay"),
            "plant_publish_lateness_us": p.get("publish_lateness"),
            "plant_held_periods": p.get("held_periods"),
+           "plant_held_before_first_command": p.get("held_before_first_command"),
            "controller_state_age_us": c.get("state_age"),
            "controller_response_us": c.get("response"),
            "controller_gaps": c.get("gaps"), "controller_repeated": c.get("repeated_states"),

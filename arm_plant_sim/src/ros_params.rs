@@ -29,6 +29,10 @@ pub struct NodeSettings {
     pub extra_delay_s: [f64; 2],
     /// Real-time scheduling of the simulation thread.
     pub realtime: rodr_params::realtime::RealtimeSettings,
+    /// Real time: hold the arm (publish its state, integrate nothing, the disturbance's clock
+    /// stopped) until the first command arrives, as a driver whose brakes release when the
+    /// controller is up. The run's t = 0 is then the controller's first answer, as in lockstep.
+    pub hold_until_first_command: bool,
 }
 
 fn d2(v: [f64; 2]) -> ParamValue {
@@ -80,6 +84,7 @@ fn build_table() -> ParamTable {
         .fixed("wait_for_readers", ParamValue::Integer(1), "", "lockstep: /joint_states readers to wait for before sample 0 (2 with a recorder)")
         .fixed("duration_s", dbl(0.0), "s", "end the run (status 0) after this simulated time; 0 = forever")
         .fixed("command_log_path", ParamValue::String(String::new()), "", "if set, every applied command is written here as k,v1,v2 (lockstep) or t_s,v1,v2")
+        .fixed("hold_until_first_command", ParamValue::Bool(false), "", "real time: hold the arm at its initial state (publishing it, the disturbance's clock stopped) until the first command arrives; duration_s counts from then")
         .fixed("actuation.mode", ParamValue::String("on_arrival".into()), "", "when a command acts: on_arrival | next_tick (at the next sample instant, a delay of σ) | fixed_delay (actuation.delay_s after the sample; late ones on arrival)")
         .fixed("actuation.delay_s", dbl(0.0), "s", "fixed_delay's delay d, 0 ≤ d ≤ σ")
         .fixed("actuation.extra_delay_s", ParamValue::DoubleArray(vec![0.0, 0.0]), "s", "real time: hold each arriving command a further delay drawn uniformly from [min, max] (an emulated network; seeded by disturbance.seed)")
@@ -258,6 +263,9 @@ pub fn plant_params(
         actuation,
         extra_delay_s,
         realtime: rodr_params::realtime::RealtimeSettings::from_params(m),
+        hold_until_first_command: get(m, "hold_until_first_command")?
+            .as_bool()
+            .ok_or("`hold_until_first_command` must be true or false")?,
     };
     Ok((p, settings))
 }

@@ -112,6 +112,9 @@ pub struct StreamingSummary {
     max_all: f64,
     max_x: f64,
     max_y: f64,
+    /// Σ|e|² and the count over t ≥ 10 s.
+    sq_after: f64,
+    n_after: u64,
     last_above: Option<f64>,
     last: Option<(f64, f64)>,
     voltages: Voltages,
@@ -129,6 +132,8 @@ impl StreamingSummary {
             max_all: 0.0,
             max_x: 0.0,
             max_y: 0.0,
+            sq_after: 0.0,
+            n_after: 0,
             last_above: None,
             last: None,
             voltages: Voltages::default(),
@@ -153,6 +158,8 @@ impl StreamingSummary {
         if t_s >= AFTER_S {
             self.max_x = self.max_x.max(e[0].abs());
             self.max_y = self.max_y.max(e[1].abs());
+            self.sq_after += norm * norm;
+            self.n_after += 1;
         }
         if at_or_above(norm, SETTLE_THRESHOLD_M) {
             self.last_above = Some(t_s);
@@ -212,6 +219,10 @@ impl StreamingSummary {
             non_finite_samples: self.non_finite,
             period_s,
             saturated_samples_after_1s: self.voltages.saturated_after_1s,
+            rms_error_norm_after_10s_m: closed_loop::run_summary::rms_of(
+                self.sq_after,
+                self.n_after,
+            ),
         }
     }
 }

@@ -60,6 +60,9 @@ pub struct RunSummary {
     /// Extra: saturated samples after the first second (the start may saturate by design).
     #[serde(default)]
     pub saturated_samples_after_1s: u64,
+    /// Extra: the RMS of |P_d − P| over the samples at t ≥ 10 s (beside the maxima there), m.
+    #[serde(default)]
+    pub rms_error_norm_after_10s_m: f64,
 }
 
 /// x ≥ threshold, with NaN counting as above (a NaN error is not settled).
@@ -147,6 +150,7 @@ impl SummaryBuilder {
         let mut max_all = 0.0_f64;
         let mut max_x = 0.0_f64;
         let mut max_y = 0.0_f64;
+        let (mut sq_after, mut n_after) = (0.0_f64, 0u64);
         let mut max_v = [0.0_f64; 2];
         let mut step_sq = [0.0_f64; 2];
         let mut step_n = 0u64;
@@ -163,6 +167,8 @@ impl SummaryBuilder {
             if r.t_s >= AFTER_S {
                 max_x = max_x.max(r.e[0].abs());
                 max_y = max_y.max(r.e[1].abs());
+                sq_after += norm * norm;
+                n_after += 1;
             }
             if at_or_above(norm, SETTLE_THRESHOLD_M) {
                 settle = Some(r.t_s);
@@ -222,7 +228,17 @@ impl SummaryBuilder {
             non_finite_samples: self.non_finite,
             period_s: info.period_s,
             saturated_samples_after_1s: saturated_after_1s,
+            rms_error_norm_after_10s_m: rms_of(sq_after, n_after),
         }
+    }
+}
+
+/// √(sum / n), 0 for no sample.
+pub fn rms_of(sum_sq: f64, n: u64) -> f64 {
+    if n == 0 {
+        0.0
+    } else {
+        (sum_sq / n as f64).sqrt()
     }
 }
 
@@ -258,6 +274,11 @@ impl fmt::Display for RunSummary {
             f,
             "  max |e_x|, |e_y| after 10 s     {:.3e} m, {:.3e} m",
             self.max_abs_error_x_after_10s_m, self.max_abs_error_y_after_10s_m
+        )?;
+        writeln!(
+            f,
+            "  RMS |e| after 10 s              {:.3e} m",
+            self.rms_error_norm_after_10s_m
         )?;
         writeln!(
             f,

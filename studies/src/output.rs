@@ -20,6 +20,7 @@ pub const SUMMARY_FIELDS: &[(&str, usize)] = &[
     ("settle_time_s", 1),
     ("max_abs_error_x_after_10s_m", 1),
     ("max_abs_error_y_after_10s_m", 1),
+    ("rms_error_norm_after_10s_m", 1),
     ("max_abs_voltage_v", 2),
     ("rms_voltage_step_v", 2),
     ("saturated_samples", 1),

@@ -8,7 +8,9 @@
 //! next sample instant, or a fixed delay after the newest sample (late ones on arrival), to the
 //! RK4 substep (σ/substeps): each period is integrated at its end with the commands at the times
 //! they act. A period without a new command holds the previous one; 0 V once the command in force
-//! is older than `command_timeout_s` (the driver's watchdog).
+//! is older than `command_timeout_s` (the driver's watchdog). With `hold_until_first_command`
+//! the arm is held at its initial state, published every σ, until the first command arrives:
+//! its time (and the disturbance's) starts with the controller's first answer.
 
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
@@ -235,6 +237,8 @@ struct RealtimeSummary {
     refused_commands: u64,
     watchdog_substeps: u64,
     held_periods: u64,
+    /// Periods the arm was held before the first command (`hold_until_first_command`).
+    held_before_first_command: u64,
     late_commands: u64,
     actuation_delay: rodr_ros::HistogramSummary,
     late_periods: u64,
@@ -288,8 +292,11 @@ fn sim_loop(
     };
     let mut in_watchdog = false;
     let mut k: u64 = 0;
+    // Periods held before the first command (`hold_until_first_command`): published, not run.
+    let mut holding = settings.hold_until_first_command;
+    let mut held: u64 = 0;
     let mut arrivals: Vec<(Instant, [f64; 2])> = Vec::with_capacity(1024);
-    while k < samples && !stop.load(Ordering::Relaxed) {
+    while k - held < samples && !stop.load(Ordering::Relaxed) {
         let period_start = start + sigma.mul_f64(k as f64);
         let deadline = period_start + sigma;
         if Instant::now().saturating_duration_since(deadline) > sigma {
@@ -300,10 +307,15 @@ fn sim_loop(
         if arrivals.is_empty() {
             stats.held_periods += 1;
         }
+        holding = holding && arrivals.is_empty();
         act.arrived(&mut arrivals);
         let timeout = Duration::from_nanos(shared.command_timeout_ns.load(Ordering::Relaxed));
-        let watchdog_now =
-            integrate_period(&mut plant, &mut act, &mut stats, period_start, h, timeout)?;
+        let watchdog_now = if holding {
+            held += 1;
+            false
+        } else {
+            integrate_period(&mut plant, &mut act, &mut stats, period_start, h, timeout)?
+        };
         if watchdog_now && !in_watchdog {
             logger.warn(&format!(
                 "no command for {} s: applying 0 V (watchdog)",
@@ -337,7 +349,7 @@ fn sim_loop(
     if let Some(w) = act.log.as_mut() {
         let _ = w.flush();
     }
-    let summary = summary_line(&act, &stats, shared, states, k, start);
+    let summary = summary_line(&act, &stats, shared, states, (k, held), start);
     logger.info(&format!("run finished: {summary}"));
     println!("{summary}");
     Ok(())
@@ -379,7 +391,7 @@ fn summary_line(
     stats: &SimStats,
     shared: &Shared,
     states: &rodr_ros::RenewablePublisher<msgs::JointState>,
-    k: u64,
+    (k, held): (u64, u64),
     start: Instant,
 ) -> String {
     rodr_ros::summary::json_line(&RealtimeSummary {
@@ -392,6 +404,7 @@ fn summary_line(
         refused_commands: shared.refused.load(Ordering::Relaxed),
         watchdog_substeps: stats.watchdog_substeps,
         held_periods: stats.held_periods,
+        held_before_first_command: held,
         late_commands: act.late,
         actuation_delay: act.delay.summary(),
         late_periods: stats.late_periods,
