@@ -2,7 +2,7 @@
 # until then), 0 to σ = 1 ms, with and without telling the controller (compensate_delay:
 # rodr's time-delay estimate then books the period as V_{k-2} over d and V_{k-1} over σ − d);
 # every law, 3 seeds, 40 s.
-# Measured on 2 cores: 8-18 s wall.
+# Measured on 2 cores (--no-plots, two runs): 5.3-6.1 s wall.
 #   target/release/rodr-study studies/studies/delay.yaml --out /tmp/delay
 name: delay
 axes:

@@ -2,7 +2,7 @@
 # the real one) × 0.1 to 10, geometric; every law, 5 seeds, 40 s. The real arm is unchanged.
 # (Scaling all six nominal fields together is nominal_scale_all.yaml: it leaves RODR's
 # q-domain model R̂Ĵ/(K̂_m r̂), ... unchanged.)
-# Measured on 2 cores: 11-16 s wall.
+# Measured on 2 cores (--no-plots, two runs): 5.3-6.8 s wall.
 #   target/release/rodr-study studies/studies/nominal_scale.yaml --out /tmp/nominal_scale
 name: nominal_scale
 nominal_fields: [rotor_inertia]

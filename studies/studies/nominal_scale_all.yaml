@@ -2,7 +2,7 @@
 # RODR's nominal model in joint coordinates depends only on ratios (R̂Ĵ_m/(K̂_m r̂),
 # R̂B̂_m/(K̂_m r̂), K̂_b/r̂), which a common scale leaves unchanged: its rows agree to rounding
 # (relative differences <= 5e-11) for every scale. RTOMNDR adds the (unscaled) link model D̂(q), so it does see the scale.
-# Measured on 2 cores: 3-4 s wall.
+# Measured on 2 cores (--no-plots, two runs): 1.3-1.6 s wall.
 #   target/release/rodr-study studies/studies/nominal_scale_all.yaml --out /tmp/nominal_scale_all
 name: nominal_scale_all
 axes:

@@ -1,7 +1,7 @@
 # Monte-Carlo: 100 arms drawn uniformly (payload 0-3 kg, L 0.5-2 mH, nominal rotor inertia
 # Ĵ_m × 0.8-1.25, disturbance amplitude 0-6 V, any seed), each run by RODR and RTOMNDR (paired:
 # both laws see the same 100 draws), 40 s.
-# Measured on 2 cores: 15-32 s wall.
+# Measured on 2 cores (--no-plots, two runs): 8.1-8.3 s wall.
 #   target/release/rodr-study studies/studies/robustness_mc.yaml --out /tmp/robustness_mc
 name: robustness_mc
 mode: monte_carlo

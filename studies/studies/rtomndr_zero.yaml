@@ -7,7 +7,7 @@
 # [E_k; W_{k-1}]; it places poles and cancels no zero. What breaks it elsewhere is a model that
 # is not two-tap (the armature's lag after a delay, or L/R > σ, spreads a step over three or
 # more periods).
-# Measured on 2 cores: ~7 s wall.
+# Measured on 2 cores (--no-plots, two runs): 6.8-7.1 s wall.
 #   target/release/rodr-study studies/studies/rtomndr_zero.yaml --out /tmp/rtomndr-zero
 name: rtomndr_zero
 axes:

@@ -3,7 +3,7 @@
 # both told the same lag, λ = τ tanh(σ/2τ) = 0.415 ms for τ = L/R = 0.625 ms, the rule of
 # rodr_controller::armature_lag, fixed before any run). The paper's Q = 1e8·I, R = I for RODR;
 # its faster-Q rows are sim3_rodr_fast.yaml. Seeds 0-4; nothing here is tuned.
-# Measured on 2 cores: ~2 s wall.
+# Measured on 2 cores (--no-plots, two runs): 0.5 s wall.
 #   target/release/rodr-study studies/studies/sim3.yaml --out /tmp/sim3
 name: sim3
 axes:

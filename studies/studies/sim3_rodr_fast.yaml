@@ -3,7 +3,7 @@
 # sim3_rodr_q_tuning.yaml's rule (for each lag model the largest scale of 1, 4, ..., 4096 with
 # no run chattering or unsettled: 256 without a lag model, 1024 with it), reported here on
 # seeds 0-4 for both lag models.
-# Measured on 2 cores: ~1 s wall.
+# Measured on 2 cores (--no-plots, two runs): 0.4 s wall.
 #   target/release/rodr-study studies/studies/sim3_rodr_fast.yaml --out /tmp/sim3-fast
 name: sim3_rodr_fast
 axes:

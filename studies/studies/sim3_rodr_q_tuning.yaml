@@ -3,7 +3,7 @@
 # RTOMNDR reaches it in ~1 s. Q's position entries × scale (time constant 1/√scale s), both lag models, on seeds 10-14, which
 # no reported figure uses. The rule, fixed before the run: for each lag model, the largest
 # scale with no run chattering or unsettled; sim3_rodr_fast.yaml reports both picks on seeds 0-4.
-# Measured on 2 cores: ~4 s wall.
+# Measured on 2 cores (--no-plots, two runs): 1.1-1.5 s wall.
 #   target/release/rodr-study studies/studies/sim3_rodr_q_tuning.yaml --out /tmp/q-tuning
 name: sim3_rodr_q_tuning
 axes:
