@@ -301,8 +301,13 @@ fn sci(x: f64) -> String {
 /// The table's rows: (figure, one cell per run).
 pub fn table_rows(runs: &[ComparedRun]) -> Vec<(&'static str, Vec<String>)> {
     type Cell = fn(&ComparedRun) -> String;
-    let rows: [(&str, Cell); 11] = [
+    let rows: [(&str, Cell); 12] = [
         ("controller", |r| r.summary.controller.clone()),
+        ("status (studies' chatter rule)", |r| {
+            closed_loop::run_summary::ChatterRule::default()
+                .status(&r.summary)
+                .to_string()
+        }),
         ("settle time (|e| < 1 mm) [s]", |r| {
             r.summary
                 .settle_time_s

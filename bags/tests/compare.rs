@@ -129,6 +129,18 @@ fn compare_prints_the_table_and_draws_figures_7_and_8() {
     assert_eq!(cells[0], "not settled", "{settle}");
     let t: f64 = cells[1].parse().unwrap();
     assert!(t > 0.5 && t < 1.0, "{settle}");
+    // The studies' chatter rule: the paper-faithful RTOMNDR bangs between the limits.
+    let status: Vec<String> = row("status")
+        .split("  ")
+        .skip(1)
+        .map(|c| c.trim().to_string())
+        .filter(|c| !c.is_empty())
+        .collect();
+    assert_eq!(
+        status,
+        ["not settled", "chattering", "not settled"],
+        "{stdout}"
+    );
     row("controller step [ns]");
     row("RMS voltage step");
     assert_eq!(png_size(&out.join(compare::FIG7)), (1100, 560));

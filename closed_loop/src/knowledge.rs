@@ -1,6 +1,8 @@
-//! What a law is told about the actuator, the same for every law: the study axis `lag_model`,
-//! `rodr-offline --lag-model` and `rodr-bag compare --offline SCENARIO:LAW:lag` all go through
-//! [`Scenario::with_lag_model`].
+//! What a law is told about the actuator, the same for every law: the study axes `lag_model` and
+//! `compensate_delay`, `rodr-offline --lag-model` and `rodr-bag compare --offline
+//! SCENARIO:LAW:lag` go through [`Scenario::with_lag_model`] (`rodr-offline --known-lag` tells a
+//! given λ through the same [`rodr_controller::ControllerParams::know_lag`]; `rodr-offline
+//! --compensate-delay` without `--lag-model` sets only the estimate's booking).
 
 use crate::error::invalid;
 use crate::offline::Scenario;

@@ -48,6 +48,9 @@ struct Args {
     /// time constant becomes 1/√K s (the paper's Q = 1e8·I, R = I: 1 s).
     #[arg(long, value_name = "K")]
     lq_q_position_scale: Option<f64>,
+    /// The plant's armature inductance L of both motors, H (Table 2's 1 mH by default).
+    #[arg(long, value_name = "H")]
+    inductance: Option<f64>,
     /// Turn the disturbance off.
     #[arg(long)]
     no_disturbance: bool,
@@ -93,6 +96,9 @@ fn run(args: &Args) -> Result<(), String> {
     }
     if let Some(d) = args.duration {
         scenario = scenario.with_duration(d);
+    }
+    if let Some(l) = args.inductance {
+        scenario.plant.motor.inductance_h = [l, l];
     }
     scenario = scenario.with_actuation_delay(args.actuation_delay);
     if args.compensate_delay {

@@ -233,6 +233,64 @@ impl SummaryBuilder {
     }
 }
 
+/// A run chatters (a study's status `chattering`, whatever its error) when, after the first
+/// second, more than `saturated_fraction` of its samples hit the voltage limit, or the RMS
+/// voltage step of a joint exceeds `rms_voltage_step_v`. Measured across the shipped studies
+/// (docs/STUDIES.md): every run of RODR or RTOMNDR that settles without either steps under
+/// 3.3 V; the chattering ones step 8.6-76 V, most of their samples at the limit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChatterRule {
+    pub saturated_fraction: f64,
+    pub rms_voltage_step_v: f64,
+}
+
+impl Default for ChatterRule {
+    fn default() -> Self {
+        ChatterRule {
+            saturated_fraction: 0.01,
+            rms_voltage_step_v: 5.0,
+        }
+    }
+}
+
+impl ChatterRule {
+    /// Why `summary`'s run chatters under this rule, if it does.
+    pub fn why(&self, summary: &RunSummary) -> Option<String> {
+        let after_1s = summary
+            .samples
+            .saturating_sub((1.0 / summary.sigma_s).round() as u64)
+            .max(1);
+        let saturated = summary.saturated_samples_after_1s as f64 / after_1s as f64;
+        let step = summary.rms_voltage_step_v[0].max(summary.rms_voltage_step_v[1]);
+        if saturated > self.saturated_fraction {
+            Some(format!(
+                "{} of {after_1s} samples after 1 s saturated (above {} of them); RMS voltage step {step:.3} V",
+                summary.saturated_samples_after_1s, self.saturated_fraction
+            ))
+        } else if step > self.rms_voltage_step_v {
+            Some(format!(
+                "RMS voltage step {step:.3} V (above {} V)",
+                self.rms_voltage_step_v
+            ))
+        } else {
+            None
+        }
+    }
+
+    /// `chattering`, `not settled` or `ok` (a non-finite run: `diverged`).
+    pub fn status(&self, summary: &RunSummary) -> &'static str {
+        if summary.non_finite_samples > 0 || !summary.max_error_norm_m.is_finite() {
+            "diverged"
+        } else if self.why(summary).is_some() {
+            "chattering"
+        } else if summary.settle_time_s.is_none() {
+            "not settled"
+        } else {
+            "ok"
+        }
+    }
+}
+
 /// √(sum / n), 0 for no sample.
 pub fn rms_of(sum_sq: f64, n: u64) -> f64 {
     if n == 0 {

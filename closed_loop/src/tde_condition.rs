@@ -3,10 +3,11 @@
 //!
 //! Time-delay control (K. Youcef-Toumi and O. Ito, "A time delay controller for systems with
 //! unknown dynamics", ASME J. Dyn. Sys., Meas., Control 112(1), 1990) estimates the lumped
-//! uncertainty from the last sample's response, as eq. (24) does. The estimate converges when the
-//! plant's true input gain G(q) (V → q̈) and the nominal one Ĝ satisfy ‖I − Ĝ⁻¹G(q)‖ < 1 for
-//! every q reached: in discrete time, with a command that acts at once, eq. (24)-(26) give
-//! U_k = (I − ρ)U_{k-1} + … with ρ = Ĝ⁻¹G(q), so its spectral radius is what counts.
+//! uncertainty from the last sample's response, as eq. (24) does. Its condition is
+//! ‖I − Ĝ⁻¹G(q)‖ < 1 for every q reached, with G(q) the plant's true input gain (V → q̈) and Ĝ
+//! the nominal one: in discrete time, with a command that acts at once and q frozen, eq. (24)-(26)
+//! give U_k = (I − ρ)U_{k-1} + … with ρ = Ĝ⁻¹G(q), whose convergence needs the spectral radius of
+//! I − ρ below 1 (the norm form is sufficient for that); this module checks the spectral form.
 //! The paper's section 5 assumes ψ bounded and does not state it.
 //!
 //! Here Ĝ = diag(r̂K̂/(Ĵ_m R̂)) is RODR's (eq. 12, motors only) and

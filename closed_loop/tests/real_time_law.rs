@@ -174,8 +174,9 @@ fn the_paper_design_breaks_between_0_9_and_0_95_of_a_period_and_the_augmented_on
     }
 }
 
-/// docs/DESIGN.md: not told of a delay d, the paper's law keeps its lockstep figures up to
-/// d = 150 µs and chatters from 200 µs (the plant at 20 substeps per σ: both on its grid).
+/// docs/DESIGN.md: not told of a delay d, the paper's law holds to d = 150 µs (its error within
+/// 10 % of lockstep's, its voltage step within 2.5×) and chatters from 200 µs (the plant at 20
+/// substeps per σ: both on its grid).
 #[test]
 fn the_paper_law_not_told_a_delay_holds_to_150_us_and_chatters_from_200_us() {
     let run = |d: f64| {
@@ -191,9 +192,10 @@ fn the_paper_law_not_told_a_delay_holds_to_150_us_and_chatters_from_200_us() {
         );
         (step, r.max_error_norm_last_period_m)
     };
-    let (_, lockstep) = run(0.0);
+    let (lockstep_step, lockstep) = run(0.0);
     let (step, held) = run(0.00015);
-    assert!(step < 1.0 && held < 1.5 * lockstep, "{held} vs {lockstep}");
+    assert!(held < 1.1 * lockstep, "{held} vs {lockstep}");
+    assert!(step < 2.5 * lockstep_step, "{step} vs {lockstep_step}");
     let (step, _) = run(0.0002);
     assert!(step > 5.0, "{step}");
 }

@@ -42,18 +42,22 @@ fn rms_step_max(s: &offline::Scenario) -> f64 {
 #[test]
 fn the_condition_marks_the_edge_of_the_lag_aware_law_not_of_the_paper_s() {
     // ρ's largest eigenvalue is 0.31 at the paper's nominal model, so the condition
-    // (ρ < 2) holds up to a rotor-inertia scale of about 6.4: at 3.16 and 5.62, not at 10.
+    // (ρ < 2) holds up to a rotor-inertia scale of 6.45: at 3.16 and 5.62, not at 10.
     for (k, holds) in [(3.16, true), (5.62, true), (10.0, false)] {
         let m = tde_margin(&with_rotor_inertia_scale(k, 0.001)).unwrap();
         assert_eq!(m.holds(), holds, "scale {k}: {m:?}");
     }
-    // Told the armature's lag, RODR at the paper's L = 1 mH holds where the condition holds and
-    // chatters where it fails (docs/STUDIES.md, nominal_scale.yaml).
+    // Told the armature's lag, RODR at the paper's L = 1 mH holds just inside the condition's
+    // edge (6.45) and chatters just outside it (docs/STUDIES.md, tde_edge.yaml), over 40 s.
     let told = |k: f64| {
-        with_rotor_inertia_scale(k, 0.001).with_lag_model(closed_loop::LagModel::Armature, 0.0)
+        with_rotor_inertia_scale(k, 0.001)
+            .with_duration(40.0)
+            .with_lag_model(closed_loop::LagModel::Armature, 0.0)
     };
-    assert!(rms_step_max(&told(5.62)) < 1.0);
-    assert!(rms_step_max(&told(10.0)) > 5.0);
+    assert!(tde_margin(&told(6.0)).unwrap().holds());
+    assert!(!tde_margin(&told(6.5)).unwrap().holds());
+    assert!(rms_step_max(&told(6.0)) < 1.0);
+    assert!(rms_step_max(&told(6.4)) > 5.0);
     // The paper's RODR chatters already at 3.16, where the condition holds with margin: its
     // estimate is not what breaks there, the armature's lag it is not told is (at L = 0.1 mH the
     // same law holds at 3.16).

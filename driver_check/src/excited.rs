@@ -16,8 +16,9 @@
 //! they are the best evidence there is, not a proof. The check does
 //! not replace the data-sheet values by fitted ones: it says which field looks wrong.
 //!
-//! **The armature.** The studies found RODR settles for L/R below 0.875σ and not above ~1.03σ
-//! ("Armature inductance"): τ_e is a warning from [`TAU_E_WARN`]σ, a failure from σ.
+//! **The armature.** The studies (docs/STUDIES.md, "Inductance") found the paper's RODR settles
+//! for L/R below 0.86σ and chatters from 0.86σ on the paper's arm (told the armature's lag it held
+//! to 1.25σ): τ_e is a warning from [`TAU_E_WARN`]σ, a failure from σ.
 
 use serde::Serialize;
 
@@ -255,7 +256,7 @@ fn motor_findings(j: usize, m: &MotorCheck, sigma_s: f64) -> Vec<Finding> {
         "armature",
         te_v,
         format!(
-            "joint {}: electrical time constant {} = {te:.2}σ (the studies: RODR settles below 0.875σ, not above ~1.03σ)",
+            "joint {}: electrical time constant {} = {te:.2}σ (the studies: the paper's RODR settles below 0.86σ)",
             j + 1,
             ms(m.tau_e_s)
         ),

@@ -17,8 +17,9 @@
 //! motors): a lag alone drives c_0/σ towards 1 as τ grows, through δ = 1/2, where the two-tap
 //! model's gain at z = −1, 1 − 2δ, vanishes while the armature's is 0.17σ. Measured on the
 //! paper's arm, RODR designed on δ = 0.499 breaks into a growing oscillation at z ≈ −1 within
-//! 0.3 s (and is fine at δ = 0.49 and 0.6); the matched λ equals the armature's gain at z = −1
-//! by construction and stays below σ/2 for every τ when d = 0 (0.415 ms for Table 2's motors).
+//! 0.3 s (and is fine at δ = 0.49 and 0.6; `rodr-offline --known-lag 0.000499 --json`). With the
+//! matched λ the two-tap model's gain at z = −1, σ − 2λ, equals the armature's by construction,
+//! and λ stays below σ/2 for every τ when d = 0 (0.415 ms for Table 2's motors).
 
 use crate::params::{ControllerParams, LqDesign};
 

@@ -245,31 +245,8 @@ pub struct Outcome {
     pub summary: Option<RunSummary>,
 }
 
-/// Why a finite run chatters under `rule`, if it does.
-fn chatter(summary: &RunSummary, rule: &ChatterRule) -> Option<String> {
-    let after_1s = summary
-        .samples
-        .saturating_sub((1.0 / summary.sigma_s).round() as u64)
-        .max(1);
-    let saturated = summary.saturated_samples_after_1s as f64 / after_1s as f64;
-    let step = summary.rms_voltage_step_v[0].max(summary.rms_voltage_step_v[1]);
-    if saturated > rule.saturated_fraction {
-        Some(format!(
-            "{} of {after_1s} samples after 1 s saturated (above {} of them); RMS voltage step {step:.3} V",
-            summary.saturated_samples_after_1s, rule.saturated_fraction
-        ))
-    } else if step > rule.rms_voltage_step_v {
-        Some(format!(
-            "RMS voltage step {step:.3} V (above {} V)",
-            rule.rms_voltage_step_v
-        ))
-    } else {
-        None
-    }
-}
-
 fn classify(summary: RunSummary, rule: &ChatterRule) -> Outcome {
-    let chattering = chatter(&summary, rule);
+    let chattering = rule.why(&summary);
     let (status, reason) =
         if summary.non_finite_samples > 0 || !summary.max_error_norm_m.is_finite() {
             (

@@ -4,7 +4,7 @@
 pub use crate::axis::{
     AxisKey, AxisSpec, AxisValue, Mode, StudyError, MAX_DURATION_S, MAX_RANGE_VALUES,
 };
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use serde_yaml::Value;
 
 /// Largest number of runs a study may expand to.
@@ -22,25 +22,7 @@ pub struct Study {
     pub chatter: ChatterRule,
 }
 
-/// A run chatters (its status is `chattering`, whatever its error) when, after the first second,
-/// more than `saturated_fraction` of its samples hit the voltage limit, or the RMS voltage step
-/// of a joint exceeds `rms_voltage_step_v`. On the paper's arm RODR's and RTOMNDR's steps are
-/// 0.06-0.4 V and none saturates after 1 s (`rodr-offline --json`); the chattering runs the
-/// studies met step 20-34 V with most samples saturated.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ChatterRule {
-    pub saturated_fraction: f64,
-    pub rms_voltage_step_v: f64,
-}
-
-impl Default for ChatterRule {
-    fn default() -> Self {
-        ChatterRule {
-            saturated_fraction: 0.01,
-            rms_voltage_step_v: 5.0,
-        }
-    }
-}
+pub use closed_loop::run_summary::ChatterRule;
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]

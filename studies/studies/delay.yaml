@@ -1,6 +1,7 @@
 # Actuation delay d (each command acts d after its sample; the plant holds the previous one
-# until then), 0 to σ = 1 ms, with and without telling the controller (compensate_delay:
-# rodr's time-delay estimate then books the period as V_{k-2} over d and V_{k-1} over σ − d);
+# until then), 0 to σ = 1 ms, with and without telling the laws (compensate_delay: RODR's
+# time-delay estimate then books the period as V_{k-2} over d and V_{k-1} over σ − d and its
+# gain is designed on the delay-augmented model; RTOMNDR's estimate and deadbeat know d);
 # every law, 3 seeds, 40 s.
 # Measured on 2 cores (--no-plots, two runs): 5.3-6.1 s wall.
 #   target/release/rodr-study studies/studies/delay.yaml --out /tmp/delay

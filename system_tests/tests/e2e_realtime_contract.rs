@@ -1,7 +1,7 @@
 //! Real-time tracking that fails when the actuation contract breaks, whatever the machine's
-//! speed: the plant in real time as a `next_tick` driver (every command acts exactly one sample
-//! after its state, however early it arrives, as ros2_control's `write()` at the next cycle
-//! does), holding the arm until the first command so the run starts as in lockstep. The
+//! speed as long as each response arrives within σ: the plant in real time as a `next_tick`
+//! driver (every command acts exactly one sample after its state, however early it arrives, as
+//! ros2_control's `write()` at the next cycle does; a response later than σ acts a sample later), holding the arm until the first command so the run starts as in lockstep. The
 //! controller told that contract (`actuation_delay_s` = σ, `lq.design: delay_augmented`)
 //! tracks; the same controller told nothing (the paper's law, d = 0) chatters at the voltage
 //! limit, as the offline runner predicts for a whole-sample delay. The verdict is the recorded
@@ -58,13 +58,8 @@ fn run(test: &str, domain: u32, ctl_params: &[&str]) -> Value {
     );
     stop(&mut ctl);
     stop(&mut rec);
-    let (code, out, err) = test_support::bag_tools::run_rodr_bag(&[
-        "report",
-        "--json",
-        "--unanswered-tail",
-        "60",
-        bag.to_str().unwrap(),
-    ]);
+    let (code, out, err) =
+        test_support::bag_tools::run_rodr_bag(&["report", "--json", bag.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     let r: Value = serde_json::from_str(out.lines().last().unwrap_or("{}")).unwrap();
     eprintln!("{test}: {r}");
