@@ -1,7 +1,7 @@
 //! `rodr-study STUDY.yaml --out DIR`: exit 0 when the study ran (failed rows are data),
 //! 2 for a bad command line or study file, 1 when writing the outputs failed.
 
-use crate::{grid, output, plots, run, study_file, table};
+use crate::{grid, output, plots, run, shard, study_file, table};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Write};
@@ -29,6 +29,25 @@ struct Args {
     /// Check the study file and every run's parameters, print the run count, run nothing.
     #[arg(long)]
     check: bool,
+    /// Run only shard K of N (rows ⌊n·K/N⌋ to ⌊n·(K+1)/N⌋, the same on any machine) and write
+    /// its manifest beside its rows; `rodr-study merge` joins the shards (no plots per shard).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+}
+
+/// `rodr-study merge DIR... --out DIR`: the shards of one study joined into its outputs.
+#[derive(Debug, Parser)]
+#[command(name = "rodr-study merge")]
+struct MergeArgs {
+    /// The shards' output directories (each with shard.json and outcomes.jsonl).
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    /// Output directory (created): the whole study's rows.csv, rows.jsonl, timing.csv, plots.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Do not draw the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
 }
 
 /// The exit code of a failure.
@@ -41,15 +60,18 @@ enum Fail {
 }
 
 pub fn main(argv: &[String]) -> i32 {
-    let args = match Args::try_parse_from(argv) {
-        Ok(a) => a,
-        Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return code;
+    let result = if argv.get(1).map(String::as_str) == Some("merge") {
+        match MergeArgs::try_parse_from(&argv[1..]) {
+            Ok(a) => merge(&a),
+            Err(e) => return clap_exit(&e),
+        }
+    } else {
+        match Args::try_parse_from(argv) {
+            Ok(a) => run_study(&a),
+            Err(e) => return clap_exit(&e),
         }
     };
-    match run_study(&args) {
+    match result {
         Ok(()) => 0,
         Err(Fail::Input(m)) => {
             eprintln!("{m}");
@@ -62,17 +84,29 @@ pub fn main(argv: &[String]) -> i32 {
     }
 }
 
+/// clap's own exit: 0 for --help and --version, 2 for a usage error.
+fn clap_exit(e: &clap::Error) -> i32 {
+    let code = if e.use_stderr() { 2 } else { 0 };
+    let _ = e.print();
+    code
+}
+
 /// Reads, parses and checks the study and every run; errors start with the file name.
-fn load(path: &Path) -> Result<(study_file::Study, Vec<run::Job>), Fail> {
+/// Returns the study, its jobs and the file's text.
+fn load(path: &Path) -> Result<(study_file::Study, Vec<run::Job>, String), Fail> {
     let shown = path.display();
     let text = std::fs::read_to_string(path).map_err(|e| Fail::Input(format!("{shown}: {e}")))?;
     let stem = path
         .file_stem()
         .map_or("study".into(), |s| s.to_string_lossy());
-    let study =
-        study_file::parse(&text, &stem).map_err(|e| Fail::Input(format!("{shown}: {e}")))?;
-    let jobs = run::jobs(grid::expand(&study), &study)
-        .map_err(|e| Fail::Input(format!("{shown}: {e}")))?;
+    let (study, jobs) =
+        parse_study(&text, &stem).map_err(|e| Fail::Input(format!("{shown}: {e}")))?;
+    Ok((study, jobs, text))
+}
+
+fn parse_study(text: &str, name: &str) -> Result<(study_file::Study, Vec<run::Job>), String> {
+    let study = study_file::parse(text, name).map_err(|e| e.to_string())?;
+    let jobs = run::jobs(grid::expand(&study), &study).map_err(|e| e.to_string())?;
     Ok((study, jobs))
 }
 
@@ -90,7 +124,11 @@ fn progress(n: usize, quiet: bool) -> ProgressBar {
 }
 
 fn run_study(args: &Args) -> Result<(), Fail> {
-    let (study, jobs) = load(&args.study)?;
+    let (study, jobs, text) = load(&args.study)?;
+    let shard = match &args.shard {
+        Some(s) => Some(shard::ShardSpec::parse(s).map_err(Fail::Input)?),
+        None => None,
+    };
     if args.check {
         let line = format!(
             "{}: study {}: {} runs, all valid\n",
@@ -108,11 +146,27 @@ fn run_study(args: &Args) -> Result<(), Fail> {
     std::fs::create_dir_all(out)
         .map_err(|e| Fail::Output(format!("cannot create {}: {e}", out.display())))?;
     let started = Instant::now();
+    let all_rows = jobs.len();
+    let range = shard.map_or(0..all_rows, |s| s.range(all_rows));
+    let jobs = &jobs[range.clone()];
     let bar = progress(jobs.len(), args.quiet);
-    let outcomes = run::run_all(&jobs, args.threads, || bar.inc(1)).map_err(Fail::Output)?;
+    let outcomes = run::run_all(jobs, args.threads, || bar.inc(1)).map_err(Fail::Output)?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    output::write_rows(out, &jobs, &outcomes).map_err(Fail::Output)?;
+    output::write_rows(out, jobs, &outcomes).map_err(Fail::Output)?;
+    if let Some(s) = shard {
+        let manifest = shard::Manifest {
+            tool: shard::tool(),
+            study_name: study.name.clone(),
+            study_text: text,
+            shard: s.k,
+            shards: s.n,
+            rows: all_rows,
+            first_row: range.start,
+            end_row: range.end,
+        };
+        shard::write_shard(out, &manifest, &outcomes).map_err(Fail::Output)?;
+    }
     let [ok, not_settled, chattering, diverged, failed] = output::status_counts(&outcomes);
     let mut text = format!(
         "study {}: {} runs in {wall:.2} s ({} threads): {ok} ok, {not_settled} not settled, \
@@ -121,15 +175,63 @@ fn run_study(args: &Args) -> Result<(), Fail> {
         jobs.len(),
         rayon_threads(args.threads)
     );
-    text.push_str(&table::render(&study, &jobs, &outcomes));
+    if let Some(s) = shard {
+        text.push_str(&format!(
+            "shard {}/{}: rows {}..{} of {all_rows}; merge the shards with `rodr-study merge`\n",
+            s.k, s.n, range.start, range.end
+        ));
+    }
+    let plots = !args.no_plots && shard.is_none();
+    text.push_str(&report(out, &study, jobs, &outcomes, plots)?);
+    // A closed stdout (`| head`) is not an error of the study: the outputs are written.
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    Ok(())
+}
+
+/// The table, the rows' path and (with `plots`) the plots drawn, as printed.
+fn report(
+    out: &Path,
+    study: &study_file::Study,
+    jobs: &[run::Job],
+    outcomes: &[run::Outcome],
+    plots: bool,
+) -> Result<String, Fail> {
+    let mut text = table::render(study, jobs, outcomes);
     text.push_str(&format!("rows: {}\n", out.join("rows.csv").display()));
-    if !args.no_plots {
-        let files = plots::plot_all(out, &study, &jobs, &outcomes).map_err(Fail::Output)?;
+    if plots {
+        let files = plots::plot_all(out, study, jobs, outcomes).map_err(Fail::Output)?;
         for f in files {
             text.push_str(&format!("plot: {}\n", f.display()));
         }
     }
-    // A closed stdout (`| head`) is not an error of the study: the outputs are written.
+    Ok(text)
+}
+
+/// `rodr-study merge`: everything checked before the output directory is touched.
+fn merge(args: &MergeArgs) -> Result<(), Fail> {
+    let (name, study_text, outcomes) = shard::read_shards(&args.shards).map_err(Fail::Input)?;
+    let (study, jobs) = parse_study(&study_text, &name)
+        .map_err(|e| Fail::Input(format!("the shards' study file: {e}")))?;
+    if jobs.len() != outcomes.len() {
+        return Err(Fail::Input(format!(
+            "the shards hold {} rows, their study expands to {}: not this build's study",
+            outcomes.len(),
+            jobs.len()
+        )));
+    }
+    let out = &args.out;
+    std::fs::create_dir_all(out)
+        .map_err(|e| Fail::Output(format!("cannot create {}: {e}", out.display())))?;
+    output::write_rows(out, &jobs, &outcomes).map_err(Fail::Output)?;
+    let [ok, not_settled, chattering, diverged, failed] = output::status_counts(&outcomes);
+    let mut text = format!(
+        "study {}: {} runs merged from {} shards: {ok} ok, {not_settled} not settled, \
+         {chattering} chattering, {diverged} diverged, {failed} failed\n",
+        study.name,
+        jobs.len(),
+        args.shards.len()
+    );
+    text.push_str(&report(out, &study, &jobs, &outcomes, !args.no_plots)?);
     let _ = std::io::stdout().lock().write_all(text.as_bytes());
     Ok(())
 }

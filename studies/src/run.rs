@@ -209,7 +209,7 @@ pub fn jobs(points: Vec<Point>, study: &Study) -> Result<Vec<Job>, StudyError> {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Ran to the end and the error was below 1 mm at the end (settle_time_s is set).
