@@ -9,9 +9,10 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 # libfastrtps-dev + fastddsgen + g++ + default-jre-headless (fastddsgen is Java but does not depend
 # on a runtime): interop/secure_peer, the secured Fast DDS 2.9 peer that
 # system_tests/tests/dds_security_peer.rs builds (Debian's Fast DDS has the DDS Security plugins); gdb: the
-# threads of a test's process that hangs, in the test's failure message.
+# threads of a test's process that hangs, in the test's failure message; slurmctld + slurmd + munge +
+# slurm-client: the one-host Slurm of system_tests/tests/slurm_study.rs.
 pkgs=(python3-venv iproute2 util-linux nftables fonts-dejavu-core openssl libssl-dev pkg-config
-  libfastrtps-dev fastddsgen g++ default-jre-headless gdb)
+  libfastrtps-dev fastddsgen g++ default-jre-headless gdb slurmctld slurmd munge slurm-client)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
