@@ -9,7 +9,5 @@ export RODR_PYTHON="$root/.venv/bin/python"
 # What `cargo test` runs (libs, bins, tests); the benches are compiled by clippy in .ci/run and
 # run by hand (README, "Measured performance").
 cargo build --release --workspace --lib --bins --tests
-RODR_DDS_TESTS=required launch_scripts/netns.sh cargo test --release --workspace --offline "$@"
-# The study on a one-host Slurm (no DDS; its daemons on 127.0.0.1 only) runs outside that
-# namespace, where Slurm 22.05 cannot resolve 127.0.0.1 on the machine measured.
-RODR_SLURM_TESTS=required cargo test --release --offline -p system_tests --test slurm_study
+RODR_DDS_TESTS=required RODR_SLURM_TESTS=required launch_scripts/netns.sh \
+  cargo test --release --workspace --offline "$@"

@@ -4,10 +4,12 @@
 //! A shard cancelled with `scancel` leaves the merge undone (Slurm cancels it) and `rodr-study
 //! merge` refuses the three shards, naming the missing one, until `--only` resubmits it.
 //! Needs Debian's slurmctld, slurmd, munge and slurm-client (installed by .ci/install_deps.sh)
-//! and root; skipped otherwise, unless RODR_SLURM_TESTS=required. It starts no DDS participant
-//! and runs outside the loopback-only namespace of the DDS tests (`.ci/test.sh` runs it on its
-//! own): Slurm 22.05 cannot resolve even 127.0.0.1 in that namespace on the machine measured.
-//! Its daemons listen on 127.0.0.1 only (`CommunicationParameters=NoInAddrAny`).
+//! and root; skipped otherwise, unless RODR_SLURM_TESTS=required. The cluster runs in a network
+//! namespace of its own, joined by a veth pair to a second one that the test creates
+//! ([`test_support::two_hosts`]): Slurm 22.05 resolves no address in a loopback-only namespace
+//! (getaddrinfo's AI_ADDRCONFIG wants a non-loopback address), and nothing it listens on is
+//! reachable from outside the two. Its processes enter it with `nsenter --net` (not `ip netns
+//! exec`, whose remount of /sys leaves slurmd without its cgroup plugin).
 
 #![allow(clippy::unwrap_used)]
 
@@ -17,11 +19,20 @@ use std::time::{Duration, Instant};
 
 const NODE: &str = "rodrnode";
 
-/// The cluster's daemons, killed when dropped.
+/// The cluster's daemons, killed when dropped, and its namespaces (deleted after them).
 struct Cluster {
     dir: PathBuf,
     conf: PathBuf,
     daemons: Vec<Child>,
+    netns: String,
+    _hosts: test_support::two_hosts::TwoHosts,
+}
+
+/// `program` inside the network namespace `netns`.
+fn in_netns(netns: &str, program: &str) -> Command {
+    let mut c = Command::new("nsenter");
+    c.arg(format!("--net=/run/netns/{netns}")).arg(program);
+    c
 }
 
 impl Drop for Cluster {
@@ -34,10 +45,6 @@ impl Drop for Cluster {
 }
 
 fn available() -> bool {
-    if std::env::var("RODR_IN_NETNS").is_ok_and(|v| v == "1") {
-        eprintln!("skipped inside the DDS namespace: .ci/test.sh runs this test outside it");
-        return false;
-    }
     let required = std::env::var("RODR_SLURM_TESTS").is_ok_and(|v| v == "required");
     let tools = [
         "slurmctld",
@@ -47,6 +54,7 @@ fn available() -> bool {
         "squeue",
         "scancel",
         "scontrol",
+        "nsenter",
     ];
     let missing: Vec<&str> = tools
         .iter()
@@ -85,6 +93,8 @@ fn wait_until(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
 }
 
 fn start(dir: &Path) -> Cluster {
+    let hosts = test_support::two_hosts::TwoHosts::new("slurm", 0).unwrap();
+    let netns = hosts.plant.clone();
     let m = dir.join("munge");
     std::fs::create_dir_all(&m).unwrap();
     std::fs::create_dir_all(dir.join("state")).unwrap();
@@ -117,8 +127,7 @@ fn start(dir: &Path) -> Cluster {
     std::fs::write(
         &conf,
         format!(
-            "ClusterName=rodrtest\nSlurmctldHost={host}(127.0.0.1)\n\
-             CommunicationParameters=NoInAddrAny\nSlurmUser=root\n\
+            "ClusterName=rodrtest\nSlurmctldHost={host}(127.0.0.1)\nSlurmUser=root\n\
              SlurmdUser=root\nSlurmctldPort=26817\nSlurmdPort=26818\nAuthType=auth/munge\n\
              AuthInfo=socket={}\nCredType=cred/munge\nStateSaveLocation={d}/state\n\
              SlurmdSpoolDir={d}/spool\nSlurmctldPidFile={d}/slurmctld.pid\n\
@@ -145,9 +154,11 @@ fn start(dir: &Path) -> Cluster {
         dir: dir.to_path_buf(),
         conf: conf.clone(),
         daemons: Vec::new(),
+        netns: netns.clone(),
+        _hosts: hosts,
     };
     cluster.daemons.push(spawn(
-        Command::new("munged")
+        in_netns(&netns, "munged")
             .arg("-F")
             .arg(format!("--key-file={}", m.join("munge.key").display()))
             .arg(format!("--socket={}", socket.display()))
@@ -160,13 +171,13 @@ fn start(dir: &Path) -> Cluster {
         socket.exists()
     });
     cluster.daemons.push(spawn(
-        Command::new("slurmctld")
+        in_netns(&netns, "slurmctld")
             .args(["-D", "-i", "-f"])
             .arg(&conf),
         "slurmctld",
     ));
     cluster.daemons.push(spawn(
-        Command::new("slurmd")
+        in_netns(&netns, "slurmd")
             .args(["-D", "-N", NODE, "-f"])
             .arg(&conf),
         "slurmd",
@@ -179,7 +190,7 @@ fn start(dir: &Path) -> Cluster {
 
 impl Cluster {
     fn command(&self, program: &str) -> Command {
-        let mut c = Command::new(program);
+        let mut c = in_netns(&self.netns, program);
         c.env("SLURM_CONF", &self.conf);
         c
     }
