@@ -305,7 +305,9 @@ pub fn table_rows(runs: &[ComparedRun]) -> Vec<(&'static str, Vec<String>)> {
         ("controller", |r| r.summary.controller.clone()),
         ("status (studies' chatter rule)", |r| {
             closed_loop::run_summary::ChatterRule::default()
-                .status(&r.summary)
+                .classify(&r.summary)
+                .0
+                .name()
                 .to_string()
         }),
         ("settle time (|e| < 1 mm) [s]", |r| {

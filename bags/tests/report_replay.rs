@@ -241,30 +241,10 @@ fn report_and_replay_refuse_what_they_cannot_use() {
 fn a_real_time_bag_is_measured_against_the_ground_truth() {
     // Real time: every plant state against q_d at its stamp, interpolated from the references
     // (bags/src/ground_truth.rs), with the command in force over the period after it.
-    use bags::params::{self, ParamValue};
-    use bags::writer::BagWriter;
     use msgs::{Float64MultiArray, Header, JointState, Time};
     let d = tempfile::tempdir().unwrap();
     let path = d.path().join("rt.mcap");
-    let mut w = BagWriter::create(&path).unwrap();
-    let js = w
-        .add_channel_for::<JointState>("/joint_states", "[]")
-        .unwrap();
-    let v = w
-        .add_channel_for::<Float64MultiArray>("/motor_voltages", "[]")
-        .unwrap();
-    let r = w
-        .add_channel(
-            "/rodr_controller/reference",
-            "sensor_msgs/msg/JointState",
-            "",
-            "[]",
-        )
-        .unwrap();
-    let mut cp = params::controller_defaults();
-    cp.insert("use_sim_time".into(), ParamValue::Bool(false));
-    w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
-        .unwrap();
+    let (mut w, js, v, r) = test_support::synthetic_bag::real_time_writer(&path);
     let t0: i64 = 1_750_000_000_000_000_000; // wall-clock stamps
     let msg = |stamp: i64, q: f64| JointState {
         header: Header::new(Time::from_nanos(stamp), ""),

@@ -277,16 +277,43 @@ impl ChatterRule {
         }
     }
 
-    /// `chattering`, `not settled` or `ok` (a non-finite run: `diverged`).
-    pub fn status(&self, summary: &RunSummary) -> &'static str {
+    /// How a finished run ended under this rule, and why when not `Ok`: a non-finite run
+    /// diverged; else a chattering run chatters, settled or not; else it settled or not.
+    pub fn classify(&self, summary: &RunSummary) -> (RunStatus, Option<String>) {
         if summary.non_finite_samples > 0 || !summary.max_error_norm_m.is_finite() {
-            "diverged"
-        } else if self.why(summary).is_some() {
-            "chattering"
+            let why = format!("{} non-finite samples", summary.non_finite_samples);
+            (RunStatus::Diverged, Some(why))
+        } else if let Some(why) = self.why(summary) {
+            (RunStatus::Chattering, Some(why))
         } else if summary.settle_time_s.is_none() {
-            "not settled"
+            let why = format!(
+                "|e| = {:.3e} m >= 1 mm at the end",
+                summary.final_error_norm_m
+            );
+            (RunStatus::NotSettled, Some(why))
         } else {
-            "ok"
+            (RunStatus::Ok, None)
+        }
+    }
+}
+
+/// How a finished run ended ([`ChatterRule::classify`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    Ok,
+    NotSettled,
+    Chattering,
+    Diverged,
+}
+
+impl RunStatus {
+    /// `ok`, `not settled`, `chattering` or `diverged`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RunStatus::Ok => "ok",
+            RunStatus::NotSettled => "not settled",
+            RunStatus::Chattering => "chattering",
+            RunStatus::Diverged => "diverged",
         }
     }
 }

@@ -22,13 +22,9 @@ use nalgebra::{Matrix2, Vector2};
 pub fn input_gain_ratio(s: &Scenario, q: &Vector2<f64>) -> Option<Matrix2<f64>> {
     let n = &s.controller.nominal;
     let m = &s.plant.motor;
-    let nominal_gain = Matrix2::from_fn(|i, j| {
-        if i == j {
-            n.gear_ratio[i] * n.torque_constant[i] / (n.rotor_inertia[i] * n.resistance_ohm[i])
-        } else {
-            0.0
-        }
-    });
+    let nominal_gain = Matrix2::from_diagonal(&Vector2::from_fn(|i, _| {
+        n.gear_ratio[i] * n.torque_constant[i] / (n.rotor_inertia[i] * n.resistance_ohm[i])
+    }));
     let arm = ArmDynamics {
         links: s.plant.link,
         gravity_mps2: s.plant.gravity_mps2,

@@ -246,26 +246,14 @@ pub struct Outcome {
 }
 
 fn classify(summary: RunSummary, rule: &ChatterRule) -> Outcome {
-    let chattering = rule.why(&summary);
-    let (status, reason) =
-        if summary.non_finite_samples > 0 || !summary.max_error_norm_m.is_finite() {
-            (
-                Status::Diverged,
-                Some(format!("{} non-finite samples", summary.non_finite_samples)),
-            )
-        } else if let Some(why) = chattering {
-            (Status::Chattering, Some(why))
-        } else if summary.settle_time_s.is_none() {
-            (
-                Status::NotSettled,
-                Some(format!(
-                    "|e| = {:.3e} m >= 1 mm at the end",
-                    summary.final_error_norm_m
-                )),
-            )
-        } else {
-            (Status::Ok, None)
-        };
+    use closed_loop::run_summary::RunStatus;
+    let (status, reason) = rule.classify(&summary);
+    let status = match status {
+        RunStatus::Ok => Status::Ok,
+        RunStatus::NotSettled => Status::NotSettled,
+        RunStatus::Chattering => Status::Chattering,
+        RunStatus::Diverged => Status::Diverged,
+    };
     Outcome {
         status,
         reason,

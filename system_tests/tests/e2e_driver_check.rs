@@ -23,10 +23,9 @@ const SIGMA_S: f64 = 0.001;
 
 /// Runs the plant with `plant_params` (`name:=value`) and the check (`--excite`) against it.
 fn check_against(dir: &Path, domain: u32, plant_params: &[&str]) -> CheckRun {
-    let mut args = vec!["--ros-args", "-p", "integrator.substeps:=100"];
-    for p in plant_params {
-        args.extend(["-p", p]);
-    }
+    let args = test_support::ros_args(
+        std::iter::once("integrator.substeps:=100").chain(plant_params.iter().copied()),
+    );
     let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, dir);
     let run = driver_check::run(dir, domain, &["--excite"], &plant);
     plant.interrupt(Duration::from_secs(20));

@@ -37,10 +37,9 @@ fn run_contract_against_offline(
     let duration_s = scenario.duration_s;
     let dir = scratch(test);
     let log = dir.join("commands.csv");
-    let mut ctl_args = vec!["--ros-args", "-p", "use_sim_time:=true"];
-    for p in controller_params {
-        ctl_args.extend(["-p", p]);
-    }
+    let ctl_args = test_support::ros_args(
+        std::iter::once("use_sim_time:=true").chain(controller_params.iter().copied()),
+    );
     let mut ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),

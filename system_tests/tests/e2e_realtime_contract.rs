@@ -22,10 +22,7 @@ fn run(test: &str, domain: u32, ctl_params: &[&str]) -> Value {
     let dir = scratch(test);
     let bag = dir.join("run.mcap");
     let mut rec = test_support::bag_tools::start_recorder(&bag, &[], domain, &dir);
-    let mut ctl_args = vec!["--ros-args"];
-    for p in ctl_params {
-        ctl_args.extend(["-p", p]);
-    }
+    let ctl_args = test_support::ros_args(ctl_params.iter().copied());
     let mut ctl = Proc::spawn(
         "controller",
         &bin("rodr_controller"),
@@ -33,24 +30,15 @@ fn run(test: &str, domain: u32, ctl_params: &[&str]) -> Value {
         domain,
         &dir,
     );
-    let plant_args = [
-        "--ros-args",
-        "-p",
+    let plant_args = test_support::ros_args([
         "actuation.mode:=next_tick",
-        "-p",
         "hold_until_first_command:=true",
-        "-p",
         "duration_s:=12.0",
-    ];
+    ]);
     let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &plant_args, domain, &dir);
     let s = plant.wait_watching(Duration::from_secs(180), &[&ctl, &rec]);
     assert!(s.success(), "plant: {s:?}\n{}", plant.stderr());
-    let summary: Value = plant
-        .stdout()
-        .lines()
-        .rev()
-        .find_map(|l| serde_json::from_str(l).ok())
-        .unwrap_or(Value::Null);
+    let summary = plant.last_json();
     eprintln!("plant: {summary}");
     assert!(
         summary["held_before_first_command"].as_u64().unwrap_or(0) > 0,

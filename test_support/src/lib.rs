@@ -299,6 +299,15 @@ pub fn cpu_s(pid: u32) -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
+/// `--ros-args -p P1 -p P2 ...` for `name:=value` parameters, as a node's argument list.
+pub fn ros_args<'a>(params: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut args = vec!["--ros-args"];
+    for p in params {
+        args.extend(["-p", p]);
+    }
+    args
+}
+
 /// Waits until `cond` holds, polling; false after `timeout`.
 pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     let start = Instant::now();

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use bags::params::{self, ParamValue};
 use bags::qos::default_offered_qos_yaml;
-use bags::writer::{BagWriter, WriterOptions};
+use bags::writer::{BagWriter, ChannelId, WriterOptions};
 use msgs::{Clock, Float64MultiArray, Header, JointState, RosMessage, Time};
 
 pub const SIGMA_NS: i64 = 10_000_000; // 10 ms
@@ -175,10 +175,10 @@ pub fn chunk_layout(bytes: &[u8]) -> Vec<(u64, u64, u64)> {
     out
 }
 
-/// A real-time run written as the recorder writes it: `n` states 1 ms apart on wall-clock
-/// stamps, each answered by a reference (stamped like the state) and a command, except where
-/// `answer(k)` says no. Irregular on purpose, see `bags/tests/streaming.rs`.
-pub fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: bool) {
+/// A bag as a real-time recording starts: the controller's default parameters with
+/// `use_sim_time` false, and the channels of `/joint_states`, `/motor_voltages` and the
+/// controller's references, in that order.
+pub fn real_time_writer(path: &Path) -> (BagWriter, ChannelId, ChannelId, ChannelId) {
     let mut w = BagWriter::create(path).unwrap();
     let js = w
         .add_channel_for::<JointState>("/joint_states", "[]")
@@ -193,6 +193,14 @@ pub fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: 
     cp.insert("use_sim_time".into(), ParamValue::Bool(false));
     w.add_metadata("rodr_controller.parameters", params::to_metadata(&cp))
         .unwrap();
+    (w, js, v, r)
+}
+
+/// A real-time run written as the recorder writes it: `n` states 1 ms apart on wall-clock
+/// stamps, each answered by a reference (stamped like the state) and a command, except where
+/// `answer(k)` says no. Irregular on purpose, see `bags/tests/streaming.rs`.
+pub fn real_time_bag(path: &Path, n: i64, answer: impl Fn(i64) -> bool, quirks: bool) {
+    let (mut w, js, v, r) = real_time_writer(path);
     let t0: i64 = 1_750_000_000_000_000_000;
     let msg = |stamp: i64, q: [f64; 2], qd: [f64; 2]| JointState {
         header: Header::new(Time::from_nanos(stamp), ""),
