@@ -255,6 +255,25 @@ impl RealtimePairer {
         });
     }
 
+    /// A live run has gone quiet (no message for a while; it may go on later): the waiting states
+    /// that have a reference at or after their stamp are measured with the command in force now,
+    /// as [`RealtimePairer::finish`] would; a state still without one keeps waiting (a lockstep
+    /// run stalled before the controller's answer loses no row).
+    pub fn flush_quiet(&mut self, out: &mut impl FnMut(Row)) {
+        while let Some(w) = self.waiting.front().copied() {
+            let answered = match w.m {
+                None => true,
+                Some(m) => self.newest_knot.is_some_and(|n| n >= m.stamp_ns),
+            };
+            if !answered {
+                return;
+            }
+            self.waiting.pop_front();
+            let v = w.v.unwrap_or(self.in_force.at_tail);
+            self.measure(w.m, v, out);
+        }
+    }
+
     /// Measures the waiting states whose inputs are all known (`end`: the stream is over).
     fn drain(&mut self, end: bool, out: &mut impl FnMut(Row)) {
         let no_more_knots = end || self.references_left == 0;

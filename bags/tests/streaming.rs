@@ -318,3 +318,24 @@ fn the_ground_truth_holds_a_window_of_references_not_the_run() {
     // 1 s of references (1,000) kept behind the newest state, a few states waiting.
     assert!(pairer.peak_held() < 1_200, "{}", pairer.peak_held());
 }
+
+#[test]
+fn messages_from_a_time_are_the_tail_of_all_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = lockstep_bag(dir.path(), "seek", 3.0, &Synth::default());
+    let bag = Bag::open(&path).unwrap();
+    let all: Vec<_> = bag.messages().map(|m| m.unwrap()).collect();
+    assert!(all.len() > 1_000, "{} messages", all.len());
+    let (start, end) = (bag.start_time_ns().unwrap(), bag.end_time_ns().unwrap());
+    for from in [0, start, start + (end - start) / 3, end, end + 1] {
+        let tail: Vec<_> = bag.messages_from(from).map(|m| m.unwrap()).collect();
+        let want: Vec<_> = all.iter().filter(|m| m.log_time_ns >= from).collect();
+        assert_eq!(tail.len(), want.len(), "from {from}");
+        for (a, b) in tail.iter().zip(want) {
+            assert_eq!(
+                (a.log_time_ns, &a.topic, &a.data),
+                (b.log_time_ns, &b.topic, &b.data)
+            );
+        }
+    }
+}

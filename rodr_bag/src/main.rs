@@ -572,12 +572,7 @@ const EXIT_USAGE: u8 = 2;
 fn main() -> ExitCode {
     // `record ... --ros-args ...` (e.g. `--enclave /rodr/rodr_bag`): everything from the first
     // `--ros-args` on is ROS's, as rcl nodes take it.
-    let mut argv: Vec<String> = std::env::args().collect();
-    let ros_args = argv
-        .iter()
-        .position(|a| a == "--ros-args")
-        .map(|i| argv.split_off(i))
-        .unwrap_or_default();
+    let (argv, ros_args) = rodr_ros::ros_args::split_at_ros_args(std::env::args().collect());
     let cli = Cli::parse_from(argv);
     match run(cli, ros_args) {
         Ok(code) => code,

@@ -314,13 +314,12 @@ fn time_range(
 /// The player's DDS context and node, from its `--ros-args` (remaps, SROS2 enclave: the context
 /// checks the enclave before DDS starts).
 fn player_node(opts: &PlayOptions) -> Result<(ros2_client::Context, RosNode)> {
-    let mut argv: Vec<String> = vec!["--ros-args".into(), "--disable-rosout-logs".into()];
-    for r in &opts.remaps {
-        argv.push("-r".into());
-        argv.push(r.clone());
-    }
-    argv.extend(opts.ros_args.iter().cloned());
-    let args = ros_args::parse(&argv, PLAYER_NODE).map_err(RosError::from)?;
+    let remaps: Vec<String> = opts
+        .remaps
+        .iter()
+        .flat_map(|r| ["-r".to_owned(), r.clone()])
+        .collect();
+    let args = ros_args::tool_args(&remaps, &opts.ros_args, PLAYER_NODE).map_err(RosError::from)?;
     if let Some(extra) = args.rest.first() {
         return Err(RodrBagError::usage(format!(
             "`{extra}` after --ros-args: rodr-bag play's own options go before --ros-args"

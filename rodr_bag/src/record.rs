@@ -46,21 +46,19 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use rodr_ros::param_client::ParamRead;
 use rodr_ros::security::{check_enclave, SecurityConfig};
 use rodr_ros::{qos, ros_args, NodeSpec, RawSubscription, RosNode};
-use ros2_client::rcl_interfaces::{
-    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
-};
 use ros2_client::{
     qos::{Durability, Reliability},
-    Client, Name, ParameterValue, QosProfile, RmwRequestId, ServiceMapping, ServiceTypeName,
+    Name, QosProfile,
 };
 use rustdds::discovery::DiscoveredWriterData;
 use serde::Serialize;
 
 use crate::dds;
 use crate::error::{Result, RodrBagError};
-use bags::params::{self, ParamMap};
+use bags::params;
 use bags::split::{SplitPolicy, SplitWriter};
 use bags::writer::{ChannelId, Compression, WriterOptions};
 use bags::BagError;
@@ -245,134 +243,6 @@ struct Recorded {
     matched: usize,
 }
 
-/// Reads one node's parameters: `list_parameters`, then `get_parameters`, each request sent
-/// again every [`PARAM_RESEND`] until answered (a request sent before the service matched is
-/// lost).
-struct ParamFetch {
-    node: String,
-    list: Client<ListParametersRequest, ListParametersResponse>,
-    get: Client<GetParametersRequest, GetParametersResponse>,
-    names: Option<Vec<String>>,
-    sent: Vec<(RmwRequestId, u64)>,
-    last_send: Option<Instant>,
-    done: bool,
-}
-
-/// One node's parameters as read.
-struct Fetched {
-    params: ParamMap,
-    requested_at_ns: u64,
-    received_at_ns: u64,
-    skipped: Vec<String>,
-}
-
-fn service_qos() -> QosProfile {
-    qos::joint_states_qos()
-}
-
-impl ParamFetch {
-    fn new(node: &mut RosNode, fqn: &str) -> Result<Self> {
-        let name = |svc: &str| {
-            Name::new(fqn, svc).map_err(|e| {
-                BagError::Usage(format!("`{fqn}` is not a fully qualified node name: {e}"))
-            })
-        };
-        let n = node.node_mut();
-        let list = n
-            .create_client::<ListParametersRequest, ListParametersResponse>(
-                ServiceMapping::Enhanced,
-                &name("list_parameters")?,
-                &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| rodr_ros::RosError::Dds(format!("parameter client for {fqn}: {e}")))?;
-        let get = n
-            .create_client::<GetParametersRequest, GetParametersResponse>(
-                ServiceMapping::Enhanced,
-                &name("get_parameters")?,
-                &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| rodr_ros::RosError::Dds(format!("parameter client for {fqn}: {e}")))?;
-        Ok(ParamFetch {
-            node: fqn.to_owned(),
-            list,
-            get,
-            names: None,
-            sent: Vec::new(),
-            last_send: None,
-            done: false,
-        })
-    }
-
-    /// Advances without blocking; `Some` once the values are in.
-    fn poll(&mut self) -> Option<Fetched> {
-        if self.done {
-            return None;
-        }
-        // Answers.
-        match &self.names {
-            None => {
-                while let Ok(Some((id, resp))) = self.list.receive_response() {
-                    if self.sent.iter().any(|(s, _)| *s == id) {
-                        self.names = Some(resp.result.names);
-                        self.sent.clear();
-                        self.last_send = None;
-                        break;
-                    }
-                }
-            }
-            Some(names) => {
-                while let Ok(Some((id, resp))) = self.get.receive_response() {
-                    let Some(&(_, at)) = self.sent.iter().find(|(s, _)| *s == id) else {
-                        continue;
-                    };
-                    if resp.values.len() != names.len() {
-                        continue;
-                    }
-                    let mut params = ParamMap::new();
-                    let mut skipped = Vec::new();
-                    for (n, v) in names.iter().zip(resp.values) {
-                        match rodr_ros::ros_args::from_parameter_value(ParameterValue::from(v)) {
-                            Ok(v) => {
-                                params.insert(n.clone(), v);
-                            }
-                            Err(_) => skipped.push(n.clone()),
-                        }
-                    }
-                    self.done = true;
-                    return Some(Fetched {
-                        params,
-                        requested_at_ns: at,
-                        received_at_ns: now_ns(),
-                        skipped,
-                    });
-                }
-            }
-        }
-        // Requests.
-        if self.last_send.is_none_or(|t| t.elapsed() >= PARAM_RESEND) {
-            self.last_send = Some(Instant::now());
-            let at = now_ns();
-            let sent = match &self.names {
-                None => self.list.send_request(ListParametersRequest {
-                    prefixes: vec![],
-                    depth: 0,
-                }),
-                Some(names) => self.get.send_request(GetParametersRequest {
-                    names: names.clone(),
-                }),
-            };
-            if let Ok(id) = sent {
-                self.sent.push((id, at));
-            }
-        }
-        None
-    }
-}
-
 fn is_tl(q: &QosProfile) -> bool {
     q.durability == Durability::TransientLocal
 }
@@ -381,7 +251,7 @@ fn is_tl(q: &QosProfile) -> bool {
 pub struct Recorder {
     // Field order matters: readers and clients are dropped before the node and its context.
     subs: Vec<Recorded>,
-    fetches: Vec<ParamFetch>,
+    fetches: Vec<ParamRead>,
     writer: Option<SplitWriter>,
     path: PathBuf,
     wanted: Vec<String>,
@@ -415,12 +285,8 @@ impl std::fmt::Debug for Recorder {
 impl Recorder {
     /// Creates the node, the bag, the `recording` record and the readers of the known topics.
     pub fn start(opts: &RecordOptions) -> Result<Recorder> {
-        let argv: Vec<String> = ["--ros-args", "--disable-rosout-logs"]
-            .iter()
-            .map(|s| s.to_string())
-            .chain(opts.ros_args.iter().cloned())
-            .collect();
-        let args = ros_args::parse(&argv, RECORDER_NODE).map_err(rodr_ros::RosError::from)?;
+        let args = ros_args::tool_args(&[], &opts.ros_args, RECORDER_NODE)
+            .map_err(rodr_ros::RosError::from)?;
         if let Some(extra) = args.rest.first() {
             return Err(RodrBagError::usage(format!(
                 "`{extra}` after --ros-args: rodr-bag record's own options go before --ros-args"
@@ -510,7 +376,7 @@ impl Recorder {
             }
         }
         for n in &opts.parameter_nodes {
-            let f = ParamFetch::new(&mut rec.node, n)?;
+            let f = ParamRead::new(&mut rec.node, n)?;
             rec.fetches.push(f);
         }
         Ok(rec)
@@ -609,11 +475,8 @@ impl Recorder {
     /// a secured writer's samples will arrive (matching waits for the participants' handshake).
     fn check_matched(&mut self, log: &mut dyn FnMut(&str)) {
         for s in &mut self.subs {
-            let now = s.sub.matched_writers();
-            if now != s.matched {
-                s.matched = now;
-                let plural = if now == 1 { "" } else { "s" };
-                log(&format!("{}: {now} publisher{plural} matched", s.topic));
+            if let Some(n) = s.sub.matched_changed(&mut s.matched) {
+                log(&rodr_ros::raw::matched_line(&s.topic, n));
             }
         }
     }
@@ -796,7 +659,7 @@ impl Recorder {
         let mut done = Vec::new();
         for f in &mut self.fetches {
             if let Some(got) = f.poll() {
-                done.push((f.node.clone(), got));
+                done.push((f.node().to_owned(), got));
             }
         }
         for (node, got) in done {
@@ -810,10 +673,10 @@ impl Recorder {
             if !got.skipped.is_empty() {
                 info.insert("not_recorded".to_owned(), got.skipped.join(","));
             }
-            let n = got.params.len();
+            let n = got.values.len();
             self.bag()?.add_metadata(
                 &params::record_name(&node),
-                params::to_metadata(&got.params),
+                params::to_metadata(&got.values),
             )?;
             self.bag()?
                 .add_metadata(&params::fetch_record_name(&node), info)?;
@@ -869,10 +732,10 @@ impl Recorder {
         self.drain_until_quiet(log);
         self.poll_params(log)?;
         for f in &self.fetches {
-            if !f.done {
+            if !f.done() {
                 log(&format!(
                     "parameters of {} not stored: the node did not answer",
-                    f.node
+                    f.node()
                 ));
             }
         }

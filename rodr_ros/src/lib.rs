@@ -69,6 +69,7 @@ pub mod input_qos;
 pub mod log;
 pub mod node;
 pub mod param_bridge;
+pub mod param_client;
 pub mod param_map;
 pub mod qos;
 pub mod raw;

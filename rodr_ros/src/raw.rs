@@ -180,6 +180,16 @@ impl RawSubscription {
         usize::try_from(self.matched.get()).unwrap_or(0)
     }
 
+    /// The writers matched now, if that changed since `last` (which is updated): what a tool
+    /// logs with [`matched_line`].
+    pub fn matched_changed(&self, last: &mut usize) -> Option<usize> {
+        let now = self.matched_writers();
+        (now != *last).then(|| {
+            *last = now;
+            now
+        })
+    }
+
     /// The next received message, if one is waiting (never blocks).
     pub fn take(&self) -> Result<Option<(RawMessage, MessageInfo)>, RosError> {
         self.reader.drain_read_notifications();
@@ -329,6 +339,13 @@ impl RawPublisher {
     pub fn guid(&self) -> rustdds::GUID {
         self.writer.guid()
     }
+}
+
+/// The line a tool logs when a reader's matches change: `TOPIC: N publisher(s) matched` (what
+/// the tests wait for before a run starts).
+pub fn matched_line(topic: &str, n: usize) -> String {
+    let plural = if n == 1 { "" } else { "s" };
+    format!("{topic}: {n} publisher{plural} matched")
 }
 
 #[cfg(test)]

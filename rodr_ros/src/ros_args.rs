@@ -372,6 +372,34 @@ fn log_level(flag: &str, arg: &str, level: &str) -> Result<String, RosArgsError>
     }
 }
 
+/// A tool's command line split at its first `--ros-args`: the tool's own arguments (with the
+/// program name) and everything from `--ros-args` on, which is ROS's, as rcl nodes take it.
+pub fn split_at_ros_args(mut argv: Vec<String>) -> (Vec<String>, Vec<String>) {
+    let ros = argv
+        .iter()
+        .position(|a| a == "--ros-args")
+        .map(|i| argv.split_off(i))
+        .unwrap_or_default();
+    (argv, ros)
+}
+
+/// A tool's own node (the recorder, the player, the view): `user` (its `--ros-args ...`) after
+/// `--ros-args --disable-rosout-logs` and `pre` (e.g. the player's remaps), parsed for node
+/// `node_name`. A tool logs to stderr only: its `/rosout` would land in the bags it records.
+pub fn tool_args(
+    pre: &[String],
+    user: &[String],
+    node_name: &str,
+) -> Result<RosArgs, RosArgsError> {
+    let argv: Vec<String> = ["--ros-args", "--disable-rosout-logs"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(pre.iter().cloned())
+        .chain(user.iter().cloned())
+        .collect();
+    parse(&argv, node_name)
+}
+
 /// Parses the arguments after the program name (`std::env::args().skip(1)`); `node_name` is
 /// the node's default name, its default namespace is `/`. See the module doc for the syntax
 /// and the rules.

@@ -746,3 +746,20 @@ fn node_targeted_namespace_remap_uses_the_remapped_name() {
     assert_eq!(a.effective_node_name(), "mine");
     assert_eq!(a.effective_namespace(), "/arm");
 }
+
+#[test]
+fn a_command_line_splits_at_its_first_ros_args() {
+    let (own, ros) = split_at_ros_args(args(&[
+        "tool",
+        "bag.mcap",
+        "--ros-args",
+        "-p",
+        "a:=1",
+        "--ros-args",
+    ]));
+    assert_eq!(own, args(&["tool", "bag.mcap"]));
+    assert_eq!(ros, args(&["--ros-args", "-p", "a:=1", "--ros-args"]));
+    let (own, ros) = split_at_ros_args(args(&["tool", "--rate-hz", "0"]));
+    assert_eq!(own, args(&["tool", "--rate-hz", "0"]));
+    assert!(ros.is_empty());
+}

@@ -45,6 +45,8 @@ pub struct Messages<'a> {
     wanted: Option<Vec<bool>>,
     seq: u64,
     buf: Vec<u8>,
+    /// Messages logged before this are skipped, ns.
+    from_ns: u64,
 }
 
 impl std::fmt::Debug for Messages<'_> {
@@ -76,7 +78,16 @@ impl<'a> Messages<'a> {
             wanted,
             seq: 0,
             buf: Vec::new(),
+            from_ns: 0,
         }
+    }
+
+    /// Skips the messages logged before `from_ns` and never reads a unit that ends before it.
+    pub(super) fn starting_at(mut self, from_ns: u64) -> Self {
+        let units = &self.bag.units;
+        self.order.retain(|&u| units[u].end >= from_ns);
+        self.from_ns = from_ns;
+        self
     }
 
     fn load(&mut self, unit: usize) -> Result<()> {
@@ -96,6 +107,7 @@ impl<'a> Messages<'a> {
             .map_err(|e| BagError::io(path, e))?;
         let channels = &self.bag.file_channels[u.file];
         let wanted = self.wanted.as_deref();
+        let from_ns = self.from_ns;
         let bag = self.bag;
         let heap = &mut self.heap;
         let seq = &mut self.seq;
@@ -104,7 +116,7 @@ impl<'a> Messages<'a> {
             let Some(&c) = channels.get(&header.channel_id) else {
                 return Ok(());
             };
-            if wanted.is_some_and(|w| !w[c]) {
+            if wanted.is_some_and(|w| !w[c]) || header.log_time < from_ns {
                 return Ok(());
             }
             *seq += 1;

@@ -121,7 +121,9 @@ struct Unit {
     offset: u64,
     len: u64,
     kind: UnitKind,
+    /// The earliest and latest log time of its messages, ns.
     start: u64,
+    end: u64,
     channels: Vec<usize>,
 }
 
@@ -299,6 +301,12 @@ impl Bag {
     /// Every readable message, in log-time order (ties: file order).
     pub fn messages(&self) -> Messages<'_> {
         Messages::new(self, None)
+    }
+
+    /// The messages logged at or after `from_ns`, in log-time order: the units that end before
+    /// it are not read at all (a seek costs one unit's read, whatever the bag's length).
+    pub fn messages_from(&self, from_ns: u64) -> Messages<'_> {
+        Messages::new(self, None).starting_at(from_ns)
     }
 
     /// The messages of these topics, in log-time order. Unknown topics are an error.

@@ -270,10 +270,11 @@ impl Bag {
         if msgs.is_empty() {
             return;
         }
-        let mut start = u64::MAX;
+        let (mut start, mut end) = (u64::MAX, 0);
         let mut channels = Vec::new();
         for &(c, t) in msgs {
             start = start.min(t);
+            end = end.max(t);
             let ch = &mut self.channels[c];
             ch.message_count += 1;
             ch.first_log_time_ns = Some(ch.first_log_time_ns.map_or(t, |f| f.min(t)));
@@ -289,6 +290,7 @@ impl Bag {
             len,
             kind,
             start,
+            end,
             channels,
         });
     }
