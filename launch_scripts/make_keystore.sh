@@ -14,6 +14,7 @@
 #   /rodr/rodr_controller  publish rt/motor_voltages, rt/rodr_controller/reference; subscribe rt/joint_states, rt/clock
 #   /rodr/arm_plant_sim    publish rt/joint_states, rt/clock; subscribe rt/motor_voltages, rt/rodr_controller/reference
 #   /rodr/rodr_bag         subscribe only (every topic above, rt/parameter_events, rt/rosout)
+#   /rodr/rodr_view        as /rodr/rodr_bag (rodr-view, node rodr_view), and calling the nodes' parameter services
 #   /rodr/rodr_bag_player  publish every topic above (rodr-bag play, node rodr_bag_player: it can
 #                          drive the motors, so give it only to who may)
 # plus, for each, what every ros2-client node needs: ros_discovery_info, rt/rosout, rt/parameter_events,
@@ -55,7 +56,7 @@ case "$data_protection" in NONE|SIGN|ENCRYPT) ;; *) echo "make_keystore.sh: --da
 for p in ${peers[@]+"${peers[@]}"}; do
   case "$p" in
     ''|*[!A-Za-z0-9_]*) echo "make_keystore.sh: --peer $p: letters, digits and _ only" >&2; exit 2 ;;
-    rodr_controller|arm_plant_sim|rodr_bag|rodr_bag_player) echo "make_keystore.sh: --peer $p: that enclave is the node's" >&2; exit 2 ;;
+    rodr_controller|arm_plant_sim|rodr_bag|rodr_view|rodr_bag_player) echo "make_keystore.sh: --peer $p: that enclave is the node's" >&2; exit 2 ;;
   esac
 done
 if [ "$days" -lt 1 ] || [ "$domain_max" -gt 232 ]; then
@@ -183,6 +184,10 @@ enclave arm_plant_sim "rt/joint_states rt/clock" "rt/motor_voltages rt/rodr_cont
 # nodes' parameter services.
 enclave rodr_bag "" "rt/joint_states rt/clock rt/motor_voltages rt/rodr_controller/reference rt/rosout" \
   "rodr_controller arm_plant_sim" rodr_bag_recorder
+# The live view (rodr-view, node rodr_view) reads what the recorder reads and calls the nodes'
+# parameter services (the viewer's parameter panel sets the controller's).
+enclave rodr_view "" "rt/joint_states rt/clock rt/motor_voltages rt/rodr_controller/reference rt/rosout" \
+  "rodr_controller arm_plant_sim"
 # The player publishes what it plays.
 enclave rodr_bag_player "rt/joint_states rt/clock rt/motor_voltages rt/rodr_controller/reference" "" ""
 # Plain DDS peers (--peer): subscribe only, no ros2-client topics.
@@ -191,4 +196,4 @@ for p in ${peers[@]+"${peers[@]}"}; do
   enclave "$p" "" "rt/joint_states rt/motor_voltages rt/rodr_controller/reference rt/clock rt/rosout rt/parameter_events" "" "" bare
   extra="$extra, /rodr/$p"
 done
-echo "keystore ready: $ks (enclaves /rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag, /rodr/rodr_bag_player$extra)"
+echo "keystore ready: $ks (enclaves /rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag, /rodr/rodr_view, /rodr/rodr_bag_player$extra)"

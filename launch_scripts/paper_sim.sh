@@ -5,7 +5,7 @@
 #
 #   launch_scripts/paper_sim.sh [--scenario paper-sim1|paper-sim2|paper-sim3] [--duration S] [--seed N]
 #                               [--realtime] [--params-file FILE] [--out DIR] [--lan] [--host-network]
-#                               [--secure [--keystore DIR]]
+#                               [--secure [--keystore DIR]] [--view [--view-address HOST:PORT]]
 #
 # By default everything runs inside a private network namespace with only loopback (DDS cannot
 # leave the machine) and with localhost-only discovery. --host-network keeps the host's network
@@ -16,6 +16,10 @@
 # and its own enclave (/rodr/rodr_controller, /rodr/arm_plant_sim, /rodr/rodr_bag) of a keystore that
 # make_keystore.sh builds in a temporary directory (removed at the end), or of --keystore DIR (built
 # there if DIR/enclaves does not exist, else used as it is). A process refused by security exits 2.
+# --view starts rodr-view beside the pair (the run's live Foxglove view, default ws://127.0.0.1:8765;
+# open it with docs/foxglove/rodr.json) and prints its address; it ends with the run. A viewer must
+# reach its port, so --view runs in the host's network namespace (as --host-network: discovery stays
+# on loopback).
 # If a process dies, the others are stopped, the script says which one died and why, and exits 1.
 # If the recorder lost samples (its summary or `rodr-bag report` says so), the figures are still
 # written and the script exits 1. Ctrl-C stops the run cleanly (the bag is finished) and exits 130,
@@ -34,13 +38,15 @@ lan=0
 host_network=0
 secure=0
 keystore=""
+view=0
+view_address=127.0.0.1:8765
 
 script=paper_sim.sh
 # shellcheck source=launch_scripts/procs.sh
 . "$here/procs.sh"
 while [ $# -gt 0 ]; do
   case "$1" in
-    --scenario|--duration|--seed|--params-file|--out|--keystore) need_value "$1" $# ;;
+    --scenario|--duration|--seed|--params-file|--out|--keystore|--view-address) need_value "$1" $# ;;
   esac
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
@@ -53,6 +59,8 @@ while [ $# -gt 0 ]; do
     --host-network) host_network=1; shift ;;
     --secure) secure=1; shift ;;
     --keystore) keystore="$2"; shift 2 ;;
+    --view) view=1; host_network=1; shift ;;
+    --view-address) view_address="$2"; shift 2 ;;
     -h|--help) usage_from_header "$0"; exit 0 ;;
     *) echo "paper_sim.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -75,7 +83,9 @@ case "$scenario" in
   *) echo "paper_sim.sh: unknown scenario $scenario (paper-sim1, paper-sim2, paper-sim3)" >&2; exit 2 ;;
 esac
 bin="${RODR_BIN:-$root/target/release}"
-for b in rodr_controller arm_plant_sim rodr-bag; do
+tools=(rodr_controller arm_plant_sim rodr-bag)
+[ "$view" = 1 ] && tools+=(rodr-view)
+for b in "${tools[@]}"; do
   if [ ! -x "$bin/$b" ]; then
     echo "paper_sim.sh: $bin/$b is missing: build with 'cargo build --release --workspace'" >&2
     exit 2
@@ -111,8 +121,11 @@ if [ "$realtime" = 1 ]; then
   common=(--ros-args --params-file "$scenario_params" "${rt[@]}" -p "use_sim_time:=$sim_time")
 fi
 ctl_args=("${common[@]}")
-plant_args=("${common[@]}" -p wait_for_readers:=2)
+# The plant's first sample waits for the controller's and the recorder's /joint_states readers
+# (and the view's).
+plant_args=("${common[@]}" -p "wait_for_readers:=$((2 + view))")
 rec_ros_args=()
+view_ros_args=()
 if [ "$secure" = 1 ]; then
   if [ -z "$keystore" ]; then
     keystore="$(mktemp -d)/keystore"
@@ -126,6 +139,7 @@ if [ "$secure" = 1 ]; then
   ctl_args+=(--enclave /rodr/rodr_controller)
   plant_args+=(--enclave /rodr/arm_plant_sim)
   rec_ros_args=(--ros-args --enclave /rodr/rodr_bag)
+  view_ros_args=(--ros-args --enclave /rodr/rodr_view)
 fi
 [ -n "$duration" ] && plant_args+=(-p "duration_s:=$duration")
 [ -n "$seed" ] && plant_args+=(-p "disturbance.seed:=$seed")
@@ -141,19 +155,28 @@ echo "run folder: $shown (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, $([ "$realtime" = 1 ] &&
 start recorder "$run/logs" "$bin/rodr-bag" --quiet record -o "$bag" --scenario "$scenario" \
   "${rec_ros_args[@]}"
 wait_for_log 0 '^recording ' 60 "it started"
+readers=(0)
+if [ "$view" = 1 ]; then
+  start view "$run/logs" "$bin/rodr-view" --address "$view_address" "${view_ros_args[@]}"
+  wait_for_log 1 'serving ' 60 "it served"
+  readers+=(1)
+  echo "view:       $(grep -Eo 'ws://[^ ]+' "$run/logs/view.err" | head -n 1) (Foxglove: Open connection → Foxglove WebSocket; layout docs/foxglove/rodr.json)"
+fi
+ctl_index=${#pids[@]}
 start controller "$run/logs" "$bin/rodr_controller" "${ctl_args[@]}"
-# The plant waits for the recorder's /joint_states reader (wait_for_readers:=2); the recorder's
-# readers of the controller's topics are matched here, before sample 0 (in a secured domain
-# that is a handshake of its own, which can take seconds).
-for topic in /motor_voltages /rodr_controller/reference; do
-  wait_for_log 0 "^$topic: [1-9][0-9]* publishers? matched" 60 "the recorder matched the controller's $topic"
+# The recorder's (and the view's) readers of the controller's topics are matched here, before
+# sample 0 (in a secured domain that is a handshake of its own, which can take seconds).
+for i in "${readers[@]}"; do
+  for topic in /motor_voltages /rodr_controller/reference; do
+    wait_for_log "$i" "^$topic: [1-9][0-9]* publishers? matched" 60 "the ${names[$i]} matched the controller's $topic"
+  done
 done
+plant_index=${#pids[@]}
 start plant "$run/logs" "$bin/arm_plant_sim" "${plant_args[@]}"
-plant_index=2
 
 # Wait for the plant to finish its duration; any earlier exit of another process is a failure.
 while kill -0 "${pids[$plant_index]}" 2>/dev/null; do
-  for i in 0 1; do
+  for ((i = 0; i < plant_index; i++)); do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
       set +e; wait "${pids[$i]}"; status=$?; set -e
       pids[$i]=""
@@ -166,8 +189,9 @@ set +e; wait "${pids[$plant_index]}"; plant_status=$?; set -e
 pids[$plant_index]=""
 if [ "$plant_status" != 0 ]; then died "$plant_index" "$plant_status"; fi
 
-# Stop the controller, then the recorder (one SIGTERM each: the recorder finishes the bag).
-for i in 1 0; do
+# Stop the controller, then the view, then the recorder (one SIGTERM each: the recorder finishes
+# the bag).
+for ((i = ctl_index; i >= 0; i--)); do
   stop "$i"
   if [ "$stop_status" != 0 ]; then
     echo "$script: ${names[$i]} exited with status $stop_status when stopped; its last log lines:" >&2

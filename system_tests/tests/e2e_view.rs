@@ -520,3 +520,144 @@ fn spawn_client_misbehaving(name: &str, port: u16, how: &str, dir: &Path) -> Pro
         dir,
     )
 }
+
+/// Whether something listens on `port` of loopback.
+fn listening(port: u16) -> bool {
+    std::net::TcpStream::connect(("127.0.0.1", port)).is_ok()
+}
+
+#[test]
+fn paper_sim_view_serves_the_run_and_ends_with_it() {
+    if !dds_allowed("paper_sim_view_serves_the_run_and_ends_with_it") {
+        return;
+    }
+    let dir = scratch("view-paper-sim");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let out = dir.join("runs");
+    let sh = root().join("launch_scripts/paper_sim.sh");
+    let mut p = Proc::spawn(
+        "paper_sim",
+        &sh,
+        &[
+            "--view",
+            "--view-address",
+            &addr,
+            "--duration",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        202,
+        &dir,
+    );
+    wait_for(
+        Duration::from_secs(90),
+        &[&p],
+        "the script prints the view",
+        || p.stdout().contains(&format!("view:       ws://{addr}")),
+    );
+    // The default limit (200 Hz per channel) and the derived error, while the run goes on.
+    let lines = run_client(
+        "client",
+        port,
+        &[
+            "--dump",
+            "/joint_states",
+            "--stop-after-count",
+            "/rodr_view/error:100",
+            "--seconds",
+            "120",
+        ],
+        &dir,
+        &[&p],
+    );
+    let states = msgs_on(&lines, "/joint_states");
+    assert!(states.len() >= 50, "{} joint states", states.len());
+    let t: Vec<f64> = states
+        .iter()
+        .map(|m| m["t"].as_str().unwrap().parse::<f64>().unwrap() * 1e-9)
+        .collect();
+    assert!(
+        t.windows(2).all(|w| w[1] - w[0] >= 0.005 - 1e-6),
+        "faster than 200 Hz: {:?}",
+        t.windows(2).map(|w| w[1] - w[0]).fold(f64::MAX, f64::min)
+    );
+    let s = p.wait(Duration::from_secs(180));
+    assert!(
+        s.success(),
+        "paper_sim.sh: {s:?}\n{}\n{}",
+        p.stdout(),
+        p.stderr()
+    );
+    assert!(!listening(port), "the view outlived the run");
+    let run = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .next()
+        .unwrap()
+        .path();
+    let view_log = std::fs::read_to_string(run.join("logs/view.err")).unwrap();
+    assert!(view_log.contains("serving the live run"), "{view_log}");
+}
+
+#[test]
+fn hardware_sh_view_shows_the_controller_and_stops_with_it() {
+    if !dds_allowed("hardware_sh_view_shows_the_controller_and_stops_with_it") {
+        return;
+    }
+    let dir = scratch("view-hardware");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let params = root().join("launch_scripts/params/hardware-example.yaml");
+    let sh = root().join("launch_scripts/hardware.sh");
+    let mut p = Proc::spawn(
+        "hardware",
+        &sh,
+        &[
+            "--params-file",
+            params.to_str().unwrap(),
+            "--view",
+            "--view-address",
+            &addr,
+        ],
+        203,
+        &dir,
+    );
+    wait_for(
+        Duration::from_secs(90),
+        &[&p],
+        "the script prints the view",
+        || p.stdout().contains(&format!("view: ws://{addr}")),
+    );
+    // The controller's parameters reach the viewer once the view has read them.
+    let mut names = Vec::new();
+    for _ in 0..30 {
+        let lines = run_client(
+            "client",
+            port,
+            &["--get-params", "--seconds", "2"],
+            &dir,
+            &[&p],
+        );
+        if let Some(p) = events(&lines, "parameters").first() {
+            names = p["parameters"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x["name"].as_str().unwrap().to_owned())
+                .collect();
+            if !names.is_empty() {
+                break;
+            }
+        }
+    }
+    assert!(names.iter().any(|n| n == "voltage_limit_v"), "{names:?}");
+    Command::new("kill")
+        .args(["-TERM", &p.pid.to_string()])
+        .status()
+        .unwrap();
+    let s = p.wait(Duration::from_secs(60));
+    assert_eq!(s.code(), Some(143), "{}", p.stderr());
+    assert!(!listening(port), "the view outlived the script");
+}
