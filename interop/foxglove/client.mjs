@@ -157,7 +157,9 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
     }
   }
   if (opt.dump.includes(ch.topic) || opt.dump.includes("*")) {
-    out({ ev: "msg", topic: ch.topic, t: timestamp, recv_ms: Date.now(), msg });
+    // The wall clock at receipt, µs (sub-millisecond: the time origin plus the monotonic clock).
+    const recvUs = Math.round((performance.timeOrigin + performance.now()) * 1000);
+    out({ ev: "msg", topic: ch.topic, t: timestamp, recv_us: recvUs, msg });
   }
   while (pendingSets.length) {
     const [n, rest] = pendingSets[0].split(/:(.*)/s);

@@ -60,6 +60,8 @@ pub struct LiveOptions {
     pub controller_node: String,
     /// The plant (or driver) whose `link.length_m` the derived error uses, if it answers.
     pub plant_node: String,
+    /// Read the run's topics reliably (as the recorder does), not best effort.
+    pub reliable: bool,
     /// Everything from `--ros-args` on.
     pub ros_args: Vec<String>,
 }
@@ -112,6 +114,28 @@ impl std::fmt::Debug for Live {
     }
 }
 
+/// What the view reads: the recorder's topics but `/clock` (the joint states carry the samples'
+/// times; a viewer needs no second 1 kHz stream).
+fn view_topics() -> Vec<dds::KnownTopic> {
+    dds::default_topics()
+        .into_iter()
+        .filter(|t| t.name != bags::topics::CLOCK)
+        .collect()
+}
+
+/// A topic's reader: the recorder's QoS for the run's topics with `reliable`, else best effort
+/// for them (a best-effort reader sends no acknowledgement a writer could wait for: the view
+/// cannot hold the pair back, at the price of what the network drops); `/parameter_events` and
+/// `/rosout` always as the recorder reads them.
+fn reader_qos(t: &dds::KnownTopic, reliable: bool) -> ros2_client::QosProfile {
+    let q = dds::deep_reader(&t.reader_qos, READER_DEPTH);
+    if reliable || RUN_TOPICS.iter().all(|r| *r != t.name) {
+        q
+    } else {
+        q.reliability_best_effort()
+    }
+}
+
 /// The view's node: its `--ros-args` (remaps, an SROS2 enclave, checked before DDS starts).
 fn node(opts: &LiveOptions) -> Result<RosNode, ViewError> {
     let args = ros_args::tool_args(&[], &opts.ros_args, VIEW_NODE).map_err(RosError::from)?;
@@ -140,8 +164,8 @@ impl Live {
         let server = server::start(&ctx, opts.address, offer)?;
         let mut node = node(opts)?;
         let mut readers = Vec::new();
-        for t in dds::default_topics() {
-            let qos = dds::deep_reader(&t.reader_qos, READER_DEPTH);
+        for t in view_topics() {
+            let qos = reader_qos(&t, opts.reliable);
             let sub = node.raw_subscription(t.name, t.ros_type, &qos)?;
             outlet.add_ros(t.name, t.ros_type)?;
             readers.push(Reader {
@@ -213,7 +237,7 @@ impl Live {
                     .unwrap_or(t);
                 let bytes = raw.to_cdr_bytes();
                 let topic = self.readers[i].topic.clone();
-                self.outlet.send(&topic, &bytes, t);
+                self.outlet.send(&topic, &bytes, t, t);
                 self.derive(&topic, &bytes, sent);
             }
         }
@@ -247,7 +271,7 @@ impl Live {
         let t = now_ns();
         if let Some(d) = self.derived.as_mut() {
             let outlet = &mut self.outlet;
-            d.push(m, &mut |s| send_error(outlet, &s, t));
+            d.push(m, &mut |s| send_error(outlet, &s, t, t));
         }
     }
 
@@ -258,7 +282,7 @@ impl Live {
         let t = now_ns();
         if let Some(d) = self.derived.as_mut() {
             let outlet = &mut self.outlet;
-            d.flush_quiet(&mut |s| send_error(outlet, &s, t));
+            d.flush_quiet(&mut |s| send_error(outlet, &s, t, t));
         }
     }
 

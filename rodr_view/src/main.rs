@@ -33,6 +33,10 @@ struct Cli {
     /// A bag plays at once instead of waiting paused for a client's play.
     #[arg(long)]
     play: bool,
+    /// Live: read the run's topics reliably, as the recorder does (every message, where the
+    /// rate limit is off), instead of best effort (the view then never holds a writer back).
+    #[arg(long)]
+    reliable: bool,
     /// Live: the controller whose parameters the viewer shows and sets.
     #[arg(long, default_value = "/rodr_controller")]
     controller_node: String,
@@ -88,6 +92,7 @@ fn run(cli: Cli, ros_args: Vec<String>) -> Result<(), ViewError> {
                 address,
                 rate_hz: cli.rate_hz,
                 client_backlog: cli.client_backlog,
+                reliable: cli.reliable,
                 controller_node: cli.controller_node,
                 plant_node: cli.plant_node,
                 ros_args,

@@ -113,12 +113,14 @@ impl Outlet {
         Ok(())
     }
 
-    /// Sends `data` on `topic` if its limit lets it through; `false` if held back or unknown.
-    pub fn send(&mut self, topic: &str, data: &[u8], log_time_ns: u64) -> bool {
+    /// Sends `data` (logged at `log_time_ns`) on `topic` if its limit lets it through at
+    /// `now_ns` (the wall clock: what the clients receive per second, whatever a bag's speed);
+    /// `false` if held back or unknown.
+    pub fn send(&mut self, topic: &str, data: &[u8], log_time_ns: u64, now_ns: u64) -> bool {
         let Some(slot) = self.slots.get_mut(topic) else {
             return false;
         };
-        if !slot.limit.admit(log_time_ns) {
+        if !slot.limit.admit(now_ns) {
             return false;
         }
         slot.channel
@@ -126,12 +128,12 @@ impl Outlet {
         true
     }
 
-    /// Whether the limit of `topic` would let a message logged at `t_ns` through now (for a
-    /// derived sample, computed only when it goes out).
-    pub fn admit(&mut self, topic: &str, t_ns: u64) -> bool {
+    /// Whether the limit of `topic` lets a message through at `now_ns` (for a derived sample,
+    /// serialized only when it goes out).
+    pub fn admit(&mut self, topic: &str, now_ns: u64) -> bool {
         self.slots
             .get_mut(topic)
-            .is_some_and(|s| s.limit.admit(t_ns))
+            .is_some_and(|s| s.limit.admit(now_ns))
     }
 
     /// Sends on `topic` without asking its limit (already asked by [`Outlet::admit`]).
@@ -174,9 +176,10 @@ impl Outlet {
     }
 }
 
-/// A derived sample on [`ERROR_TOPIC`], if its limit lets it through (serialized only then).
-pub fn send_error(outlet: &mut Outlet, s: &ErrorSample, log_time_ns: u64) {
-    if outlet.admit(ERROR_TOPIC, log_time_ns) {
+/// A derived sample on [`ERROR_TOPIC`], if its limit lets it through at `now_ns` (serialized
+/// only then).
+pub fn send_error(outlet: &mut Outlet, s: &ErrorSample, log_time_ns: u64, now_ns: u64) {
+    if outlet.admit(ERROR_TOPIC, now_ns) {
         if let Ok(body) = serde_json::to_vec(s) {
             outlet.send_admitted(ERROR_TOPIC, &body, log_time_ns);
         }

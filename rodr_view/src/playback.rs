@@ -127,6 +127,7 @@ struct Inner {
     requests: std::sync::mpsc::Receiver<ParamRequest>,
     server: Option<WebSocketServerHandle>,
     address: std::net::SocketAddr,
+    started: Instant,
 }
 
 impl std::fmt::Debug for Player {
@@ -217,6 +218,7 @@ impl Player {
             requests,
             server: Some(server),
             address,
+            started: Instant::now(),
         };
         Ok(Player { bag, inner })
     }
@@ -327,17 +329,24 @@ impl Inner {
 
     fn send(&mut self, m: &BagMessage) {
         let t = m.log_time_ns;
-        self.outlet.send(&m.topic, &m.data, t);
+        let now = self.wall_ns();
+        self.outlet.send(&m.topic, &m.data, t, now);
         if let Some(Ok(msg)) = run_msg(&m.topic, &m.data, t) {
             let outlet = &mut self.outlet;
-            self.derived.push(&msg, &mut |s| send_error(outlet, &s, t));
+            self.derived
+                .push(&msg, &mut |s| send_error(outlet, &s, t, now));
         }
     }
 
     fn finish_derived(&mut self) {
-        let t = self.shared.range.1;
+        let (t, now) = (self.shared.range.1, self.wall_ns());
         let outlet = &mut self.outlet;
-        self.derived.finish(&mut |s| send_error(outlet, &s, t));
+        self.derived.finish(&mut |s| send_error(outlet, &s, t, now));
+    }
+
+    /// The wall clock the rate limits count in, ns since the player started.
+    fn wall_ns(&self) -> u64 {
+        u64::try_from(self.started.elapsed().as_nanos()).unwrap_or(u64::MAX)
     }
 
     fn broadcast_time(&self, t_ns: u64) {

@@ -47,13 +47,20 @@ fn every_plotted_path_is_served() {
             let field = field.split('[').next().unwrap();
             match topic {
                 "/rodr_view/error" => assert!(fields.contains(&field.to_owned()), "{id}: {path}"),
-                "/motor_voltages" => assert_eq!(field, "data", "{id}: {path}"),
                 other => panic!("{id}: {path}: {other} is not a channel the layout should plot"),
             }
             checked += 1;
         }
     }
     assert!(checked >= 9, "{checked} paths");
+    // Every plot is against the sample's time (t_s), not the receive time: a late delivery moves
+    // no point.
+    for (id, cfg) in l["configById"].as_object().unwrap() {
+        if id.starts_with("Plot!") {
+            assert_eq!(cfg["xAxisVal"], "custom", "{id}");
+            assert_eq!(cfg["xAxisPath"]["value"], "/rodr_view/error.t_s", "{id}");
+        }
+    }
     let mut ids = Vec::new();
     tree_ids(&l["layout"], &mut ids);
     let mut configured: Vec<String> = l["configById"]

@@ -354,7 +354,7 @@ fn a_live_lockstep_run_reaches_the_client_whole_and_takes_its_parameters() {
     let port = free_port();
     let mut v = start_view(
         "view",
-        &["--rate-hz", "0", "--client-backlog", BACKLOG],
+        &["--rate-hz", "0", "--client-backlog", BACKLOG, "--reliable"],
         port,
         domain,
         &dir,
@@ -660,4 +660,43 @@ fn hardware_sh_view_shows_the_controller_and_stops_with_it() {
     let s = p.wait(Duration::from_secs(60));
     assert_eq!(s.code(), Some(143), "{}", p.stderr());
     assert!(!listening(port), "the view outlived the script");
+}
+
+#[test]
+fn many_clients_at_once_each_receive_the_run() {
+    let dir = scratch("view-many");
+    let path = dir.join("run.mcap");
+    lockstep::write(&path, &sim1(30.0), &lockstep::Synth::default());
+    let port = free_port();
+    let mut v = start_view("view", &[path.to_str().unwrap(), "--play"], port, 0, &dir);
+    // Eight clients at once, each to 300 joint states at the default 200 Hz limit.
+    let mut clients: Vec<Proc> = (0..8)
+        .map(|i| {
+            spawn_client(
+                &format!("client{i}"),
+                port,
+                &[
+                    "--stop-after-count",
+                    "/joint_states:300",
+                    "--seconds",
+                    "120",
+                ],
+                &dir,
+            )
+        })
+        .collect();
+    for c in &mut clients {
+        let s = c.wait_watching(Duration::from_secs(150), &[&v]);
+        assert!(s.success(), "{}: {s:?}\n{}", c.name, c.stderr());
+        let lines = json_lines(&c.stdout());
+        let summary = events(&lines, "summary")[0];
+        assert_eq!(
+            summary["counts"]["/joint_states"], 300,
+            "{}: {summary}",
+            c.name
+        );
+        assert_eq!(summary["decode_errors"], 0, "{}: {summary}", c.name);
+    }
+    assert!(!v.exited(), "the view died: {}", v.stderr());
+    v.interrupt(Duration::from_secs(30));
 }
