@@ -15,6 +15,9 @@
 # layout docs/foxglove/rodr.json) from before the controller starts; its address is printed; it
 # stops with the controller. Ctrl-C stops both cleanly (exit 130; SIGTERM 143); a process
 # that does not stop within 10 s (RODR_STOP_GRACE_S) is killed.
+# If the script itself is killed (SIGKILL included), each of its processes gets one SIGTERM at once
+# (Linux's parent-death signal) and stops as cleanly; started with SIGINT ignored (a background
+# job of a non-interactive shell), it says that Ctrl-C cannot stop it.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"

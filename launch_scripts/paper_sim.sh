@@ -24,6 +24,9 @@
 # If the recorder lost samples (its summary or `rodr-bag report` says so), the figures are still
 # written and the script exits 1. Ctrl-C stops the run cleanly (the bag is finished) and exits 130,
 # SIGTERM 143; a process that does not stop within 10 s (RODR_STOP_GRACE_S) is killed.
+# If the script itself is killed (SIGKILL included), each of its processes gets one SIGTERM at once
+# (Linux's parent-death signal) and stops as cleanly; started with SIGINT ignored (a background
+# job of a non-interactive shell), it says that Ctrl-C cannot stop it.
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"

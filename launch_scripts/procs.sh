@@ -4,8 +4,13 @@
 # script only; the script then sends each child exactly one SIGTERM (a clean stop for rodr's
 # processes, as SIGINT; a second signal makes them exit at once, without finishing the bag), and
 # SIGKILL if it has not exited RODR_STOP_GRACE_S seconds (default 10) later. SIGTERM, not SIGINT:
-# a shell starts background commands with SIGINT ignored. Set `script` (the name used in
-# messages) before sourcing.
+# a shell starts background commands with SIGINT ignored. A script that dies without its traps
+# running (SIGKILL: a CI timeout, the OOM killer, kill -9) takes its children with it: each is
+# started with Linux's parent-death signal (setpriv --pdeathsig TERM), so it gets the same clean
+# SIGTERM the moment the script is gone (the recorder still finishes its bag). A script started
+# with SIGINT ignored (a background job of a non-interactive shell) cannot trap it, so Ctrl-C
+# cannot stop it: it says so at the start, and SIGTERM still works. Set `script` (the name used
+# in messages) before sourcing.
 grace_s="${RODR_STOP_GRACE_S:-10}"
 pids=(); names=(); outs=()
 
@@ -20,9 +25,21 @@ need_value() { # option, number of arguments left
   fi
 }
 
+if ! command -v setpriv >/dev/null 2>&1; then
+  echo "$script: setpriv (util-linux) is missing: apt-get install util-linux" >&2
+  exit 2
+fi
+# SIGINT's bit in this process's ignored-signals mask (SigIgn, hex; SIGINT is signal 2).
+if [ $(( 0x$(awk '/^SigIgn:/ {print $2}' /proc/$$/status) & 2 )) -ne 0 ]; then
+  echo "$script: warning: started with SIGINT ignored (a background job of a non-interactive shell, or a parent that ignores it): Ctrl-C cannot stop this run; SIGTERM does" >&2
+fi
+
 start() { # name, log dir, command...: stdout and stderr to <dir>/<name>.out, .err
   local name="$1" dir="$2"; shift 2
-  setsid "$@" >"$dir/$name.out" 2>"$dir/$name.err" </dev/null &
+  # The parent-death signal belongs to this shell (the child's parent): setsid does not fork here
+  # (a background child of a non-interactive shell leads no process group), setpriv sets it and
+  # execs the command, which keeps it.
+  setsid setpriv --pdeathsig TERM -- "$@" >"$dir/$name.out" 2>"$dir/$name.err" </dev/null &
   pids+=("$!"); names+=("$name"); outs+=("$dir/$name")
 }
 

@@ -234,7 +234,9 @@ fn an_on_arrival_driver_is_named_with_the_delay_that_follows_the_publication() {
 /// Such a driver is outside what the law holds well (a delay of ~0.5 ms that varies with the
 /// driver's wake-ups, and missed periods under load): the check must say so (a warning naming
 /// `on_arrival` beyond 0.15 ms), the file must carry the measured delay, and the controller
-/// must drive the arm with it within the limit; its tracking and saturated samples are printed,
+/// must drive the arm with it within the limit; where Python's jitter blurs the fixed and the
+/// arrival timing (`unclear`, seen on some machines), the check must say so and the file keep
+/// the given values; its tracking and saturated samples are printed,
 /// not called fine (README has the runs).
 #[test]
 fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
@@ -260,28 +262,43 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
     ];
     let mut driver = spawn_py("rclpy-driver", "rclpy_peer.py", &driver_args, domain, &dir);
     let CheckRun { line, code, .. } = driver_check::run(&dir, domain, &["--excite"], &driver);
-    let mut worst = 0.0f64;
-    for j in 0..2 {
-        let (m, d) = joint(&line, j);
+    let modes: Vec<(String, f64)> = (0..2).map(|j| joint(&line, j)).collect();
+    for (j, (m, d)) in modes.iter().enumerate() {
         eprintln!("rclpy driver joint {}: {m} {d} s", j + 1);
-        assert_eq!(m, "on_arrival", "joint {}: {line}", j + 1);
-        worst = worst.max(d);
     }
-    let actuation = driver_check::verdicts(&line, "actuation");
-    assert!(
-        actuation
-            .iter()
-            .any(|(v, d)| *v == "warn" && d.contains("on_arrival")),
-        "{actuation:?}"
-    );
-    assert_eq!(code, Some(1), "{line}");
     let written = std::fs::read_to_string(dir.join("written.yaml")).unwrap_or_default();
-    assert_eq!(
-        param(&written, "design"),
-        Some("delay_augmented"),
-        "{written}"
-    );
-    assert!((written_delay(&written) - worst).abs() <= 1e-5, "{written}");
+    let actuation = driver_check::verdicts(&line, "actuation");
+    assert_eq!(code, Some(1), "{line}");
+    if modes.iter().any(|(m, _)| m == "unclear") {
+        // Python's wake-ups can blur the two timings past the fit's 0.8 ratio (seen on some
+        // machines in every run): the check must then say so and keep the given values.
+        assert!(
+            actuation
+                .iter()
+                .any(|(v, d)| *v == "warn" && d.contains("unclear")),
+            "{actuation:?}"
+        );
+        assert_eq!(param(&written, "design"), Some("paper"), "{written}");
+        assert_eq!(written_delay(&written), 0.0, "{written}");
+    } else {
+        let mut worst = 0.0f64;
+        for (j, (m, d)) in modes.iter().enumerate() {
+            assert_eq!(m, "on_arrival", "joint {}: {line}", j + 1);
+            worst = worst.max(*d);
+        }
+        assert!(
+            actuation
+                .iter()
+                .any(|(v, d)| *v == "warn" && d.contains("on_arrival")),
+            "{actuation:?}"
+        );
+        assert_eq!(
+            param(&written, "design"),
+            Some("delay_augmented"),
+            "{written}"
+        );
+        assert!((written_delay(&written) - worst).abs() <= 1e-5, "{written}");
+    }
     let bag = dir.join("run.mcap");
     let mut rec = test_support::bag_tools::start_recorder(&bag, &[], domain, &dir);
     let written = dir.join("written.yaml").display().to_string();

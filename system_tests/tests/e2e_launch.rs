@@ -8,25 +8,6 @@ use test_support::nodes as support;
 use std::process::Command;
 use support::*;
 
-/// PIDs of processes whose environment has ROS_DOMAIN_ID=`domain` (the run's processes).
-fn processes_in_domain(domain: u32) -> Vec<String> {
-    let needle = format!("ROS_DOMAIN_ID={domain}");
-    let mut found = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if !name.chars().all(|c| c.is_ascii_digit()) || name == std::process::id().to_string() {
-            continue;
-        }
-        if let Ok(env) = std::fs::read(e.path().join("environ")) {
-            if env.split(|b| *b == 0).any(|kv| kv == needle.as_bytes()) {
-                let cmd = std::fs::read_to_string(e.path().join("cmdline")).unwrap_or_default();
-                found.push(format!("{name}: {}", cmd.replace('\0', " ")));
-            }
-        }
-    }
-    found
-}
-
 fn script(args: &[&str], domain: u32) -> (i32, String, String) {
     let out = Command::new(root().join("launch_scripts/paper_sim.sh"))
         .args(args)

@@ -322,6 +322,20 @@ fn recorder_stand_in(dir: &Path, record_body: &str) -> PathBuf {
     )
 }
 
+/// Waits until the plant of the run under `out` (started by `p`) says it started.
+fn wait_run_started(p: &Proc, out: &Path) {
+    wait_for(Duration::from_secs(120), &[p], "the run to start", || {
+        std::fs::read_dir(out).is_ok_and(|mut d| {
+            d.any(|e| {
+                e.is_ok_and(|e| {
+                    std::fs::read_to_string(e.path().join("logs/plant.err"))
+                        .is_ok_and(|t| t.contains("starting at sample 0"))
+                })
+            })
+        })
+    });
+}
+
 /// The only run folder under `out`.
 fn run_folder(out: &Path) -> PathBuf {
     let runs: Vec<PathBuf> = std::fs::read_dir(out)
@@ -402,8 +416,13 @@ fn ctrl_c_to_the_process_group_leaves_a_finished_bag() {
     let _serial = serial();
     let dir = scratch("script-ctrl-c");
     let out = dir.join("runs");
-    let mut cmd = Command::new(script("paper_sim.sh"));
-    cmd.args(["--duration", "600", "--out", out.to_str().unwrap()])
+    // `env --default-signal=INT`: a deliverable SIGINT whatever the environment that runs the
+    // suite ignores (a background job of a non-interactive shell starts with SIGINT ignored, which
+    // bash cannot trap: the script would say so and Ctrl-C could not stop it).
+    let mut cmd = Command::new("env");
+    cmd.arg("--default-signal=INT")
+        .arg(script("paper_sim.sh"))
+        .args(["--duration", "600", "--out", out.to_str().unwrap()])
         .env("ROS_DOMAIN_ID", "88")
         // Its own process group, as a shell gives a foreground job: the terminal's Ctrl-C goes
         // to the whole group.
@@ -419,16 +438,7 @@ fn ctrl_c_to_the_process_group_leaves_a_finished_bag() {
         stdout_path: dir.join("paper_sim.out"),
         stderr_path: dir.join("paper_sim.err"),
     };
-    wait_for(Duration::from_secs(120), &[&p], "the run to start", || {
-        std::fs::read_dir(&out).is_ok_and(|mut d| {
-            d.any(|e| {
-                e.is_ok_and(|e| {
-                    std::fs::read_to_string(e.path().join("logs/plant.err"))
-                        .is_ok_and(|t| t.contains("starting at sample 0"))
-                })
-            })
-        })
-    });
+    wait_run_started(&p, &out);
     Command::new("kill")
         .args(["-s", "INT", "--", &format!("-{}", p.pid)])
         .status()
@@ -442,6 +452,143 @@ fn ctrl_c_to_the_process_group_leaves_a_finished_bag() {
     assert!(
         rec.contains("\"messages\":"),
         "the recorder finished: {rec}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Starts paper_sim.sh (stand-ins from `bin`, the host network) as `argv0 ARGS...`, e.g. under a
+/// wrapper; waits for the three processes.
+fn start_with_stand_ins(dir: &Path, bin: &Path, wrapper: &[&str]) -> Proc {
+    let sh = script("paper_sim.sh");
+    let mut argv: Vec<&str> = wrapper.to_vec();
+    argv.extend([
+        sh.to_str().unwrap(),
+        "--host-network",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let child = Command::new(argv[0])
+        .args(&argv[1..])
+        .env("RODR_BIN", bin)
+        .env("ROS_DOMAIN_ID", "97")
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(dir.join("paper_sim.out")).unwrap())
+        .stderr(std::fs::File::create(dir.join("paper_sim.err")).unwrap())
+        .spawn()
+        .unwrap();
+    let p = Proc {
+        name: "paper_sim".into(),
+        pid: child.id(),
+        child: Some(child),
+        stdout_path: dir.join("paper_sim.out"),
+        stderr_path: dir.join("paper_sim.err"),
+    };
+    wait_for(
+        Duration::from_secs(60),
+        &[&p],
+        "the three processes",
+        || {
+            ["rodr-bag", "rodr_controller", "arm_plant_sim"]
+                .iter()
+                .all(|n| pid_of(bin, n).is_some())
+        },
+    );
+    p
+}
+
+fn stand_ins(dir: &Path) -> PathBuf {
+    bin_dir(
+        dir,
+        &[
+            ("rodr-bag", MATCHED_RECORDER),
+            ("rodr_controller", SLEEPER),
+            ("arm_plant_sim", SLEEPER),
+        ],
+    )
+}
+
+#[test]
+fn a_sigkilled_launcher_takes_its_processes_with_it() {
+    let dir = scratch("script-kill-9");
+    let bin = stand_ins(&dir);
+    let mut p = start_with_stand_ins(&dir, &bin, &["env"]);
+    // SIGKILL: no trap runs. The children's parent-death signal stops them.
+    p.kill();
+    let names = ["rodr-bag", "rodr_controller", "arm_plant_sim"];
+    let all_gone = wait_until(Duration::from_secs(30), || {
+        names.iter().all(|n| gone(pid_of(&bin, n).unwrap()))
+    });
+    let left: Vec<&str> = names
+        .iter()
+        .copied()
+        .filter(|n| !gone(pid_of(&bin, n).unwrap()))
+        .collect();
+    assert!(
+        all_gone,
+        "left running after the launcher's SIGKILL: {left:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_launcher_started_with_sigint_ignored_says_so_and_stops_on_sigterm() {
+    let dir = scratch("script-sigint-ignored");
+    let bin = stand_ins(&dir);
+    // As a background job of a non-interactive shell starts it: SIGINT ignored, which bash can
+    // then not trap.
+    let mut p = start_with_stand_ins(&dir, &bin, &["bash", "-c", "trap '' INT; exec \"$@\"", "-"]);
+    assert!(
+        p.stderr().contains("started with SIGINT ignored"),
+        "{}",
+        p.stderr()
+    );
+    Command::new("kill")
+        .args(["-TERM", &p.pid.to_string()])
+        .status()
+        .unwrap();
+    assert_eq!(
+        p.wait(Duration::from_secs(60)).code(),
+        Some(143),
+        "{}",
+        p.stderr()
+    );
+    for n in ["rodr-bag", "rodr_controller", "arm_plant_sim"] {
+        assert!(gone(pid_of(&bin, n).unwrap()), "{n} left running");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sigkilled_run_leaves_a_finished_bag_and_no_node() {
+    if !dds_allowed("a_sigkilled_run_leaves_a_finished_bag_and_no_node") {
+        return;
+    }
+    let _serial = serial();
+    let dir = scratch("script-kill-9-run");
+    let out = dir.join("runs");
+    let domain = 157;
+    let mut p = Proc::spawn(
+        "paper_sim",
+        &script("paper_sim.sh"),
+        &["--duration", "600", "--out", out.to_str().unwrap()],
+        domain,
+        &dir,
+    );
+    wait_run_started(&p, &out);
+    std::thread::sleep(Duration::from_secs(2));
+    p.kill();
+    // Each node got one SIGTERM as the launcher died: the recorder finishes the bag and exits.
+    let none_left = wait_until(Duration::from_secs(60), || {
+        processes_in_domain(domain).is_empty()
+    });
+    assert!(none_left, "left running: {:?}", processes_in_domain(domain));
+    let run = run_folder(&out);
+    let bag = Bag::open(run.join("run.mcap")).unwrap();
+    assert!(bag.is_complete(), "the bag has its summary");
+    assert!(
+        bag.message_count() > 1_000,
+        "{} messages",
+        bag.message_count()
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

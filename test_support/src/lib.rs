@@ -366,6 +366,26 @@ pub fn wait_for(timeout: Duration, watch: &[&Proc], what: &str, mut cond: impl F
     }
 }
 
+/// PIDs (with their command lines) of the processes whose environment has
+/// `ROS_DOMAIN_ID=domain`: a run's processes, wherever they were started from.
+pub fn processes_in_domain(domain: u32) -> Vec<String> {
+    let needle = format!("ROS_DOMAIN_ID={domain}");
+    let mut found = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.chars().all(|c| c.is_ascii_digit()) || name == std::process::id().to_string() {
+            continue;
+        }
+        if let Ok(env) = std::fs::read(e.path().join("environ")) {
+            if env.split(|b| *b == 0).any(|kv| kv == needle.as_bytes()) {
+                let cmd = std::fs::read_to_string(e.path().join("cmdline")).unwrap_or_default();
+                found.push(format!("{name}: {}", cmd.replace('\0', " ")));
+            }
+        }
+    }
+    found
+}
+
 /// A fresh scratch directory `<tmp>/<prefix>-<test>-<pid>` for one test.
 pub fn scratch_dir(prefix: &str, test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("{prefix}-{test}-{}", std::process::id()));
