@@ -348,11 +348,16 @@ fn samples_finding(ex: &Exciter) -> Finding {
     } else {
         Verdict::Pass
     };
+    let loaded = if verdict == Verdict::Warn {
+        "; this many say the check's host is too loaded for σ, which blurs the contract: run the check on SCHED_FIFO (--realtime-priority) or on a quieter host"
+    } else {
+        ""
+    };
     Finding::new(
         "samples",
         verdict,
         format!(
-            "answered {} samples, skipped {skipped} ({:.1} %): the fit takes each sample's stamp",
+            "answered {} samples, skipped {skipped} ({:.1} %): the fit takes each sample's stamp{loaded}",
             t.len(),
             100.0 * share
         ),

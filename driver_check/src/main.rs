@@ -79,6 +79,12 @@ struct Args {
     /// One JSON line instead of the table.
     #[arg(long)]
     json: bool,
+    /// SCHED_FIFO priority 1-99 for every thread of the check (0 = the normal scheduler), set
+    /// before DDS starts: the check times each command to tens of µs, and on a busy machine a
+    /// check on the normal scheduler answers late and blurs the contract (run it at the
+    /// driver's priority or above).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=99))]
+    realtime_priority: u8,
 }
 
 fn main() -> ExitCode {
@@ -145,6 +151,7 @@ fn run(args: &Args) -> Result<u8, String> {
     let excite = args.excite.then(|| settings(args, &c)).transpose()?;
     shell::writable(&args.write_params)?;
     let stop = rodr_ros::install_shutdown_flag().map_err(|e| e.to_string())?;
+    realtime(args.realtime_priority, args.quiet || args.json);
     let mut live = Live::join(stop.clone())?;
     let controller_qos = rodr_ros::input_qos::reader_qos(&c.values)?;
     let found = live.publishers(discovery, &controller_qos);
@@ -193,6 +200,27 @@ fn run(args: &Args) -> Result<u8, String> {
         return Ok(130);
     }
     Ok(exit_status(&findings) as u8)
+}
+
+/// Before DDS starts, so its threads inherit it: SCHED_FIFO at `priority` (when not 0) and 1 ns
+/// timer slack; what the system refuses is a warning, and the check goes on without it.
+fn realtime(priority: u8, quiet: bool) {
+    use rodr_ros::realtime::{ApplyRealtime, RealtimeSettings};
+    let s = RealtimeSettings {
+        priority,
+        ..RealtimeSettings::default()
+    };
+    let results = s
+        .apply_to_process()
+        .into_iter()
+        .chain(s.apply_to_loop_thread());
+    for r in results {
+        match r {
+            Ok(done) if !quiet => eprintln!("rodr-driver-check: {done}"),
+            Ok(_) => {}
+            Err(why) => eprintln!("rodr-driver-check: warning: {why}"),
+        }
+    }
 }
 
 fn run_excitation(

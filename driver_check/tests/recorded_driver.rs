@@ -178,6 +178,7 @@ fn bad_input_exits_2_naming_the_problem() {
             "no directory",
         ),
         (vec!["--bag", "x", "--excite"], "cannot be used"),
+        (vec!["--realtime-priority", "100"], "--realtime-priority"),
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_rodr-driver-check"))
             .args(&args)

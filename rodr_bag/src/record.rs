@@ -44,9 +44,10 @@
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use rodr_ros::param_client::ParamRead;
+use rodr_ros::raw::{timestamp_ns, unix_now_ns as now_ns};
 use rodr_ros::security::{check_enclave, SecurityConfig};
 use rodr_ros::{qos, ros_args, NodeSpec, RawSubscription, RosNode};
 use ros2_client::{
@@ -222,12 +223,6 @@ impl SeqCounter {
             }
         }
     }
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 struct Recorded {
@@ -584,18 +579,10 @@ impl Recorder {
             loop {
                 match s.sub.take() {
                     Ok(Some((raw, info))) => {
-                        let recv = info
-                            .received_timestamp()
-                            .map(|t| u64::try_from(t.to_nanos()).unwrap_or(0))
-                            .filter(|&t| t > 0)
-                            .unwrap_or_else(now_ns);
+                        let recv = timestamp_ns(info.received_timestamp()).unwrap_or_else(now_ns);
                         let log_ns = recv.max(s.last_log_ns);
                         s.last_log_ns = log_ns;
-                        let publish_ns = info
-                            .source_timestamp()
-                            .map(|t| u64::try_from(t.to_nanos()).unwrap_or(0))
-                            .filter(|&t| t > 0)
-                            .unwrap_or(recv);
+                        let publish_ns = timestamp_ns(info.source_timestamp()).unwrap_or(recv);
                         s.seq
                             .see(info.publisher_gid().to_bytes16(), info.sequence_number());
                         batch.push((log_ns, i, publish_ns, raw.to_cdr_bytes()));

@@ -5,13 +5,14 @@
 //! run's parameters in the bag) and by the view (the viewer's parameter panel).
 
 use std::collections::BTreeMap;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use ros2_client::rcl_interfaces::{
     GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
 };
 use ros2_client::{Client, Message, Name, RmwRequestId, ServiceMapping, ServiceTypeName};
 
+use crate::raw::unix_now_ns as now_ns;
 use crate::{qos, ros_args, ParamValue, RosError, RosNode};
 
 /// How often an unanswered read is sent again.
@@ -70,12 +71,6 @@ impl std::fmt::Debug for ParamRead {
             .field("done", &self.done)
             .finish_non_exhaustive()
     }
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 impl ParamRead {

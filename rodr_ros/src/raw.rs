@@ -341,6 +341,20 @@ impl RawPublisher {
     }
 }
 
+/// The system clock now, Unix ns: the clock of message stamps and of DDS source timestamps.
+pub fn unix_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// A DDS timestamp (a sample's source or receive time) as Unix ns; `None` when there is none or
+/// it is not after the epoch.
+pub fn timestamp_ns(t: Option<ros2_client::ROSTime>) -> Option<u64> {
+    t.map(|t| u64::try_from(t.to_nanos()).unwrap_or(0))
+        .filter(|&t| t > 0)
+}
+
 /// The line a tool logs when a reader's matches change: `TOPIC: N publisher(s) matched` (what
 /// the tests wait for before a run starts).
 pub fn matched_line(topic: &str, n: usize) -> String {

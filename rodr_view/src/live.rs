@@ -9,13 +9,14 @@ use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use bags::stream::RunMsg;
 use foxglove::websocket::{Parameter, SetParametersResponder, Status};
 use foxglove::{Context, WebSocketServerHandle};
 use msgs::ParameterEvent;
 use rodr_bag::dds;
+use rodr_ros::raw::{timestamp_ns, unix_now_ns as now_ns};
 use rodr_ros::{ros_args, NodeSpec, ParamValue, RawSubscription, RosError, RosNode};
 
 use crate::derived::{Derived, ERROR_SCHEMA};
@@ -64,12 +65,6 @@ pub struct LiveOptions {
     pub reliable: bool,
     /// Everything from `--ros-args` on.
     pub ros_args: Vec<String>,
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 struct Reader {
@@ -230,11 +225,7 @@ impl Live {
             while let Ok(Some((raw, info))) = self.readers[i].sub.take() {
                 n += 1;
                 let t = now_ns();
-                let sent = info
-                    .source_timestamp()
-                    .map(|s| u64::try_from(s.to_nanos()).unwrap_or(0))
-                    .filter(|&s| s > 0)
-                    .unwrap_or(t);
+                let sent = timestamp_ns(info.source_timestamp()).unwrap_or(t);
                 let bytes = raw.to_cdr_bytes();
                 let topic = self.readers[i].topic.clone();
                 self.outlet.send(&topic, &bytes, t, t);

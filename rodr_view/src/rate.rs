@@ -1,5 +1,5 @@
 //! The per-channel rate limit: at most one message per interval reaches the clients; what is
-//! held back is counted. Time is passed in (the message's log time), never read here.
+//! held back is counted. Time is passed in, never read here.
 
 /// One channel's limit and its counts.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,8 +28,8 @@ impl RateLimit {
         }
     }
 
-    /// Whether the message logged at `t_ns` goes out. A clock that goes back (a seek in a bag)
-    /// starts the limit again.
+    /// Whether a message at `t_ns` (the caller's clock: the view passes the wall clock) goes out.
+    /// A clock that goes back starts the limit again.
     pub fn admit(&mut self, t_ns: u64) -> bool {
         let due = match self.next_ns {
             None => true,
@@ -70,7 +70,7 @@ mod tests {
     }
 
     #[test]
-    fn a_seek_back_starts_again() {
+    fn a_clock_that_goes_back_starts_again() {
         let mut r = RateLimit::per_second(10.0);
         assert!(r.admit(5_000_000_000));
         assert!(!r.admit(5_050_000_000));

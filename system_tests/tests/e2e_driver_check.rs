@@ -23,8 +23,11 @@ const SIGMA_S: f64 = 0.001;
 
 /// Runs the plant with `plant_params` (`name:=value`) and the check (`--excite`) against it.
 fn check_against(dir: &Path, domain: u32, plant_params: &[&str]) -> CheckRun {
+    let priority = format!("realtime.priority:={}", driver_check::priority());
     let args = test_support::ros_args(
-        std::iter::once("integrator.substeps:=100").chain(plant_params.iter().copied()),
+        ["integrator.substeps:=100", &priority]
+            .into_iter()
+            .chain(plant_params.iter().copied()),
     );
     let mut plant = Proc::spawn("plant", &bin("arm_plant_sim"), &args, domain, dir);
     let run = driver_check::run(dir, domain, &["--excite"], &plant);
@@ -260,7 +263,25 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
         "1.0",
         "1.0",
     ];
-    let mut driver = spawn_py("rclpy-driver", "rclpy_peer.py", &driver_args, domain, &dir);
+    // At the check's priority, as a driver on a robot would run (chrt: SCHED_FIFO for Python's
+    // threads too).
+    let (priority, py, script) = (
+        driver_check::priority().to_string(),
+        test_support::python(),
+        test_support::interop("rclpy_peer.py"),
+    );
+    let mut chrt_args = vec![
+        "-f",
+        &priority,
+        py.to_str().unwrap(),
+        script.to_str().unwrap(),
+    ];
+    chrt_args.extend_from_slice(&driver_args);
+    let mut driver = if driver_check::priority() > 0 {
+        Proc::spawn("rclpy-driver", Path::new("chrt"), &chrt_args, domain, &dir)
+    } else {
+        spawn_py("rclpy-driver", "rclpy_peer.py", &driver_args, domain, &dir)
+    };
     let CheckRun { line, code, .. } = driver_check::run(&dir, domain, &["--excite"], &driver);
     let modes: Vec<(String, f64)> = (0..2).map(|j| joint(&line, j)).collect();
     for (j, (m, d)) in modes.iter().enumerate() {
@@ -269,9 +290,26 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
     let written = std::fs::read_to_string(dir.join("written.yaml")).unwrap_or_default();
     let actuation = driver_check::verdicts(&line, "actuation");
     assert_eq!(code, Some(1), "{line}");
+    // Each joint's verdict follows the fit's rule from the two residuals it reports: a timing is
+    // chosen only when its residual sum of squares is below 0.8 of the other's
+    // (driver_check::contract); the Python driver, which acts on arrival, must never be taken
+    // for a fixed delay.
+    for j in 0..2 {
+        let r = &line["excited"]["joints"][j];
+        let (fixed, arrival) = (
+            r["rss_fixed"].as_f64().unwrap(),
+            r["rss_arrival"].as_f64().unwrap(),
+        );
+        let want = if arrival < 0.8 * fixed {
+            "on_arrival"
+        } else {
+            "unclear"
+        };
+        assert_eq!(modes[j].0, want, "joint {}: {r}", j + 1);
+    }
     if modes.iter().any(|(m, _)| m == "unclear") {
-        // Python's wake-ups can blur the two timings past the fit's 0.8 ratio (seen on some
-        // machines in every run): the check must then say so and keep the given values.
+        // Python's wake-ups can blur the two timings past the fit's 0.8 ratio (seen on this
+        // machine in 2 of 2 runs): the check must then say so and keep the given values.
         assert!(
             actuation
                 .iter()
@@ -300,8 +338,15 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
         assert!((written_delay(&written) - worst).abs() <= 1e-5, "{written}");
     }
     let bag = dir.join("run.mcap");
-    let mut rec = test_support::bag_tools::start_recorder(&bag, &[], domain, &dir);
+    let mut rec = test_support::bag_tools::start_recorder_at_priority(
+        driver_check::priority(),
+        &bag,
+        &[],
+        domain,
+        &dir,
+    );
     let written = dir.join("written.yaml").display().to_string();
+    let ctl_priority = format!("realtime.priority:={priority}");
     // Under the controller and the recorder, Python misses more periods than while checked.
     let ctl_args = [
         "--ros-args",
@@ -309,6 +354,8 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
         &written,
         "-p",
         "use_sim_time:=false",
+        "-p",
+        &ctl_priority,
     ];
     let mut ctl = Proc::spawn(
         "controller",

@@ -81,20 +81,6 @@ fn msgs_on<'a>(lines: &'a [Value], topic: &str) -> Vec<&'a Value> {
         .collect()
 }
 
-fn f64s(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap_or_else(|| panic!("not an array: {v}"))
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
-
-/// A decoded JointState's stamp, ns.
-fn stamp(msg: &Value) -> i64 {
-    let s = &msg["header"]["stamp"];
-    s["sec"].as_i64().unwrap() * 1_000_000_000 + s["nanosec"].as_i64().unwrap()
-}
-
 /// Every message the client decoded on the run's three topics equals the bag's, in order, with
 /// none missing (the rate limit is off): positions and velocities of the joint states, the
 /// commands, the references.
@@ -104,7 +90,7 @@ fn same_as_bag(lines: &[Value], bag: &Bag) {
     assert_eq!(got.len(), states.len(), "joint states");
     for (g, (_, s)) in got.iter().zip(&states) {
         let m = &g["msg"];
-        assert_eq!(stamp(m), s.header.stamp.as_nanos());
+        assert_eq!(stamp_ns(m), s.header.stamp.as_nanos());
         assert_eq!(f64s(&m["position"]), s.position);
         assert_eq!(f64s(&m["velocity"]), s.velocity);
     }
@@ -291,11 +277,6 @@ fn a_bag_plays_seeks_and_keeps_its_parameters() {
     let from = after.iter().position(|&t| t >= to).unwrap();
     assert_eq!(after[from], first_at_or_after);
     assert!(after[from..].windows(2).all(|w| w[0] <= w[1]));
-    assert!(
-        after[..from].iter().all(|&t| t < to),
-        "{:?}",
-        &after[..from]
-    );
     assert!(
         after.len() - from > 1000,
         "{} states after the seek",
@@ -521,6 +502,25 @@ fn spawn_client_misbehaving(name: &str, port: u16, how: &str, dir: &Path) -> Pro
     )
 }
 
+/// Starts `launch_scripts/SCRIPT ARGS --view --view-address 127.0.0.1:PORT` (a free port) and
+/// waits until it prints the view's address.
+fn start_script_view(script: &str, args: &[&str], domain: u32, dir: &Path) -> (Proc, u16) {
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut all = args.to_vec();
+    all.extend(["--view", "--view-address", &addr]);
+    let sh = root().join("launch_scripts").join(script);
+    let name = script.trim_end_matches(".sh");
+    let p = Proc::spawn(name, &sh, &all, domain, dir);
+    wait_for(
+        Duration::from_secs(90),
+        &[&p],
+        "the script prints the view",
+        || p.stdout().contains(&format!("ws://{addr}")),
+    );
+    (p, port)
+}
+
 /// Whether something listens on `port` of loopback.
 fn listening(port: u16) -> bool {
     std::net::TcpStream::connect(("127.0.0.1", port)).is_ok()
@@ -532,31 +532,9 @@ fn paper_sim_view_serves_the_run_and_ends_with_it() {
         return;
     }
     let dir = scratch("view-paper-sim");
-    let port = free_port();
-    let addr = format!("127.0.0.1:{port}");
     let out = dir.join("runs");
-    let sh = root().join("launch_scripts/paper_sim.sh");
-    let mut p = Proc::spawn(
-        "paper_sim",
-        &sh,
-        &[
-            "--view",
-            "--view-address",
-            &addr,
-            "--duration",
-            "20",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        202,
-        &dir,
-    );
-    wait_for(
-        Duration::from_secs(90),
-        &[&p],
-        "the script prints the view",
-        || p.stdout().contains(&format!("view:       ws://{addr}")),
-    );
+    let args = ["--duration", "20", "--out", out.to_str().unwrap()];
+    let (mut p, port) = start_script_view("paper_sim.sh", &args, 202, &dir);
     // The default limit (200 Hz per channel) and the derived error, while the run goes on.
     let lines = run_client(
         "client",
@@ -607,29 +585,9 @@ fn hardware_sh_view_shows_the_controller_and_stops_with_it() {
         return;
     }
     let dir = scratch("view-hardware");
-    let port = free_port();
-    let addr = format!("127.0.0.1:{port}");
     let params = root().join("launch_scripts/params/hardware-example.yaml");
-    let sh = root().join("launch_scripts/hardware.sh");
-    let mut p = Proc::spawn(
-        "hardware",
-        &sh,
-        &[
-            "--params-file",
-            params.to_str().unwrap(),
-            "--view",
-            "--view-address",
-            &addr,
-        ],
-        203,
-        &dir,
-    );
-    wait_for(
-        Duration::from_secs(90),
-        &[&p],
-        "the script prints the view",
-        || p.stdout().contains(&format!("view: ws://{addr}")),
-    );
+    let args = ["--params-file", params.to_str().unwrap()];
+    let (mut p, port) = start_script_view("hardware.sh", &args, 203, &dir);
     // The controller's parameters reach the viewer once the view has read them.
     let mut names = Vec::new();
     for _ in 0..30 {

@@ -16,17 +16,43 @@ pub struct CheckRun {
     pub written: String,
 }
 
+/// The SCHED_FIFO priority the tests give the drivers (and the nodes beside them), as on a
+/// robot; the check runs one step above ([`check_priority`]). A check on the normal scheduler
+/// of a busy host answers late and cannot tell the contracts apart (README, "Putting it on your
+/// robot"). 50, or `RODR_TEST_PRIORITY` (0 = the normal scheduler for all, to see that).
+pub fn priority() -> u8 {
+    std::env::var("RODR_TEST_PRIORITY")
+        .ok()
+        .and_then(|p| p.parse().ok())
+        .filter(|p| *p <= 99)
+        .unwrap_or(50)
+}
+
+/// The check's priority: 10 above the driver's [`priority`] (0 when that is 0). At the same
+/// SCHED_FIFO priority the check waits for the driver's threads to yield: beside the rclpy
+/// driver and two busy loops it then skipped 32 % of the samples in one run.
+pub fn check_priority() -> u8 {
+    match priority() {
+        0 => 0,
+        p => (p + 10).min(99),
+    }
+}
+
 /// Runs the check with `--json --listen-s 2 --discovery-timeout-s 60 --write-params
-/// <dir>/written.yaml --excitation-csv <dir>/excitation.csv` and `args` on `domain`, failing at
-/// once when `driver` ends first; prints its findings.
+/// <dir>/written.yaml --excitation-csv <dir>/excitation.csv --realtime-priority`
+/// [`check_priority`]
+/// and `args` on `domain`, failing at once when `driver` ends first; prints its findings.
 pub fn run(dir: &Path, domain: u32, args: &[&str], driver: &Proc) -> CheckRun {
     let written = dir.join("written.yaml");
     let (w, c) = (
         written.display().to_string(),
         dir.join("excitation.csv").display().to_string(),
     );
+    let priority = check_priority().to_string();
     let mut all = vec![
         "--json",
+        "--realtime-priority",
+        &priority,
         "--listen-s",
         "2",
         "--discovery-timeout-s",

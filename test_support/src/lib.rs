@@ -148,7 +148,12 @@ impl Proc {
     ) -> Proc {
         let stdout_path = dir.join(format!("{name}.out"));
         let stderr_path = dir.join(format!("{name}.err"));
-        let child = Command::new(program)
+        // `env --default-signal=INT`: the child can take the SIGINT of [`Proc::interrupt`] even
+        // where the suite itself was started with SIGINT ignored (a background job of a
+        // non-interactive shell), which a program without a handler of its own would inherit.
+        let child = Command::new("env")
+            .arg("--default-signal=INT")
+            .arg(program)
             .args(args)
             .envs(env.iter().copied())
             .env("ROS_DOMAIN_ID", domain.to_string())
