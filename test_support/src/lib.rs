@@ -164,6 +164,7 @@ impl Proc {
             .stderr(std::fs::File::create(&stderr_path).unwrap())
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {}: {e}", program.display()));
+        wait_for_exec(child.id());
         Proc {
             name: name.to_owned(),
             pid: child.id(),
@@ -404,6 +405,19 @@ pub fn scratch_dir(prefix: &str, test: &str) -> PathBuf {
 pub fn serial() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Until `env` has put SIGINT back to its default and started the program (its `comm` is no
+/// longer `env`; at most 10 s): a SIGINT sent before then would meet the disposition the suite
+/// inherited and be lost where that is "ignored".
+fn wait_for_exec(pid: u32) {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(10) {
+        match std::fs::read_to_string(format!("/proc/{pid}/comm")) {
+            Ok(comm) if comm.trim_end() == "env" => std::thread::sleep(Duration::from_millis(1)),
+            _ => return,
+        }
+    }
 }
 
 /// A script of the Cyclone DDS interop peer (`interop/`).
