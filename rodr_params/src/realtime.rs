@@ -18,7 +18,9 @@ pub struct RealtimeSettings {
     /// mlockall(MCL_CURRENT | MCL_FUTURE).
     pub lock_memory: bool,
     /// Busy-wait this long before an expected event instead of sleeping through it (a sleep on
-    /// this machine wakes ~80 µs late), µs; 0 = off. Costs up to spin/σ of a core.
+    /// this machine wakes ~80 µs late), µs; 0 = off. In real time before a sample is due (costs
+    /// up to spin/σ of a core); in lockstep after each publish, for the answer
+    /// (`rodr_ros::readiness::SpinWait`).
     pub spin_us: u32,
     /// glibc malloc arenas at most (`M_ARENA_MAX`); 0 = glibc's default.
     pub malloc_arenas: u32,
@@ -53,7 +55,8 @@ pub fn table() -> ParamTable {
             ParamValue::Integer(0),
             "µs",
             "busy-wait this long before an expected event instead of sleeping through it \
-             (0 = off); costs up to spin/σ of a core",
+             (0 = off): in real time before a sample is due, costing up to spin/σ of a core; \
+             in lockstep after each publish, for the answer (a yielding spin)",
         )
         .fixed(
             "realtime.malloc_arenas",

@@ -675,11 +675,20 @@ fn bad_keystores_exit_2_naming_the_file_before_any_dds_entity() {
         &["use_sim_time:=true"],
         &at,
     );
+    // Each change of what the listener saw is printed: a failure says which node it missed.
+    let mut seen = 0;
     wait_for(
         Duration::from_secs(60),
         &[&loose, &good],
         "the listener to discover both nodes",
-        || listener.discovered() >= 2,
+        || {
+            let n = listener.discovered();
+            if n != seen {
+                eprintln!("the listener discovered {n}: {:?}", listener.seen);
+                seen = n;
+            }
+            n >= 2
+        },
     );
     assert!(
         loose.stderr().contains("running WITHOUT security"),

@@ -16,10 +16,10 @@ use super::answers::{AnswerTracker, Verdict};
 use super::params::NodeSettings;
 use super::{command_voltages, joint_state, Io};
 use arm_plant_sim::ArmPlant;
-use futures::stream::FusedStream;
-use futures::{FutureExt, StreamExt};
 use msgs::{Clock, Float64MultiArray, Time};
 use nalgebra::Vector2;
+use rodr_ros::raw::{timestamp_ns, unix_now_ns};
+use rodr_ros::readiness::{take_logged, take_logged_info, ReaderWait, SpinWait};
 use rodr_ros::MicrosHistogram;
 use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::io::Write;
@@ -45,6 +45,7 @@ struct LockstepSummary {
     wall_time_s: f64,
     samples_per_s: u64,
     round_trip: rodr_ros::HistogramSummary,
+    command_hop: rodr_ros::HistogramSummary,
     resends: u64,
     dropped_duplicates: u64,
     refused_commands: u64,
@@ -61,8 +62,12 @@ struct Counts {
     publish_failures: u64,
 }
 
-/// A message as the subscriptions stream it.
-type Received<M> = ros2_client::ReadResult<(M, ros2_client::MessageInfo)>;
+/// The two readers the plant waits on: the commands and the controller's references.
+struct Inputs {
+    commands: ros2_client::Subscription<Float64MultiArray>,
+    references: ros2_client::Subscription<msgs::JointState>,
+    wait: SpinWait,
+}
 
 pub fn run(
     node: &mut RosNode,
@@ -72,7 +77,7 @@ pub fn run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     // The controller's references tell its repeated answers from new ones (module doc).
-    let references = node
+    let mut references = node
         .subscription::<msgs::JointState>(REFERENCE_TOPIC, &rodr_ros::qos::reference_qos())
         .map_err(|e| format!("cannot subscribe to {REFERENCE_TOPIC}: {e}"))?;
     let log = match settings.command_log_path.as_str() {
@@ -82,7 +87,7 @@ pub fn run(
                 .map_err(|e| format!("cannot create command_log_path {path}: {e}"))?,
         )),
     };
-    let commands = io.commands;
+    let mut commands = io.commands;
     let sigma_s = plant.params().sigma_s;
     let delay_substeps = arm_plant_sim::actuation::delay_substeps(
         settings.actuation.lockstep_delay_s(sigma_s),
@@ -90,15 +95,20 @@ pub fn run(
         plant.params().integrator.substeps,
     )
     .map_err(|e| e.to_string())?;
+    let mut wait = ReaderWait::new(&mut commands, "/motor_voltages")?;
+    wait.also(&mut references, REFERENCE_TOPIC)?;
     let mut lp = PlantLockstep::new(node, io.states, io.clock, plant, settings, stop, log);
     lp.delay_substeps = delay_substeps;
     if !lp.wait_for_controller(&commands) {
         return Ok(());
     }
-    let mut stream = std::pin::pin!(commands.async_stream());
-    let mut reference_stream = std::pin::pin!(references.async_stream());
+    let mut inputs = Inputs {
+        commands,
+        references,
+        wait: SpinWait::new(wait, settings.realtime.spin()),
+    };
     let started = Instant::now();
-    let result = smol::block_on(lp.run_samples(&references, &mut stream, &mut reference_stream));
+    let result = lp.run_samples(&mut inputs);
     if let Some(mut w) = lp.log.take() {
         w.flush()
             .map_err(|e| format!("writing the command log failed: {e}"))?;
@@ -122,6 +132,9 @@ struct PlantLockstep<'a> {
     tracker: AnswerTracker,
     counts: Counts,
     round_trip: MicrosHistogram,
+    /// From each command's publication (its DDS source timestamp; both nodes read the same
+    /// system clock) to its take here, µs: the controller reports the other hops.
+    command_hop: MicrosHistogram,
     lockstep_timeout: Duration,
     last_params: Instant,
     /// V_{k-1}, which acts over the first d of period k.
@@ -152,6 +165,7 @@ impl<'a> PlantLockstep<'a> {
             tracker: AnswerTracker::default(),
             counts: Counts::default(),
             round_trip: MicrosHistogram::new(100_000),
+            command_hop: MicrosHistogram::new(100_000),
             lockstep_timeout: Duration::from_secs_f64(settings.lockstep_timeout_s),
             last_params: Instant::now(),
             previous_v: Vector2::zeros(),
@@ -211,12 +225,7 @@ impl<'a> PlantLockstep<'a> {
     }
 
     /// Samples 0, 1, ... until `duration_s`, a stop or an error; returns how many were done.
-    async fn run_samples(
-        &mut self,
-        references: &ros2_client::Subscription<msgs::JointState>,
-        commands: &mut (impl FusedStream<Item = Received<Float64MultiArray>> + Unpin),
-        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
-    ) -> Result<u64, String> {
+    fn run_samples(&mut self, inputs: &mut Inputs) -> Result<u64, String> {
         let sigma_s = self.plant.params().sigma_s;
         let sigma_ns = ((sigma_s * 1e9).round() as i64).max(1);
         let samples: u64 = if self.settings.duration_s > 0.0 {
@@ -224,7 +233,6 @@ impl<'a> PlantLockstep<'a> {
         } else {
             u64::MAX
         };
-        let mut timer = smol::Timer::after(self.lockstep_timeout);
         let mut done = 0u64;
         for k in 0..samples {
             if self.stopped() {
@@ -233,19 +241,9 @@ impl<'a> PlantLockstep<'a> {
             let stamp = Time::from_nanos(k as i64 * sigma_ns);
             let state = joint_state(&self.plant, stamp, &self.settings.joint_names);
             self.publish_state(&state, stamp);
+            inputs.wait.expect_soon();
             let sent = Instant::now();
-            let answer = self
-                .await_answer(
-                    k,
-                    &state,
-                    stamp,
-                    &mut timer,
-                    references,
-                    commands,
-                    reference_stream,
-                )
-                .await;
-            let Some((msg, resends_k)) = answer else {
+            let Some((msg, resends_k)) = self.await_answer(k, &state, stamp, inputs)? else {
                 break;
             };
             self.round_trip.record(sent.elapsed().as_micros() as u64);
@@ -254,6 +252,25 @@ impl<'a> PlantLockstep<'a> {
             self.poll_params();
         }
         Ok(done)
+    }
+
+    /// Every reference the controller sent so far, to the tracker.
+    fn take_references(&mut self, inputs: &Inputs) {
+        while self.take_reference(inputs) {}
+    }
+
+    /// The next reference the controller sent, to the tracker; false when there is none.
+    fn take_reference(&mut self, inputs: &Inputs) -> bool {
+        let taken = take_logged(
+            &inputs.references,
+            &mut self.limiter,
+            &self.logger,
+            REFERENCE_TOPIC,
+        );
+        if let Some(m) = &taken {
+            self.tracker.reference(m.header.stamp.as_nanos());
+        }
+        taken.is_some()
     }
 
     /// The joint state first (the controller waits for it), then /clock for the same t_k.
@@ -269,82 +286,80 @@ impl<'a> PlantLockstep<'a> {
     /// The command answering sample k, and how often its state was sent again; `None` when
     /// asked to stop. Repeats of the answer to k − 1 are dropped; the state goes again after
     /// `lockstep_timeout_s` without an answer.
-    #[allow(clippy::too_many_arguments)]
-    async fn await_answer(
+    fn await_answer(
         &mut self,
         k: u64,
         state: &msgs::JointState,
         stamp: Time,
-        timer: &mut smol::Timer,
-        references: &ros2_client::Subscription<msgs::JointState>,
-        commands: &mut (impl FusedStream<Item = Received<Float64MultiArray>> + Unpin),
-        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
-    ) -> Option<(Float64MultiArray, u64)> {
+        inputs: &mut Inputs,
+    ) -> Result<Option<(Float64MultiArray, u64)>, String> {
         let mut resends_k = 0u64;
         let mut waiting_since = Instant::now();
         loop {
-            timer.set_after(STOP_POLL.min(self.lockstep_timeout));
-            let mut timeout = FutureExt::fuse(&mut *timer);
-            futures::select! {
-                r = commands.select_next_some() => match r {
-                    Ok((msg, _)) => {
-                        let has_references = self.tracker.pending() > 0
-                            && references.get_publisher_count(self.node.node()) > 0;
-                        let first = self.tracker.judge(&msg.data, stamp.as_nanos(), has_references);
-                        let verdict = match first {
-                            Verdict::Undecided => self.decide(&msg, stamp, reference_stream).await,
-                            v => v,
-                        };
-                        if verdict == Verdict::Duplicate {
-                            self.counts.dropped_duplicates += 1;
-                            continue;
-                        }
-                        return Some((msg, resends_k));
-                    }
-                    Err(e) => self.limiter.log(&self.logger, LogLevel::Error, "read", &format!("reading /motor_voltages failed: {e}")),
-                },
-                r = reference_stream.select_next_some() => {
-                    if let Ok((m, _)) = r {
-                        self.tracker.reference(m.header.stamp.as_nanos());
-                    }
-                },
-                _ = timeout => {
-                    if self.stopped() {
-                        return None;
-                    }
-                    if waiting_since.elapsed() < self.lockstep_timeout {
-                        continue;
-                    }
-                    waiting_since = Instant::now();
-                    resends_k += 1;
-                    self.resend(k, state, stamp);
+            self.take_references(inputs);
+            while let Some((msg, info)) = take_logged_info(
+                &inputs.commands,
+                &mut self.limiter,
+                &self.logger,
+                "/motor_voltages",
+            ) {
+                if let Some(sent_ns) = timestamp_ns(info.source_timestamp()) {
+                    self.command_hop
+                        .record(unix_now_ns().saturating_sub(sent_ns) / 1000);
                 }
+                let has_references = self.tracker.pending() > 0
+                    && inputs.references.get_publisher_count(self.node.node()) > 0;
+                let verdict = match self
+                    .tracker
+                    .judge(&msg.data, stamp.as_nanos(), has_references)
+                {
+                    Verdict::Undecided => self.decide(&msg, stamp, inputs)?,
+                    v => v,
+                };
+                if verdict == Verdict::Duplicate {
+                    self.counts.dropped_duplicates += 1;
+                    continue;
+                }
+                return Ok(Some((msg, resends_k)));
             }
+            if self.stopped() {
+                return Ok(None);
+            }
+            let waited = waiting_since.elapsed();
+            if waited >= self.lockstep_timeout {
+                waiting_since = Instant::now();
+                resends_k += 1;
+                self.resend(k, state, stamp);
+                inputs.wait.expect_soon();
+                continue;
+            }
+            inputs
+                .wait
+                .wait((self.lockstep_timeout - waited).min(STOP_POLL))?;
         }
     }
 
     /// A command the tracker cannot place yet: the controller's references decide whether it
     /// repeats the last answer (given up after `lockstep_timeout_s`).
-    async fn decide(
+    fn decide(
         &mut self,
         msg: &Float64MultiArray,
         stamp: Time,
-        reference_stream: &mut (impl FusedStream<Item = Received<msgs::JointState>> + Unpin),
-    ) -> Verdict {
-        let mut give_up = smol::Timer::after(self.lockstep_timeout);
+        inputs: &mut Inputs,
+    ) -> Result<Verdict, String> {
+        let give_up = Instant::now() + self.lockstep_timeout;
         loop {
-            futures::select! {
-                r = reference_stream.select_next_some() => {
-                    if let Ok((m, _)) = r {
-                        self.tracker.reference(m.header.stamp.as_nanos());
-                    }
-                    match self.tracker.judge(&msg.data, stamp.as_nanos(), true) {
-                        Verdict::Undecided => continue,
-                        v => return v,
-                    }
+            while self.take_reference(inputs) {
+                match self.tracker.judge(&msg.data, stamp.as_nanos(), true) {
+                    Verdict::Undecided => {}
+                    v => return Ok(v),
                 }
-                _ = FutureExt::fuse(&mut give_up) => return self.tracker.give_up(),
             }
+            let now = Instant::now();
+            if now >= give_up {
+                return Ok(self.tracker.give_up());
+            }
+            inputs.wait.wait((give_up - now).min(STOP_POLL))?;
         }
     }
 
@@ -439,6 +454,7 @@ impl<'a> PlantLockstep<'a> {
             wall_time_s: rodr_ros::summary::rounded(wall, 3),
             samples_per_s: (done as f64 / wall.max(1e-9)).round() as u64,
             round_trip: self.round_trip.summary(),
+            command_hop: self.command_hop.summary(),
             resends: c.resends,
             dropped_duplicates: c.dropped_duplicates,
             refused_commands: c.refused,

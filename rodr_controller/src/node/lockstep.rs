@@ -6,14 +6,15 @@
 //! party's message must not be answered with a command the plant would take for its own).
 
 use super::{apply_change, changes_from_updates, measured, reference_message, voltage_message, Io};
-use futures::StreamExt;
 use msgs::{JointState, JointState2, MotorVoltages2};
 use rodr_controller::lockstep_rules::{JointMap, LockstepRules, LockstepStep, MeasuredState};
 use rodr_controller::sampling::sample_time_s;
 use rodr_controller::{Controller, Sample};
-use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
+use rodr_ros::raw::{timestamp_ns, unix_now_ns};
+use rodr_ros::readiness::{take_logged_info, ReaderWait, SpinWait};
+use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 #[derive(Debug, Default)]
 struct Counters {
@@ -42,6 +43,9 @@ struct LockstepSummary {
     refused: u64,
     publish_failures: u64,
     writer_renewals: u64,
+    /// [`Hops`].
+    state_hop: rodr_ros::HistogramSummary,
+    answer: rodr_ros::HistogramSummary,
 }
 
 /// The messages of the sample answered last.
@@ -59,9 +63,39 @@ struct LockstepLoop {
     state_timeout_s: f64,
     voltages: RenewablePublisher<MotorVoltages2>,
     references: RenewablePublisher<JointState2>,
+    hops: Hops,
 }
 
-pub fn run(node: &mut RosNode, io: Io, ctl: Controller, stop: &AtomicBool) -> Result<(), String> {
+/// This node's part of each round trip (the plant has the rest), µs: from the joint state's
+/// publication (its DDS source timestamp; both nodes read the same system clock) to its take
+/// here, and from the take to the answer's publication (the rules, the law, two writes).
+struct Hops {
+    state: MicrosHistogram,
+    answer: MicrosHistogram,
+}
+
+impl Default for Hops {
+    fn default() -> Self {
+        Hops {
+            state: MicrosHistogram::new(100_000),
+            answer: MicrosHistogram::new(100_000),
+        }
+    }
+}
+
+/// Parameter changes and stuck writers are looked at this often.
+const TICK: Duration = Duration::from_millis(20);
+
+/// Answers joint states until `stop`: readiness of the reader, then everything it holds, in
+/// order; with `spin` (`realtime.spin_us`) the next state, due a round trip after each answer,
+/// is taken by a yielding spin before the loop sleeps on readiness again.
+pub fn run(
+    node: &mut RosNode,
+    io: Io,
+    ctl: Controller,
+    stop: &AtomicBool,
+    spin: Duration,
+) -> Result<(), String> {
     let mut lp = LockstepLoop {
         map: JointMap::new(&ctl.params().joint_names),
         rules: LockstepRules::new(ctl.params().sigma_s),
@@ -73,32 +107,51 @@ pub fn run(node: &mut RosNode, io: Io, ctl: Controller, stop: &AtomicBool) -> Re
         logger: node.logger().clone(),
         voltages: RenewablePublisher::new(io.voltages, STUCK_AFTER),
         references: RenewablePublisher::new(io.reference, STUCK_AFTER),
+        hops: Hops::default(),
     };
-    let mut stream = std::pin::pin!(io.states.async_stream());
-    smol::block_on(async {
-        let mut tick = StreamExt::fuse(smol::Timer::interval(Duration::from_millis(20)));
-        while !stop.load(Ordering::Relaxed) {
-            futures::select! {
-                r = stream.select_next_some() => {
-                    if let Some(msg) = lp.limiter.read_ok(&lp.logger, "/joint_states", r) {
-                        lp.on_joint_state(&msg);
-                    }
-                }
-                _ = tick.next() => lp.on_tick(node),
-            }
+    let mut states = io.states;
+    let mut wait = SpinWait::new(ReaderWait::new(&mut states, "/joint_states")?, spin);
+    let mut next_tick = Instant::now() + TICK;
+    let result = loop {
+        if stop.load(Ordering::Relaxed) {
+            break Ok(());
         }
-    });
+        while let Some((msg, info)) =
+            take_logged_info(&states, &mut lp.limiter, &lp.logger, "/joint_states")
+        {
+            let taken = Instant::now();
+            if let Some(sent_ns) = timestamp_ns(info.source_timestamp()) {
+                lp.hops
+                    .state
+                    .record(unix_now_ns().saturating_sub(sent_ns) / 1000);
+            }
+            if lp.on_joint_state(&msg) {
+                lp.hops.answer.record(taken.elapsed().as_micros() as u64);
+            }
+            wait.expect_soon();
+        }
+        let now = Instant::now();
+        if now >= next_tick {
+            lp.on_tick(node);
+            next_tick = now + TICK;
+        }
+        if let Err(e) = wait.wait(next_tick.saturating_duration_since(now)) {
+            break Err(e);
+        }
+    };
     lp.finish();
-    Ok(())
+    result
 }
 
 impl LockstepLoop {
-    /// Answers one joint state by the lockstep rules, or refuses it with a logged reason.
-    fn on_joint_state(&mut self, msg: &JointState) {
+    /// Answers one joint state by the lockstep rules, or refuses it with a logged reason; true
+    /// when it published an answer.
+    fn on_joint_state(&mut self, msg: &JointState) -> bool {
         let s = match measured(&self.map, msg) {
             Ok(s) => s,
             Err(reason) => {
-                return self.refuse("refused", format!("refused a joint state: {reason}"))
+                self.refuse("refused", format!("refused a joint state: {reason}"));
+                return false;
             }
         };
         let answer = match self.rules.classify(s.stamp_ns) {
@@ -118,13 +171,14 @@ impl LockstepLoop {
             }
             LockstepStep::Restart { after } => self.restart(after, msg, &s),
             LockstepStep::Backwards { k, last_k } => {
-                return self.refuse(
+                self.refuse(
                     "backwards",
                     format!(
                         "refused a joint state: stamp {} ns (sample {k}) is before sample {last_k}",
                         s.stamp_ns
                     ),
                 );
+                return false;
             }
             LockstepStep::New { k, after } => {
                 if let Some(last_k) = after {
@@ -135,9 +189,11 @@ impl LockstepLoop {
                 self.answer_new(k, msg, &s)
             }
         };
-        if let Some((volts, reference)) = answer {
-            self.publish(volts, reference);
-        }
+        let Some((volts, reference)) = answer else {
+            return false;
+        };
+        self.publish(volts, reference);
+        true
     }
 
     /// A plant that starts again from sample 0: a new run, a fresh controller.
@@ -203,7 +259,7 @@ impl LockstepLoop {
         }
     }
 
-    /// Every 20 ms: writers renewed if stuck, parameter changes applied.
+    /// Every [`TICK`]: writers renewed if stuck, parameter changes applied.
     fn on_tick(&mut self, node: &mut RosNode) {
         rodr_ros::renewable::renew_if_stuck(
             node,
@@ -247,6 +303,8 @@ impl LockstepLoop {
             refused: c.refused,
             publish_failures: c.publish_failures,
             writer_renewals: self.voltages.renewals() + self.references.renewals(),
+            state_hop: self.hops.state.summary(),
+            answer: self.hops.answer.summary(),
         });
         self.logger.info(&format!("loop statistics: {summary}"));
         println!("{summary}");

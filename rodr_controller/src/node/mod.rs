@@ -164,7 +164,7 @@ fn run(argv: &[String]) -> Result<(), NodeError> {
         node.resolve_topic("/motor_voltages"),
     ));
     let result = if use_sim_time {
-        lockstep::run(&mut node, io, controller, &stop)
+        lockstep::run(&mut node, io, controller, &stop, sched.spin())
     } else {
         realtime::run(&mut node, io, controller, stop.clone(), sched)
     };
