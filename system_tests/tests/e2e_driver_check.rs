@@ -263,25 +263,20 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
         "1.0",
         "1.0",
     ];
-    // At the check's priority, as a driver on a robot would run (chrt: SCHED_FIFO for Python's
+    // At the drivers' priority, as a driver on a robot would run (SCHED_FIFO for Python's
     // threads too).
-    let (priority, py, script) = (
-        driver_check::priority().to_string(),
-        test_support::python(),
-        test_support::interop("rclpy_peer.py"),
+    let script = test_support::interop("rclpy_peer.py");
+    let mut py_args = vec![script.to_str().unwrap()];
+    py_args.extend_from_slice(&driver_args);
+    let priority = driver_check::priority();
+    let mut driver = Proc::spawn_at_priority(
+        "rclpy-driver",
+        priority,
+        &test_support::python(),
+        &py_args,
+        domain,
+        &dir,
     );
-    let mut chrt_args = vec![
-        "-f",
-        &priority,
-        py.to_str().unwrap(),
-        script.to_str().unwrap(),
-    ];
-    chrt_args.extend_from_slice(&driver_args);
-    let mut driver = if driver_check::priority() > 0 {
-        Proc::spawn("rclpy-driver", Path::new("chrt"), &chrt_args, domain, &dir)
-    } else {
-        spawn_py("rclpy-driver", "rclpy_peer.py", &driver_args, domain, &dir)
-    };
     let CheckRun { line, code, .. } = driver_check::run(&dir, domain, &["--excite"], &driver);
     let modes: Vec<(String, f64)> = (0..2).map(|j| joint(&line, j)).collect();
     for (j, (m, d)) in modes.iter().enumerate() {

@@ -40,12 +40,12 @@ pub fn start_recorder(
     domain: u32,
     dir: &std::path::Path,
 ) -> Proc {
-    start_recorder_at(None, bag, extra, domain, dir)
+    start_recorder_at_priority(0, bag, extra, domain, dir)
 }
 
-/// [`start_recorder`] on SCHED_FIFO `priority` (chrt; 0 = the normal scheduler), beside nodes
-/// that run at it: on a busy machine a recorder on the normal scheduler falls behind their
-/// writers' history.
+/// [`start_recorder`] on SCHED_FIFO `priority` ([`Proc::spawn_at_priority`]; 0 = the normal
+/// scheduler), beside nodes that run at it: on a busy machine a recorder on the normal scheduler
+/// falls behind their writers' history.
 pub fn start_recorder_at_priority(
     priority: u8,
     bag: &std::path::Path,
@@ -53,26 +53,9 @@ pub fn start_recorder_at_priority(
     domain: u32,
     dir: &std::path::Path,
 ) -> Proc {
-    start_recorder_at(Some(priority).filter(|p| *p > 0), bag, extra, domain, dir)
-}
-
-fn start_recorder_at(
-    priority: Option<u8>,
-    bag: &std::path::Path,
-    extra: &[&str],
-    domain: u32,
-    dir: &std::path::Path,
-) -> Proc {
-    let (program, priority) = (rodr_bag(), priority.map(|p| p.to_string()));
-    let mut args: Vec<&str> = match &priority {
-        Some(p) => vec!["-f", p, program.to_str().unwrap()],
-        None => Vec::new(),
-    };
-    args.extend(["--quiet", "record", "-o", bag.to_str().unwrap()]);
+    let mut args = vec!["--quiet", "record", "-o", bag.to_str().unwrap()];
     args.extend_from_slice(extra);
-    let chrt = std::path::PathBuf::from("chrt");
-    let run = if priority.is_some() { &chrt } else { &program };
-    let rec = Proc::spawn("recorder", run, &args, domain, dir);
+    let rec = Proc::spawn_at_priority("recorder", priority, &rodr_bag(), &args, domain, dir);
     assert!(
         wait_until(std::time::Duration::from_secs(30), || rec
             .stderr()

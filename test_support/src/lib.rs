@@ -137,6 +137,25 @@ impl Proc {
         Proc::spawn_env(name, program, args, domain, dir, &[])
     }
 
+    /// [`Proc::spawn`] on SCHED_FIFO `priority` (under `chrt -f`; 0 = the normal scheduler, as
+    /// [`Proc::spawn`]): every thread the program starts inherits it.
+    pub fn spawn_at_priority(
+        name: &str,
+        priority: u8,
+        program: &Path,
+        args: &[&str],
+        domain: u32,
+        dir: &Path,
+    ) -> Proc {
+        if priority == 0 {
+            return Proc::spawn(name, program, args, domain, dir);
+        }
+        let p = priority.to_string();
+        let mut all = vec!["-f", &p, program.to_str().unwrap()];
+        all.extend_from_slice(args);
+        Proc::spawn(name, Path::new("chrt"), &all, domain, dir)
+    }
+
     /// [`Proc::spawn`] with the variables `env` set too (e.g. `ROS_SECURITY_*`).
     pub fn spawn_env(
         name: &str,
