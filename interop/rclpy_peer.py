@@ -18,7 +18,8 @@ ROS 2 driver or simulator do, in a few lines of rclpy each (ros2cli itself is no
                                    /motor_voltages; one JSON summary; --qos sensor_data publishes
                                    best effort (SensorDataQoS) as many drivers do; --wait-for
                                    reader starts without a command writer (for a tool that
-                                   listens first); --command-timeout S adds a watchdog
+                                   listens first); --command-timeout S adds a watchdog;
+                                   SIGINT or SIGTERM ends it early, the summary still printed
 
 Every mode waits for discovery (matched endpoints) before it starts and exits 1 with a message
 on a timeout. Exit 2: bad arguments. Run it inside the loopback network namespace like every DDS
@@ -29,6 +30,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 
@@ -38,6 +40,7 @@ import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.qos import qos_profile_parameter_events, qos_profile_sensor_data  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rcl_interfaces.msg import ParameterEvent  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -239,7 +242,10 @@ def driver(node, a) -> int:
     sent, taken, max_abs, non_finite, over = [], 0, [0.0, 0.0], 0, 0
     deadline = t0
     last_cmd = None  # when the last command was taken
-    while deadline < t0 + a.duration:
+    stop = []  # SIGINT or SIGTERM: end the run as at its duration
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    while deadline < t0 + a.duration and not stop:
         now = time.monotonic()
         if a.command_timeout > 0 and last_cmd is not None and now - last_cmd > a.command_timeout:
             model.advance_to(last_cmd + a.command_timeout, v)
@@ -314,7 +320,9 @@ def parse_args(argv):
 
 def main(argv=None) -> int:
     a = parse_args(argv)
-    rclpy.init(args=None)
+    # The driver stops on a signal with its summary (its own handlers); the others as rclpy does.
+    handlers = SignalHandlerOptions.NO if a.mode == "driver" else SignalHandlerOptions.ALL
+    rclpy.init(args=None, signal_handler_options=handlers)
     node = rclpy.create_node(f"rclpy_peer_{a.mode}")
     try:
         return {"echo": echo, "params": params, "plant": plant, "driver": driver}[a.mode](node, a)

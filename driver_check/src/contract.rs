@@ -9,13 +9,15 @@
 
 use serde::Serialize;
 
-use crate::fit::{fit, switch_delays, Fit, Timing, Trace};
+use crate::excited::{TAU_E_FAIL, TAU_E_WARN};
+use crate::fit::{fit, lags_at_bound, rss_with_tau_e_at_most, switch_delays, Fit, Timing, Trace};
 use crate::stats::Spread;
 
 /// A fixed delay this close to σ (× σ) is `next_tick`.
 pub const NEXT_TICK_TOLERANCE: f64 = 0.1;
-/// One timing must fit this much better (residual sum of squares ratio) to be chosen.
-const CLEARLY_BETTER: f64 = 0.8;
+/// One timing must fit this much better (residual sum of squares ratio) to be chosen; the same
+/// ratio tells a resolved τ_e from one a shorter τ_e explains about as well.
+pub const CLEARLY_BETTER: f64 = 0.8;
 
 /// The actuation contract.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -60,6 +62,48 @@ pub struct JointResponse {
     pub tau_m_s: f64,
     /// The fit's residual RMS, rad/s.
     pub rms_radps: f64,
+    /// Where τ_e is [`TAU_E_FAIL`]σ or more: the residual sum of squares of the chosen timing's
+    /// best fit with τ_e held at or below [`TAU_E_WARN`]σ.
+    pub rss_short_tau_e: Option<f64>,
+    /// Whether τ_e or τ_m sits on the fit's search bound.
+    pub lags_at_bound: bool,
+}
+
+/// Why the fitted lags (τ_e above all) are no firm figure. The delay and τ_e trade off along a narrow valley, and
+/// a delay that wanders from command to command (a driver whose loop wakes late) smears the
+/// response into slow lags.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LagDoubt {
+    /// Neither timing fits clearly better: the lags are no firmer than the timing.
+    UnclearTiming,
+    /// A lag sits on the fit's search bound: the data wanted it beyond.
+    AtSearchBound,
+    /// A τ_e at or below [`TAU_E_WARN`]σ fits within [`CLEARLY_BETTER`] as well (the ratio of
+    /// the residual sums of squares, fitted over short).
+    ShortFitsAsWell(f64),
+}
+
+impl JointResponse {
+    /// The chosen timing's residual sum of squares.
+    pub fn rss(&self) -> f64 {
+        match self.mode {
+            Mode::OnArrival => self.rss_arrival,
+            _ => self.rss_fixed,
+        }
+    }
+
+    /// Why the fitted lags are no firm figure, if they are not.
+    pub fn lag_doubt(&self) -> Option<LagDoubt> {
+        if self.mode == Mode::Unclear {
+            return Some(LagDoubt::UnclearTiming);
+        }
+        if self.lags_at_bound {
+            return Some(LagDoubt::AtSearchBound);
+        }
+        let ratio = self.rss() / self.rss_short_tau_e?;
+        (ratio >= CLEARLY_BETTER).then_some(LagDoubt::ShortFitsAsWell(ratio))
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -109,6 +153,9 @@ fn response(
         .iter()
         .map(|s| (s.delay_s - chosen.delay_of(trace, s.sample)).abs())
         .collect();
+    let rss_short_tau_e = (chosen.lags.tau_e_s >= TAU_E_FAIL * trace.sigma_s)
+        .then(|| rss_with_tau_e_at_most(trace, chosen, TAU_E_WARN * trace.sigma_s))
+        .flatten();
     JointResponse {
         mode,
         delay_s: chosen.delay_s,
@@ -120,5 +167,7 @@ fn response(
         tau_e_s: chosen.lags.tau_e_s,
         tau_m_s: chosen.lags.tau_m_s,
         rms_radps: chosen.rms(),
+        rss_short_tau_e,
+        lags_at_bound: lags_at_bound(&chosen.lags, trace.sigma_s),
     }
 }

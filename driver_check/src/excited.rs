@@ -18,11 +18,13 @@
 //!
 //! **The armature.** The studies (docs/STUDIES.md, "Inductance") found the paper's RODR settles
 //! for L/R below 0.86σ and chatters from 0.86σ on the paper's arm (told the armature's lag it held
-//! to 1.25σ): τ_e is a warning from [`TAU_E_WARN`]σ, a failure from σ.
+//! to 1.25σ): τ_e is a warning from [`TAU_E_WARN`]σ, a failure from [`TAU_E_FAIL`]σ when the
+//! data resolve it (a delay that wanders, as a Python driver's under load, can smear into a slow
+//! fitted τ_e that a short one explains about as well: that is a warning, "unclear").
 
 use serde::Serialize;
 
-use crate::contract::{measure, JointResponse, Mode};
+use crate::contract::{measure, JointResponse, LagDoubt, Mode};
 use crate::exciter::{velocity_fault, Exciter, Phase, Row, Wiring};
 use crate::fit::Trace;
 use crate::limits::{self, LimitsMeasured};
@@ -44,8 +46,11 @@ pub const INERTIA_HOLDS: f64 = 0.95 * STUDY_HOLDS_SCALE / PAPER_JEFF_OVER_JM[0];
 pub const INERTIA_BREAKS: f64 = 0.95 * STUDY_BREAKS_SCALE / PAPER_JEFF_OVER_JM[0];
 /// Ĵ_m/J_eff below which the studies saw RODR degrade.
 pub const INERTIA_LOW: f64 = 0.95 * STUDY_LOW_SCALE / PAPER_JEFF_OVER_JM[1];
-/// τ_e/σ from which the armature is a warning.
+/// τ_e/σ from which the armature is a warning...
 pub const TAU_E_WARN: f64 = 0.75;
+/// ...and a failure, where the fit is firm ([`JointResponse::lag_doubt`]; a warning where it
+/// is not).
+pub const TAU_E_FAIL: f64 = 1.0;
 /// The contract's watchdog, s, and the most this check accepts, s.
 pub const WATCHDOG_S: f64 = 0.1;
 const WATCHDOG_MAX_S: f64 = 0.15;
@@ -84,6 +89,8 @@ pub struct MotorCheck {
     /// Ĵ_m / J_eff.
     pub inertia_ratio: f64,
     pub tau_e_s: f64,
+    /// Why the lags are no firm figure, if they are not ([`JointResponse::lag_doubt`]).
+    pub lag_doubt: Option<LagDoubt>,
 }
 
 /// Everything measured by one excitation.
@@ -138,6 +145,7 @@ pub fn motor_check(r: &JointResponse, nominal: &NominalJoint) -> MotorCheck {
         j_eff_kgm2: j_eff,
         inertia_ratio: nominal.rotor_inertia / j_eff,
         tau_e_s: r.tau_e_s,
+        lag_doubt: r.lag_doubt(),
     }
 }
 
@@ -202,7 +210,13 @@ fn contract_finding(j: usize, r: &JointResponse) -> Finding {
 
 fn motor_findings(j: usize, m: &MotorCheck, sigma_s: f64) -> Vec<Finding> {
     let inertia = m.inertia_ratio;
-    let (v, what) = if inertia >= INERTIA_BREAKS {
+    let lag_at_bound = m.lag_doubt == Some(LagDoubt::AtSearchBound);
+    let (v, what) = if inertia >= INERTIA_BREAKS && lag_at_bound {
+        (
+            Verdict::Warn,
+            "beyond the studies' break, but unclear: a lag sits on the fit's bound (J_eff comes from τ_m)",
+        )
+    } else if inertia >= INERTIA_BREAKS {
         (
             Verdict::Fail,
             "nominal.rotor_inertia is too large for what the motor drives: the studies' break",
@@ -245,18 +259,31 @@ fn motor_findings(j: usize, m: &MotorCheck, sigma_s: f64) -> Vec<Finding> {
         ),
     );
     let te = m.tau_e_s / sigma_s;
-    let te_v = if te >= 1.0 {
+    let te_v = if te >= TAU_E_FAIL && m.lag_doubt.is_none() {
         Verdict::Fail
     } else if te >= TAU_E_WARN {
         Verdict::Warn
     } else {
         Verdict::Pass
     };
+    let unresolved = match m.lag_doubt.filter(|_| te >= TAU_E_WARN) {
+        None => String::new(),
+        Some(LagDoubt::UnclearTiming) => {
+            " (unclear: no timing fits clearly, so neither do the lags)".to_owned()
+        }
+        Some(LagDoubt::AtSearchBound) => {
+            " (unclear: a lag sits on the fit's bound; the model does not fit this driver)"
+                .to_owned()
+        }
+        Some(LagDoubt::ShortFitsAsWell(r)) => {
+            format!(" (unclear: τ_e ≤ {TAU_E_WARN}σ fits nearly as well, residual ratio {r:.2})")
+        }
+    };
     let te_f = Finding::new(
         "armature",
         te_v,
         format!(
-            "joint {}: electrical time constant {} = {te:.2}σ (the studies: the paper's RODR settles below 0.86σ)",
+            "joint {}: electrical time constant {} = {te:.2}σ{unresolved} (the studies: the paper's RODR settles below 0.86σ)",
             j + 1,
             ms(m.tau_e_s)
         ),

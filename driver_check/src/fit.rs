@@ -213,9 +213,19 @@ pub fn windows(trace: &Trace) -> Vec<Range<usize>> {
 }
 
 /// The search box: (delay or c, τ_e, τ_m) as multiples of σ.
-const DELAY_MAX: f64 = 1.5;
-const TAU_E: (f64, f64) = (0.02, 4.0);
-const TAU_M: (f64, f64) = (2.0, 1000.0);
+#[derive(Debug, Clone, Copy)]
+struct SearchBox {
+    delay_max: f64,
+    tau_e: (f64, f64),
+    tau_m: (f64, f64),
+}
+
+/// The box of every fit.
+const BOX: SearchBox = SearchBox {
+    delay_max: 1.5,
+    tau_e: (0.02, 4.0),
+    tau_m: (2.0, 1000.0),
+};
 
 fn log_grid(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
     (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
@@ -243,8 +253,14 @@ fn search(
     timing: Timing,
     windows: &[Range<usize>],
     start: Option<[f64; 3]>,
+    bounds: SearchBox,
 ) -> [f64; 3] {
     let s = trace.sigma_s;
+    let SearchBox {
+        delay_max,
+        tau_e,
+        tau_m,
+    } = bounds;
     let cost = |x: [f64; 3]| {
         let lags = Lags {
             tau_e_s: x[1],
@@ -257,9 +273,9 @@ fn search(
     if start.is_none() {
         let mut best_cost = f64::INFINITY;
         for i in 0..=30 {
-            let p = DELAY_MAX * s * f64::from(i) / 30.0;
-            for te in log_grid(TAU_E.0 * s, TAU_E.1 * s, 8) {
-                for tm in log_grid(TAU_M.0 * s, TAU_M.1 * s, 8) {
+            let p = delay_max * s * f64::from(i) / 30.0;
+            for te in log_grid(tau_e.0 * s, tau_e.1 * s, 8) {
+                for tm in log_grid(tau_m.0 * s, tau_m.1 * s, 8) {
                     let c = cost([p, te, tm]);
                     if c < best_cost {
                         (best, best_cost) = ([p, te, tm], c);
@@ -275,9 +291,9 @@ fn search(
     // slow "τ_e" would be the mechanical lag's twin.
     let from = |y: [f64; 3]| {
         [
-            (y[0] * s).clamp(0.0, DELAY_MAX * s),
-            y[1].exp().clamp(TAU_E.0 * s, TAU_E.1 * s),
-            y[2].exp().clamp(TAU_M.0 * s, TAU_M.1 * s),
+            (y[0] * s).clamp(0.0, delay_max * s),
+            y[1].exp().clamp(tau_e.0 * s, tau_e.1 * s),
+            y[2].exp().clamp(tau_m.0 * s, tau_m.1 * s),
         ]
     };
     from(nelder_mead(to(best), [0.05, 0.3, 0.3], |y| cost(from(y))))
@@ -332,7 +348,7 @@ pub fn fit(trace: &Trace, timing: Timing) -> Option<Fit> {
     if all.len() < MIN_WINDOWS {
         return None;
     }
-    let first = search(trace, timing, &all, None);
+    let first = search(trace, timing, &all, None, BOX);
     let lags = |x: [f64; 3]| Lags {
         tau_e_s: x[1],
         tau_m_s: x[2],
@@ -349,7 +365,7 @@ pub fn fit(trace: &Trace, timing: Timing) -> Option<Fit> {
         .map(|x| all[x.0].clone())
         .collect();
     let x = if kept.len() < all.len() {
-        search(trace, timing, &kept, Some(first))
+        search(trace, timing, &kept, Some(first), BOX)
     } else {
         first
     };
@@ -364,6 +380,30 @@ pub fn fit(trace: &Trace, timing: Timing) -> Option<Fit> {
         samples,
         windows: kept,
     })
+}
+
+/// Whether τ_e or τ_m lies within 1 % of the search box's bounds (σ = `sigma_s`).
+pub fn lags_at_bound(lags: &Lags, sigma_s: f64) -> bool {
+    let near = |x: f64, (lo, hi): (f64, f64)| x <= 1.01 * lo * sigma_s || x >= 0.99 * hi * sigma_s;
+    near(lags.tau_e_s, BOX.tau_e) || near(lags.tau_m_s, BOX.tau_m)
+}
+
+/// The residual sum of squares of the best fit of `fit`'s timing over its kept windows with τ_e
+/// held at or below `tau_e_max_s` (the delay and τ_m free), or `None` when nothing fits. The
+/// delay and τ_e trade off along a narrow valley, and a driver whose delay wanders can smear
+/// into a slow "τ_e": this says whether a short τ_e explains the data about as well.
+pub fn rss_with_tau_e_at_most(trace: &Trace, fit: &Fit, tau_e_max_s: f64) -> Option<f64> {
+    let hi = (tau_e_max_s / trace.sigma_s).clamp(BOX.tau_e.0, BOX.tau_e.1);
+    let bounds = SearchBox {
+        tau_e: (BOX.tau_e.0, hi),
+        ..BOX
+    };
+    let x = search(trace, fit.timing, &fit.windows, None, bounds);
+    let lags = Lags {
+        tau_e_s: x[1],
+        tau_m_s: x[2],
+    };
+    evaluate(trace, fit.timing, x[0], &lags, &fit.windows).map(|e| e.rss)
 }
 
 /// The fitted model's velocity at each sample of the kept windows (NaN elsewhere).
@@ -427,7 +467,7 @@ pub fn switch_delays(trace: &Trace, fit: &Fit, min_step_v: f64) -> Vec<SwitchDel
                 .sum()
         };
         let delta = (0..=600)
-            .map(|i| -d + DELAY_MAX * s * f64::from(i) / 600.0)
+            .map(|i| -d + BOX.delay_max * s * f64::from(i) / 600.0)
             .min_by(|a, b| cost(*a).total_cmp(&cost(*b)))
             .unwrap_or(0.0);
         out.push(SwitchDelay {

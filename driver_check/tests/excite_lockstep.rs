@@ -20,6 +20,9 @@ enum Driver {
     Fixed(f64),
     NextTick,
     OnArrival,
+    /// On arrival plus a wait that wanders from command to command over [0, 0.9σ] (a driver
+    /// whose loop wakes late, as Python's under load).
+    Wandering,
 }
 
 /// The check's command reaches the driver this long after the sample (plus its wait), s.
@@ -27,11 +30,17 @@ fn latency_s(k: usize) -> f64 {
     0.00012 + 0.00003 * ((k * 7919) % 5) as f64
 }
 
-fn acts_after_s(driver: Driver, arrival_s: f64) -> f64 {
+/// The [`Driver::Wandering`] driver's extra wait before command k acts, s.
+fn wander_s(k: usize) -> f64 {
+    0.9 * SIGMA * ((k * 104_729) % 17) as f64 / 16.0
+}
+
+fn acts_after_s(driver: Driver, arrival_s: f64, k: usize) -> f64 {
     match driver {
         Driver::Fixed(d) => d.max(arrival_s),
         Driver::NextTick => SIGMA,
         Driver::OnArrival => arrival_s,
+        Driver::Wandering => (arrival_s + wander_s(k)).min(SIGMA),
     }
 }
 
@@ -113,7 +122,7 @@ fn run_full(setup: &Setup, change: impl Fn(&mut PlantParams)) -> Exciter {
             now = now.zip_map(&before, |v, b| if v.is_nan() { b } else { v });
         }
         let offset = step.map_or(0.0, |s| s.offset_s);
-        let mut d = acts_after_s(setup.driver, latency_s(k) + offset);
+        let mut d = acts_after_s(setup.driver, latency_s(k) + offset, k);
         if setup.watchdog.is_some_and(|w| silent >= w) {
             (now, d) = (Vector2::zeros(), 0.0);
         }
@@ -255,6 +264,57 @@ fn a_next_tick_driver_is_named() {
 #[test]
 fn an_on_arrival_driver_is_named_with_its_latency() {
     check(Driver::OnArrival, Mode::OnArrival, 0.00018);
+}
+
+#[test]
+fn a_slow_armature_fails_resolved_from_a_short_one() {
+    // L/R = 1.5σ (the plant's 0.625σ × 2.4).
+    let ex = run_full(&Setup::of(Driver::Fixed(0.0003)), |p| {
+        p.motor.inductance_h = p.motor.inductance_h.map(|l| 2.4 * l);
+    });
+    assert_eq!(ex.phase(), Phase::Done, "{:?}", ex.abort_reason());
+    let e = analyse(&ex, &paper_nominal(1.0));
+    for (j, m) in e.motors.iter().enumerate() {
+        let Some(m) = m else {
+            panic!("joint {j}: no motor check")
+        };
+        eprintln!("joint {j}: {m:?}");
+        assert!((m.tau_e_s - 0.0015).abs() <= 0.0003, "joint {j}: {m:?}");
+        assert_eq!(m.lag_doubt, None, "joint {j}: {m:?}");
+        let r = e.joints[j]
+            .as_ref()
+            .and_then(|r| Some(r.rss() / r.rss_short_tau_e?));
+        assert!(r.is_some_and(|r| r < 0.8), "joint {j}: {r:?}");
+    }
+    assert_eq!(
+        verdict_of(&e, "armature"),
+        [Verdict::Fail, Verdict::Fail],
+        "{:?}",
+        e.findings
+    );
+}
+
+#[test]
+fn a_wandering_delay_never_fails_the_plants_armature() {
+    // The plant's L/R is 0.625σ; a delay that wanders over most of σ blurs the two lags.
+    let ex = run_full(&Setup::of(Driver::Wandering), |_| {});
+    assert_eq!(ex.phase(), Phase::Done, "{:?}", ex.abort_reason());
+    let e = analyse(&ex, &paper_nominal(1.0));
+    for (j, m) in e.motors.iter().enumerate() {
+        eprintln!("joint {j}: {m:?}\n  {:?}", e.joints[j]);
+    }
+    let armature: Vec<_> = e
+        .findings
+        .iter()
+        .filter(|f| f.check == "armature")
+        .collect();
+    assert_eq!(armature.len(), 2, "{:?}", e.findings);
+    assert!(
+        armature
+            .iter()
+            .all(|f| f.verdict != Verdict::Fail && f.detail.contains("unclear")),
+        "{armature:?}"
+    );
 }
 
 #[test]

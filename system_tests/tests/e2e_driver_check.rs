@@ -366,7 +366,8 @@ fn the_rclpy_driver_is_checked_then_driven_with_the_written_file() {
     );
     stop(&mut ctl);
     stop(&mut rec);
-    let s = driver.wait_watching(Duration::from_secs(120), &[]);
+    // Its summary comes on SIGINT as at the end of its --duration (an upper bound only).
+    let s = driver.interrupt(Duration::from_secs(60));
     assert!(s.success(), "{}", driver.stderr());
     let out = driver.last_json();
     assert_eq!(out["non_finite_commands"], 0, "{out}");
