@@ -6,10 +6,12 @@ them one after the other: the same executables, working directory and libtest ou
   .ci/lanes.py ARTIFACTS_JSON
 
 ARTIFACTS_JSON is what `cargo test --no-run --message-format=json` printed. The real-time lane
-holds the tests whose processes keep wall-clock periods (a driver checked or driven in real time:
-their nodes run at SCHED_FIFO, so the other lane's load at the normal scheduler does not reach
-them); the other lane holds the rest (lockstep, bags, security, the view, the launch scripts,
-Slurm) and the doc-tests. The lanes are apart, and each executable has its own namespace, so no
+holds the tests whose processes keep wall-clock periods (a driver checked or driven in real time)
+and runs them under SCHED_FIFO 10 (`chrt`), inherited by every process they start, so the other
+lane's load on the normal scheduler does not reach them (Python's fake driver missed its 1 kHz
+period under it, 1,278 µs p50, when the lane ran unprioritised); what the tests give a priority of
+its own (the check at 60, drivers and nodes at 50 or 40) keeps it. The other lane holds the rest
+(lockstep, bags, security, the view, the launch scripts, Slurm) and the doc-tests. The lanes are apart, and each executable has its own namespace, so no
 DDS domain or port is shared between two executables that run at the same time. Each lane stops
 at its first failing executable, as cargo does; each lane's output is printed whole when it ends.
 Exit 0 when every executable passed, else 101 (cargo's code for failed tests).
@@ -25,7 +27,9 @@ import threading
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NETNS = os.path.join(ROOT, "launch_scripts", "netns.sh")
 
-# system_tests' executables that run drivers, controllers or checks in real time.
+# system_tests' executables that run drivers, controllers or checks in real time, and the
+# SCHED_FIFO priority of their lane (below every priority a test sets itself).
+REAL_TIME_PRIORITY = "10"
 REAL_TIME = {
     "e2e_driver_check",
     "e2e_driver_faults",
@@ -53,6 +57,12 @@ def executables(path):
             src = os.path.relpath(t["src_path"], pkg_dir)
             out.append((t["name"], t["kind"][0], src, m["executable"], pkg_dir))
     return out
+
+
+def can_use_fifo():
+    """Whether chrt can set SCHED_FIFO here (root, or CAP_SYS_NICE)."""
+    return subprocess.call(["chrt", "-f", REAL_TIME_PRIORITY, "true"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) == 0
 
 
 def lane_of(package_dir, target):
@@ -84,7 +94,11 @@ def main(argv):
     for target, kind, src, exe, pkg_dir in executables(argv[1]):
         rel = os.path.relpath(exe, ROOT)
         what = f"unittests {src}" if kind in ("lib", "bin") else src
-        lanes[lane_of(pkg_dir, target)].append((f"Running {what} ({rel})", [NETNS, exe], pkg_dir))
+        lane = lane_of(pkg_dir, target)
+        argv = [NETNS, exe]
+        if lane == "real-time" and can_use_fifo():
+            argv = ["chrt", "-f", REAL_TIME_PRIORITY] + argv
+        lanes[lane].append((f"Running {what} ({rel})", argv, pkg_dir))
     # The doc-tests (compiled by rustdoc now, as cargo test does after the executables).
     lanes["other"].append(("Doc-tests (cargo test --doc)",
                            [NETNS, "cargo", "test", "--release", "--workspace", "--offline", "--doc"],

@@ -93,15 +93,16 @@ impl<M: serde::Serialize> RenewablePublisher<M> {
 }
 
 /// If `publisher` asks for it, creates a fresh writer for `topic` on `node` and hands it over,
-/// with a warning on the node's log. Call it from the thread that owns the node, between ticks.
+/// with a warning on the node's log; true when it did. Call it from the thread that owns the
+/// node, between ticks.
 pub fn renew_if_stuck<M: msgs::Publishable>(
     node: &mut crate::RosNode,
     publisher: &RenewablePublisher<M>,
     topic: &str,
     qos: &ros2_client::QosProfile,
-) {
+) -> bool {
     if !publisher.renew_requested() {
-        return;
+        return false;
     }
     match node.publisher::<M>(topic, qos) {
         Ok(fresh) => {
@@ -111,9 +112,12 @@ pub fn renew_if_stuck<M: msgs::Publishable>(
                  that died stays matched until its lease ends); renewed the writer ({} so far)",
                 publisher.renewals()
             ));
+            true
         }
-        Err(e) => node
-            .logger()
-            .error(&format!("{topic}: cannot renew the writer: {e}")),
+        Err(e) => {
+            node.logger()
+                .error(&format!("{topic}: cannot renew the writer: {e}"));
+            false
+        }
     }
 }

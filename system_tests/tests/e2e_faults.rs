@@ -377,16 +377,19 @@ fn a_frozen_joint_state_is_not_stepped_again() {
 }
 
 /// SCHED_FIFO policy numbers of a process's threads (field 41 of /proc/PID/task/TID/stat).
-fn thread_policies(pid: u32) -> Vec<u32> {
+/// (policy, real-time priority) of each thread of `pid`.
+fn thread_policies(pid: u32) -> Vec<(u32, u32)> {
     let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
         return Vec::new();
     };
     tasks
         .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("stat")).ok())
         .filter_map(|stat| {
-            // After the command name in parentheses: fields 3.. ; policy is field 41.
-            let rest = stat.rsplit_once(')')?.1;
-            rest.split_whitespace().nth(41 - 3)?.parse().ok()
+            // After the command name in parentheses: fields 3.. ; rt_priority is field 40,
+            // policy 41.
+            let rest: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+            let field = |n: usize| rest.get(n - 3)?.parse().ok();
+            Some((field(41)?, field(40)?))
         })
         .collect()
 }
@@ -432,8 +435,9 @@ fn real_time_scheduling_is_applied_to_every_thread_or_warned() {
                 "{log}"
             );
             assert!(log.contains("memory locked"), "{log}");
-            // Every thread, DDS's included (1 = SCHED_FIFO).
-            assert!(policies.iter().all(|&p| p == 1), "{policies:?}");
+            // Every thread, DDS's included (1 = SCHED_FIFO), at the node's own priority (not
+            // one it inherited: .ci/lanes.py runs this test under a lower one).
+            assert!(policies.iter().all(|&p| p == (1, 40)), "{policies:?}");
         } else {
             assert!(log.contains("CAP_SYS_NICE"), "{log}");
         }

@@ -223,9 +223,12 @@ fn a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair() {
     // A reader that dies without leaving (SIGKILL) stays matched for RustDDS's 50 s lease; its
     // unacknowledged samples fill the plain writers' 8192-sample window, after which every
     // publish of the plant's /joint_states and the controller's /motor_voltages failed and the
-    // run stalled one lockstep_timeout after another until the lease ran out (measured on the
-    // former main: one round trip of 47 s, 47 resends). The lockstep writers now renew
-    // themselves after two refused publishes.
+    // run stalled one lockstep_timeout after another until the lease ran out (measured on an
+    // older main: one round trip of 47 s, 47 resends). Renewing a writer after two refused
+    // publishes, found at the plant's 1 s resend, still held one round trip for 5.0 s: what a
+    // fresh writer sends is dropped until the peer has matched it. The writers are now renewed
+    // at their first refused publish, the plant repeats the state every 20 ms while its
+    // renewal is fresh, and lockstep_timeout_s is 0.1 s by default (was 1 s).
     if !dds_allowed("a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair") {
         return;
     }
@@ -254,10 +257,11 @@ fn a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair() {
     let c = ctl.last_json();
     eprintln!("plant: {p}\ncontroller: {c}");
     assert_eq!(p["samples"], 12_000);
-    let resends = p["resends"].as_u64().unwrap();
+    // Generous against the ~0.2 s a fresh writer takes to be matched, and half the 5 s before.
+    let longest_us = p["round_trip"]["max_us"].as_u64().unwrap();
     assert!(
-        resends <= 10,
-        "{resends} resends: the run stalled on the dead reader"
+        longest_us <= 2_500_000,
+        "longest round trip {longest_us} µs: the run stalled on the dead reader: {p}"
     );
     let renewals = p["writer_renewals"].as_u64().unwrap() + c["writer_renewals"].as_u64().unwrap();
     assert!(renewals >= 1, "no writer was renewed: {p} {c}");

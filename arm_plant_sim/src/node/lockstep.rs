@@ -5,7 +5,8 @@
 //! received before sample 0. Sample k: publish `/clock` = t_k and `/joint_states` stamped
 //! t_k = k·σ (exact integer nanoseconds), wait for the command answering k (the first command
 //! after the state: the command carries no stamp), hold it over [t_k, t_k + σ), integrate. If none
-//! comes within `lockstep_timeout_s`, publish state k again and warn; the controller's second
+//! comes within `lockstep_timeout_s` (every 20 ms for 2 s after a writer of ours was renewed: a
+//! dead reader filled its send window), publish state k again and warn; the controller's second
 //! answer may come too: a later command byte-identical to the one applied for k is a repeat or
 //! the answer to k + 1, told apart by the controller's `/rodr_controller/reference` stamps
 //! ([`super::answers`]). No sample is skipped or applied twice. The actuation contract (`actuation.mode`) is simulated
@@ -20,16 +21,27 @@ use msgs::{Clock, Float64MultiArray, Time};
 use nalgebra::Vector2;
 use rodr_ros::raw::{timestamp_ns, unix_now_ns};
 use rodr_ros::readiness::{take_logged, take_logged_info, ReaderWait, SpinWait};
+use rodr_ros::renewable::renew_if_stuck;
 use rodr_ros::MicrosHistogram;
 use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Lockstep publishes are few and each waits for its answer: a writer is renewed after this many
-/// refused publishes in a row (a reader that died without leaving, a SIGKILLed recorder, fills the
-/// send window after 8192 samples and RustDDS keeps it matched for 50 s).
-const STUCK_AFTER: u32 = 2;
+/// Lockstep publishes are few and each waits for its answer: a writer is renewed at its first
+/// refused publish (a reader that died without leaving, a SIGKILLed recorder, fills the send
+/// window after 8192 samples and RustDDS keeps it matched for 50 s) and the sample published
+/// again on the fresh writer at once.
+const STUCK_AFTER: u32 = 1;
+/// For this long after a writer of the plant was renewed, a state without an answer goes again
+/// every [`FRESH_RETRY`], not after `lockstep_timeout_s`: the controller drops what a writer it
+/// has not matched yet sends, and the controller's own writers, which the same dead reader
+/// fills about then, are renewed too, so its answers on them may be lost as well (where the
+/// controller's fill first, `lockstep_timeout_s` bounds the stall: 0.1 s by default).
+/// Repeats are safe: the controller answers a repeated stamp with its cached command, and the
+/// references tell those answers apart ([`super::answers`]).
+const FRESH_WINDOW: Duration = Duration::from_secs(2);
+const FRESH_RETRY: Duration = Duration::from_millis(20);
 /// The controller's reference topic, whose stamps tell a repeated answer from a new one.
 const REFERENCE_TOPIC: &str = "/rodr_controller/reference";
 /// The stop flag is looked at this often while waiting for an answer.
@@ -140,6 +152,8 @@ struct PlantLockstep<'a> {
     /// V_{k-1}, which acts over the first d of period k.
     previous_v: Vector2<f64>,
     delay_substeps: u32,
+    /// Until when a renewed writer counts as fresh ([`FRESH_WINDOW`]).
+    fresh_until: Instant,
 }
 
 impl<'a> PlantLockstep<'a> {
@@ -170,6 +184,7 @@ impl<'a> PlantLockstep<'a> {
             last_params: Instant::now(),
             previous_v: Vector2::zeros(),
             delay_substeps: 0,
+            fresh_until: Instant::now(),
         }
     }
 
@@ -273,19 +288,49 @@ impl<'a> PlantLockstep<'a> {
         taken.is_some()
     }
 
-    /// The joint state first (the controller waits for it), then /clock for the same t_k.
+    /// The joint state first (the controller waits for it), then /clock for the same t_k; a
+    /// writer whose send window is full is renewed and the message published on the fresh one
+    /// (and [`FRESH_WINDOW`] begins).
     fn publish_state(&mut self, state: &msgs::JointState, stamp: Time) {
         if self.states.publish(state.clone()).is_err() {
             self.counts.publish_failures += 1;
+            if self.renew_states() && self.states.publish(state.clone()).is_err() {
+                self.counts.publish_failures += 1;
+            }
         }
         if self.clock.publish(Clock { clock: stamp }).is_err() {
             self.counts.publish_failures += 1;
+            if self.renew_clock() && self.clock.publish(Clock { clock: stamp }).is_err() {
+                self.counts.publish_failures += 1;
+            }
         }
+    }
+
+    /// Renews the joint-state writer if it asks for it; true when it did.
+    fn renew_states(&mut self) -> bool {
+        let qos = rodr_ros::qos::joint_states_qos();
+        let renewed = renew_if_stuck(self.node, &self.states, "/joint_states", &qos);
+        self.renewed(renewed)
+    }
+
+    /// Renews the /clock writer if it asks for it; true when it did.
+    fn renew_clock(&mut self) -> bool {
+        let qos = rodr_ros::qos::clock_qos();
+        let renewed = renew_if_stuck(self.node, &self.clock, "/clock", &qos);
+        self.renewed(renewed)
+    }
+
+    /// Starts [`FRESH_WINDOW`] when `renewed`; returns it.
+    fn renewed(&mut self, renewed: bool) -> bool {
+        if renewed {
+            self.fresh_until = Instant::now() + FRESH_WINDOW;
+        }
+        renewed
     }
 
     /// The command answering sample k, and how often its state was sent again; `None` when
     /// asked to stop. Repeats of the answer to k − 1 are dropped; the state goes again after
-    /// `lockstep_timeout_s` without an answer.
+    /// `lockstep_timeout_s` without an answer, or [`FRESH_RETRY`] within [`FRESH_WINDOW`].
     fn await_answer(
         &mut self,
         k: u64,
@@ -325,17 +370,20 @@ impl<'a> PlantLockstep<'a> {
             if self.stopped() {
                 return Ok(None);
             }
+            let resend_after = if Instant::now() < self.fresh_until {
+                FRESH_RETRY.min(self.lockstep_timeout)
+            } else {
+                self.lockstep_timeout
+            };
             let waited = waiting_since.elapsed();
-            if waited >= self.lockstep_timeout {
+            if waited >= resend_after {
                 waiting_since = Instant::now();
                 resends_k += 1;
-                self.resend(k, state, stamp);
+                self.resend(k, state, stamp, waited >= self.lockstep_timeout);
                 inputs.wait.expect_soon();
                 continue;
             }
-            inputs
-                .wait
-                .wait((self.lockstep_timeout - waited).min(STOP_POLL))?;
+            inputs.wait.wait((resend_after - waited).min(STOP_POLL))?;
         }
     }
 
@@ -363,28 +411,19 @@ impl<'a> PlantLockstep<'a> {
         }
     }
 
-    /// No command for sample k within the timeout: writers renewed if stuck, the state again.
-    fn resend(&mut self, k: u64, state: &msgs::JointState, stamp: Time) {
-        rodr_ros::renewable::renew_if_stuck(
-            self.node,
-            &self.states,
-            "/joint_states",
-            &rodr_ros::qos::joint_states_qos(),
-        );
-        rodr_ros::renewable::renew_if_stuck(
-            self.node,
-            &self.clock,
-            "/clock",
-            &rodr_ros::qos::clock_qos(),
-        );
+    /// No command for sample k yet: the state again (warned when `timed_out`, after
+    /// `lockstep_timeout_s`).
+    fn resend(&mut self, k: u64, state: &msgs::JointState, stamp: Time, timed_out: bool) {
         self.counts.resends += 1;
-        let timeout_s = self.lockstep_timeout.as_secs_f64();
-        self.limiter.log(
-            &self.logger,
-            LogLevel::Warn,
-            "resend",
-            &format!("no command for sample {k} within {timeout_s} s: publishing it again"),
-        );
+        if timed_out {
+            let timeout_s = self.lockstep_timeout.as_secs_f64();
+            self.limiter.log(
+                &self.logger,
+                LogLevel::Warn,
+                "resend",
+                &format!("no command for sample {k} within {timeout_s} s: publishing it again"),
+            );
+        }
         self.publish_state(state, stamp);
     }
 

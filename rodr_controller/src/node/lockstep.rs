@@ -12,6 +12,7 @@ use rodr_controller::sampling::sample_time_s;
 use rodr_controller::{Controller, Sample};
 use rodr_ros::raw::{timestamp_ns, unix_now_ns};
 use rodr_ros::readiness::{take_logged_info, ReaderWait, SpinWait};
+use rodr_ros::renewable::renew_if_stuck;
 use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -27,10 +28,11 @@ struct Counters {
     publish_failures: u64,
 }
 
-/// Lockstep publishes are few and each waits for its answer: a writer is renewed after this many
-/// refused publishes in a row (a peer that died without leaving fills its window; RustDDS keeps
-/// it matched for 50 s).
-const STUCK_AFTER: u32 = 2;
+/// Lockstep publishes are few and each waits for its answer: a writer is renewed at its first
+/// refused publish (a peer that died without leaving fills its window; RustDDS keeps it matched
+/// for 50 s) and the answer published again on the fresh one; the plant's repeats of the state
+/// bring it again until the plant has matched that writer.
+const STUCK_AFTER: u32 = 1;
 
 /// The loop's exit summary (one JSON line).
 #[derive(serde::Serialize)]
@@ -83,7 +85,7 @@ impl Default for Hops {
     }
 }
 
-/// Parameter changes and stuck writers are looked at this often.
+/// Parameter changes are looked at this often.
 const TICK: Duration = Duration::from_millis(20);
 
 /// Answers joint states until `stop`: readiness of the reader, then everything it holds, in
@@ -125,7 +127,7 @@ pub fn run(
                     .state
                     .record(unix_now_ns().saturating_sub(sent_ns) / 1000);
             }
-            if lp.on_joint_state(&msg) {
+            if lp.on_joint_state(node, &msg) {
                 lp.hops.answer.record(taken.elapsed().as_micros() as u64);
             }
             wait.expect_soon();
@@ -146,7 +148,7 @@ pub fn run(
 impl LockstepLoop {
     /// Answers one joint state by the lockstep rules, or refuses it with a logged reason; true
     /// when it published an answer.
-    fn on_joint_state(&mut self, msg: &JointState) -> bool {
+    fn on_joint_state(&mut self, node: &mut RosNode, msg: &JointState) -> bool {
         let s = match measured(&self.map, msg) {
             Ok(s) => s,
             Err(reason) => {
@@ -192,7 +194,7 @@ impl LockstepLoop {
         let Some((volts, reference)) = answer else {
             return false;
         };
-        self.publish(volts, reference);
+        self.publish(node, volts, reference);
         true
     }
 
@@ -244,7 +246,9 @@ impl LockstepLoop {
         self.limiter.log(&self.logger, LogLevel::Warn, key, &line);
     }
 
-    fn publish(&mut self, volts: MotorVoltages2, reference: JointState2) {
+    /// The command, then its reference; a writer whose send window is full is renewed at once
+    /// and the message published on the fresh one.
+    fn publish(&mut self, node: &mut RosNode, volts: MotorVoltages2, reference: JointState2) {
         if self.voltages.publish(volts).is_err() {
             self.counters.publish_failures += 1;
             self.limiter.log(
@@ -253,26 +257,32 @@ impl LockstepLoop {
                 "publish",
                 "publishing /motor_voltages failed (send window full)",
             );
+            if self.renew_voltages(node) && self.voltages.publish(volts).is_err() {
+                self.counters.publish_failures += 1;
+            }
         }
-        if self.references.publish(reference).is_err() {
+        if self.references.publish(reference.clone()).is_err() {
             self.counters.publish_failures += 1;
+            if self.renew_references(node) && self.references.publish(reference).is_err() {
+                self.counters.publish_failures += 1;
+            }
         }
     }
 
-    /// Every [`TICK`]: writers renewed if stuck, parameter changes applied.
+    /// Renews the /motor_voltages writer if it asks for it; true when it did.
+    fn renew_voltages(&mut self, node: &mut RosNode) -> bool {
+        let qos = rodr_ros::qos::motor_voltages_qos();
+        renew_if_stuck(node, &self.voltages, "/motor_voltages", &qos)
+    }
+
+    /// Renews the reference writer if it asks for it; true when it did.
+    fn renew_references(&mut self, node: &mut RosNode) -> bool {
+        let qos = rodr_ros::qos::reference_qos();
+        renew_if_stuck(node, &self.references, "/rodr_controller/reference", &qos)
+    }
+
+    /// Every [`TICK`]: parameter changes applied.
     fn on_tick(&mut self, node: &mut RosNode) {
-        rodr_ros::renewable::renew_if_stuck(
-            node,
-            &self.voltages,
-            "/motor_voltages",
-            &rodr_ros::qos::motor_voltages_qos(),
-        );
-        rodr_ros::renewable::renew_if_stuck(
-            node,
-            &self.references,
-            "/rodr_controller/reference",
-            &rodr_ros::qos::reference_qos(),
-        );
         let updates = node.poll_param_updates();
         if updates.is_empty() {
             return;
