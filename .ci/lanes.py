@@ -11,9 +11,11 @@ and runs them under SCHED_FIFO 10 (`chrt`), inherited by every process they star
 lane's load on the normal scheduler does not reach them (Python's fake driver missed its 1 kHz
 period under it, 1,278 µs p50, when the lane ran unprioritised); what the tests give a priority of
 its own (the check at 60, drivers and nodes at 50 or 40) keeps it. The other lane holds the rest
-(lockstep, bags, security, the view, the launch scripts, Slurm) and the doc-tests. The lanes are apart, and each executable has its own namespace, so no
-DDS domain or port is shared between two executables that run at the same time. Each lane stops
-at its first failing executable, as cargo does; each lane's output is printed whole when it ends.
+(lockstep, bags, security, the launch scripts, Slurm) and the doc-tests. The lanes are apart, and each executable has its own namespace, so no
+DDS domain or port is shared between two executables that run at the same time. Last, with the
+lanes done, the executables that no load beside them may touch run alone, one after the other
+(ALONE). Each lane stops at its first failing executable, as cargo does; each lane's output is
+printed whole when it ends.
 Exit 0 when every executable passed, else 101 (cargo's code for failed tests).
 """
 
@@ -31,12 +33,19 @@ NETNS = os.path.join(ROOT, "launch_scripts", "netns.sh")
 # SCHED_FIFO priority of their lane (below every priority a test sets itself).
 REAL_TIME_PRIORITY = "10"
 REAL_TIME = {
-    "e2e_driver_check",
     "e2e_driver_faults",
     "e2e_faults",
     "e2e_interop",
-    "e2e_rclpy",
     "e2e_realtime_contract",
+}
+# system_tests' executables that no load beside them may touch, run alone after both lanes: a
+# Python driver at 1 kHz (rclpy's kept a 1,095 µs period p50 beside the other lane, even at
+# SCHED_FIFO: the two vCPUs share their caches), and the live view's best-effort readers (8
+# clients got 101 of 300 joint states beside the real-time lane).
+ALONE = {
+    "e2e_driver_check",
+    "e2e_rclpy",
+    "e2e_view",
 }
 
 
@@ -66,8 +75,12 @@ def can_use_fifo():
 
 
 def lane_of(package_dir, target):
-    real_time = os.path.basename(package_dir) == "system_tests" and target in REAL_TIME
-    return "real-time" if real_time else "other"
+    if os.path.basename(package_dir) == "system_tests":
+        if target in REAL_TIME:
+            return "real-time"
+        if target in ALONE:
+            return "alone"
+    return "other"
 
 
 def run_lane(name, commands, results):
@@ -90,7 +103,7 @@ def main(argv):
     if len(argv) != 2:
         sys.stderr.write(__doc__)
         return 2
-    lanes = {"real-time": [], "other": []}
+    lanes = {"real-time": [], "other": [], "alone": []}
     for target, kind, src, exe, pkg_dir in executables(argv[1]):
         rel = os.path.relpath(exe, ROOT)
         what = f"unittests {src}" if kind in ("lib", "bin") else src
@@ -104,11 +117,13 @@ def main(argv):
                            [NETNS, "cargo", "test", "--release", "--workspace", "--offline", "--doc"],
                            ROOT))
     results = {}
-    threads = [threading.Thread(target=run_lane, args=(n, c, results)) for n, c in lanes.items()]
+    together = ["real-time", "other"]
+    threads = [threading.Thread(target=run_lane, args=(n, lanes[n], results)) for n in together]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
+    run_lane("alone", lanes["alone"], results)
     failed = []
     for name in lanes:
         ok, log = results[name]

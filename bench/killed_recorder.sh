@@ -2,7 +2,7 @@
 # What a recorder killed with SIGKILL costs a lockstep run, inside a loopback-only network
 # namespace: the same run unrecorded, then with `rodr-bag record` beside it, killed KILL_AFTER_S
 # seconds after the plant started (RustDDS keeps its readers matched for its 50 s lease).
-#   bench/killed_recorder.sh [SIMULATED_SECONDS=40] [KILL_AFTER_S=3]
+#   [RODR_PLANT_ARGS='-p name:=value ...'] bench/killed_recorder.sh [SIMULATED_SECONDS=40] [KILL_AFTER_S=3]
 # Prints one JSON line: each run's wall time (the plant's summary), their ratio, the killed run's
 # longest and p99 round trip, its resends and both nodes' writer renewals.
 set -euo pipefail
@@ -28,7 +28,7 @@ run() {
     readers=2
   fi
   "$bin/arm_plant_sim" --ros-args -p use_sim_time:=true -p "duration_s:=$sim_s" \
-    -p "wait_for_readers:=$readers" >"$tmp/$name.plant.out" 2>"$tmp/$name.plant.err" &
+    -p "wait_for_readers:=$readers" ${RODR_PLANT_ARGS:-} >"$tmp/$name.plant.out" 2>"$tmp/$name.plant.err" &
   local plant=$!
   if [ -n "$rec" ]; then
     # From the plant's first sample (its log says when it starts), then the kill.

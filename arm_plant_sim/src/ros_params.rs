@@ -79,7 +79,7 @@ fn build_table() -> ParamTable {
         .fixed("integrator.steps_per_time_constant", dbl(p.integrator.steps_per_time_constant), "", "RK4 steps per armature time constant L/R")
         .fixed("joint_names", ParamValue::StringArray(vec!["joint1".into(), "joint2".into()]), "", "the joint names the joint states carry")
         .dynamic("command_timeout_s", dbl(0.1), "s", "real time: 0 V after this long without a command (the driver's watchdog)")
-        .dynamic("lockstep_timeout_s", dbl(0.1), "s", "lockstep: a joint state is sent again after this long without its answer")
+        .dynamic("lockstep_timeout_s", dbl(1.0), "s", "lockstep: a joint state is sent again after this long without its answer")
         .fixed("lockstep_grace_s", dbl(0.5), "s", "lockstep: wait this long after both endpoints matched before sample 0")
         .fixed("wait_for_readers", ParamValue::Integer(1), "", "lockstep: /joint_states readers to wait for before sample 0 (2 with a recorder)")
         .fixed("duration_s", dbl(0.0), "s", "end the run (status 0) after this simulated time; 0 = forever")

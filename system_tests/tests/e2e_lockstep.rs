@@ -227,8 +227,8 @@ fn a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair() {
     // older main: one round trip of 47 s, 47 resends). Renewing a writer after two refused
     // publishes, found at the plant's 1 s resend, still held one round trip for 5.0 s: what a
     // fresh writer sends is dropped until the peer has matched it. The writers are now renewed
-    // at their first refused publish, the plant repeats the state every 20 ms while its
-    // renewal is fresh, and lockstep_timeout_s is 0.1 s by default (was 1 s).
+    // at their first refused publish, and the plant repeats the state every 20 ms while its
+    // renewal is fresh.
     if !dds_allowed("a_recorder_killed_mid_run_does_not_stall_the_lockstep_pair") {
         return;
     }

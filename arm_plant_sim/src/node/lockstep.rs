@@ -37,7 +37,7 @@ const STUCK_AFTER: u32 = 1;
 /// every [`FRESH_RETRY`], not after `lockstep_timeout_s`: the controller drops what a writer it
 /// has not matched yet sends, and the controller's own writers, which the same dead reader
 /// fills about then, are renewed too, so its answers on them may be lost as well (where the
-/// controller's fill first, `lockstep_timeout_s` bounds the stall: 0.1 s by default).
+/// controller's fill first, `lockstep_timeout_s` bounds the stall: 1 s by default).
 /// Repeats are safe: the controller answers a repeated stamp with its cached command, and the
 /// references tell those answers apart ([`super::answers`]).
 const FRESH_WINDOW: Duration = Duration::from_secs(2);
