@@ -6,7 +6,7 @@ them one after the other: the same executables, working directory and libtest ou
   .ci/lanes.py ARTIFACTS_JSON
 
 ARTIFACTS_JSON is what `cargo test --no-run --message-format=json` printed. The real-time lane
-holds the tests whose processes keep wall-clock periods (a driver checked or driven in real time)
+holds the tests whose processes keep wall-clock periods (a driver or a real-time pair driven)
 and runs them under SCHED_FIFO 10 (`chrt`), inherited by every process they start, so the other
 lane's load on the normal scheduler does not reach them (Python's fake driver missed its 1 kHz
 period under it, 1,278 µs p50, when the lane ran unprioritised); what the tests give a priority of

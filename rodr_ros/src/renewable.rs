@@ -92,6 +92,38 @@ impl<M: serde::Serialize> RenewablePublisher<M> {
     }
 }
 
+/// What [`publish_renewing`] did: refused publishes, and whether the writer was renewed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Published {
+    pub failures: u64,
+    pub renewed: bool,
+}
+
+/// Publishes `message`; where the send window is full and `publisher` asks for a renewal, renews
+/// the writer as [`renew_if_stuck`] does and publishes once more on the fresh one (lockstep: the
+/// message must not wait for the next tick).
+pub fn publish_renewing<M: msgs::Publishable + Clone>(
+    node: &mut crate::RosNode,
+    publisher: &RenewablePublisher<M>,
+    topic: &str,
+    qos: &ros2_client::QosProfile,
+    message: &M,
+) -> Published {
+    let mut out = Published {
+        failures: 0,
+        renewed: false,
+    };
+    if publisher.publish(message.clone()).is_ok() {
+        return out;
+    }
+    out.failures = 1;
+    out.renewed = renew_if_stuck(node, publisher, topic, qos);
+    if out.renewed && publisher.publish(message.clone()).is_err() {
+        out.failures += 1;
+    }
+    out
+}
+
 /// If `publisher` asks for it, creates a fresh writer for `topic` on `node` and hands it over,
 /// with a warning on the node's log; true when it did. Call it from the thread that owns the
 /// node, between ticks.

@@ -21,7 +21,7 @@ use msgs::{Clock, Float64MultiArray, Time};
 use nalgebra::Vector2;
 use rodr_ros::raw::{timestamp_ns, unix_now_ns};
 use rodr_ros::readiness::{take_logged, take_logged_info, ReaderWait, SpinWait};
-use rodr_ros::renewable::renew_if_stuck;
+use rodr_ros::renewable::publish_renewing;
 use rodr_ros::MicrosHistogram;
 use rodr_ros::{LogLevel, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::io::Write;
@@ -292,40 +292,20 @@ impl<'a> PlantLockstep<'a> {
     /// writer whose send window is full is renewed and the message published on the fresh one
     /// (and [`FRESH_WINDOW`] begins).
     fn publish_state(&mut self, state: &msgs::JointState, stamp: Time) {
-        if self.states.publish(state.clone()).is_err() {
-            self.counts.publish_failures += 1;
-            if self.renew_states() && self.states.publish(state.clone()).is_err() {
-                self.counts.publish_failures += 1;
-            }
-        }
-        if self.clock.publish(Clock { clock: stamp }).is_err() {
-            self.counts.publish_failures += 1;
-            if self.renew_clock() && self.clock.publish(Clock { clock: stamp }).is_err() {
-                self.counts.publish_failures += 1;
-            }
-        }
-    }
-
-    /// Renews the joint-state writer if it asks for it; true when it did.
-    fn renew_states(&mut self) -> bool {
         let qos = rodr_ros::qos::joint_states_qos();
-        let renewed = renew_if_stuck(self.node, &self.states, "/joint_states", &qos);
-        self.renewed(renewed)
-    }
-
-    /// Renews the /clock writer if it asks for it; true when it did.
-    fn renew_clock(&mut self) -> bool {
+        let s = publish_renewing(self.node, &self.states, "/joint_states", &qos, state);
         let qos = rodr_ros::qos::clock_qos();
-        let renewed = renew_if_stuck(self.node, &self.clock, "/clock", &qos);
-        self.renewed(renewed)
-    }
-
-    /// Starts [`FRESH_WINDOW`] when `renewed`; returns it.
-    fn renewed(&mut self, renewed: bool) -> bool {
-        if renewed {
+        let c = publish_renewing(
+            self.node,
+            &self.clock,
+            "/clock",
+            &qos,
+            &Clock { clock: stamp },
+        );
+        self.counts.publish_failures += s.failures + c.failures;
+        if s.renewed || c.renewed {
             self.fresh_until = Instant::now() + FRESH_WINDOW;
         }
-        renewed
     }
 
     /// The command answering sample k, and how often its state was sent again; `None` when

@@ -12,7 +12,7 @@ use rodr_controller::sampling::sample_time_s;
 use rodr_controller::{Controller, Sample};
 use rodr_ros::raw::{timestamp_ns, unix_now_ns};
 use rodr_ros::readiness::{take_logged_info, ReaderWait, SpinWait};
-use rodr_ros::renewable::renew_if_stuck;
+use rodr_ros::renewable::publish_renewing;
 use rodr_ros::{LogLevel, MicrosHistogram, RateLimitedLog, RenewablePublisher, RosLogger, RosNode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -249,36 +249,20 @@ impl LockstepLoop {
     /// The command, then its reference; a writer whose send window is full is renewed at once
     /// and the message published on the fresh one.
     fn publish(&mut self, node: &mut RosNode, volts: MotorVoltages2, reference: JointState2) {
-        if self.voltages.publish(volts).is_err() {
-            self.counters.publish_failures += 1;
+        let qos = rodr_ros::qos::motor_voltages_qos();
+        let v = publish_renewing(node, &self.voltages, "/motor_voltages", &qos, &volts);
+        if v.failures > 0 {
             self.limiter.log(
                 &self.logger,
                 LogLevel::Warn,
                 "publish",
                 "publishing /motor_voltages failed (send window full)",
             );
-            if self.renew_voltages(node) && self.voltages.publish(volts).is_err() {
-                self.counters.publish_failures += 1;
-            }
         }
-        if self.references.publish(reference.clone()).is_err() {
-            self.counters.publish_failures += 1;
-            if self.renew_references(node) && self.references.publish(reference).is_err() {
-                self.counters.publish_failures += 1;
-            }
-        }
-    }
-
-    /// Renews the /motor_voltages writer if it asks for it; true when it did.
-    fn renew_voltages(&mut self, node: &mut RosNode) -> bool {
-        let qos = rodr_ros::qos::motor_voltages_qos();
-        renew_if_stuck(node, &self.voltages, "/motor_voltages", &qos)
-    }
-
-    /// Renews the reference writer if it asks for it; true when it did.
-    fn renew_references(&mut self, node: &mut RosNode) -> bool {
         let qos = rodr_ros::qos::reference_qos();
-        renew_if_stuck(node, &self.references, "/rodr_controller/reference", &qos)
+        let topic = "/rodr_controller/reference";
+        let r = publish_renewing(node, &self.references, topic, &qos, &reference);
+        self.counters.publish_failures += v.failures + r.failures;
     }
 
     /// Every [`TICK`]: parameter changes applied.
